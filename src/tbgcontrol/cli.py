@@ -1,0 +1,140 @@
+"""The ``tbg`` command line. Parsing and file output live here; the work is in the library.
+
+Bad input of any kind ends with one line on stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+
+from ._io import check_writable
+from ._validate import finite_float, positive_float
+from .controllers import CONTROLLERS, Controller, TBGController, make_controller
+from .errors import TBGInputError
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line naming the bad value."""
+
+    def error(self, message: str) -> NoReturn:
+        raise TBGInputError(f"{self.prog}: {message}")
+
+
+def _pose_arg(parser: argparse.ArgumentParser, flag: str, required: bool, help: str) -> None:
+    parser.add_argument(
+        flag, nargs=3, type=float, metavar=("X", "Y", "THETA"), required=required, help=help
+    )
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``simulate`` and ``animate``."""
+    _pose_arg(p, "--start", True, "start pose: x [m], y [m], theta [rad]")
+    _pose_arg(p, "--goal", False, "goal pose (default 0 0 0)")
+    p.add_argument("--controller", default="tbg", help="law: " + ", ".join(sorted(CONTROLLERS)))
+    p.add_argument("--tf", type=float, help="arrival time [s] (tbg)")
+    p.add_argument("--beta", type=float, help="TBG power parameter in (0, 1) (tbg)")
+    p.add_argument("--dt", type=float, help="output step [s] (default tf/1000)")
+    p.add_argument("--t-end", type=float, dest="t_end", help="last output time [s] (default tf)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``tbg`` argument parser with all its subcommands."""
+    parser = _Parser(prog="tbg", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name, (setup, _run, help_text) in COMMANDS.items():
+        setup(sub.add_parser(name, help=help_text, description=help_text))
+    return parser
+
+
+# -- simulate ---------------------------------------------------------------------------
+def _setup_simulate(p: argparse.ArgumentParser) -> None:
+    _add_run_options(p)
+    p.add_argument("--out", help="trajectory file: .csv (default: CSV on stdout) or .json")
+    p.add_argument("--plot", help="figure file: .png, .svg or .pdf")
+
+
+def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
+    """The controller and the run's last time (s) named by ``--controller`` and its options."""
+    goal = tuple(args.goal) if args.goal is not None else (0.0, 0.0, 0.0)
+    if args.controller == "tbg":
+        if args.tf is None or args.beta is None:
+            raise TBGInputError("--controller tbg needs --tf and --beta")
+        ctrl: Controller = TBGController.from_params(args.tf, args.beta, goal)
+        t_end = args.tf if args.t_end is None else args.t_end
+    else:
+        if args.tf is not None or args.beta is not None:
+            print(f"tbg: warning: --tf/--beta apply to --controller tbg only; ignored for "
+                  f"{args.controller!r}", file=sys.stderr)
+        if args.t_end is None:
+            raise TBGInputError(f"--controller {args.controller} needs --t-end (it has no tf)")
+        ctrl = make_controller(args.controller, goal=goal)
+        t_end = args.t_end
+    return ctrl, positive_float(t_end, "--t-end")
+
+
+def _check_out(path: str | None, suffixes: Sequence[str], flag: str) -> Path | None:
+    if path is None:
+        return None
+    p = Path(path)
+    if p.suffix.lower() not in suffixes:
+        raise TBGInputError(f"{flag} {path!r}: the file must end in one of {', '.join(suffixes)}")
+    return check_writable(p)
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    from .simulation import simulate
+
+    out = _check_out(args.out, (".csv", ".json"), "--out")
+    plot = _check_out(args.plot, (".png", ".svg", ".pdf"), "--plot")
+    if args.dt is not None:
+        positive_float(args.dt, "--dt")
+    ctrl, t_end = controller_from_args(args)
+    start = [finite_float(a, "--start") for a in args.start]
+    run = simulate(ctrl, start, t_end=t_end, dt=args.dt)
+    if out is None:
+        sys.stdout.write(run.to_csv())
+    elif out.suffix.lower() == ".json":
+        run.to_json(out)
+    else:
+        run.to_csv(out)
+    if plot is not None:
+        run.plot(plot)
+    return 0
+
+
+Setup = Callable[[argparse.ArgumentParser], None]
+Run = Callable[[argparse.Namespace], int]
+COMMANDS: dict[str, tuple[Setup, Run, str]] = {
+    "simulate": (_setup_simulate, _run_simulate, "simulate one closed-loop run"),
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``tbg``; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        _check_finite_args(args)
+        return COMMANDS[args.command][1](args)
+    except TBGInputError as exc:
+        print(f"tbg: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except BrokenPipeError:
+        return 0
+
+
+def _check_finite_args(args: argparse.Namespace) -> None:
+    """Reject NaN/inf in any numeric option, naming the flag."""
+    for key, value in vars(args).items():
+        vals: list[Any] = value if isinstance(value, list) else [value]
+        for v in vals:
+            if isinstance(v, float) and not np.isfinite(v):
+                flag = "--" + key.replace("_", "-")
+                raise TBGInputError(f"{flag} must be finite, got {value!r}")

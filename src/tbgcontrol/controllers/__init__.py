@@ -1,0 +1,6 @@
+"""Feedback laws, all with the :class:`Controller` interface; look them up by name."""
+
+from .base import CONTROLLERS, Controller, make_controller, register
+from .tbg import TBGController
+
+__all__ = ["CONTROLLERS", "Controller", "TBGController", "make_controller", "register"]

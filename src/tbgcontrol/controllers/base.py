@@ -1,0 +1,129 @@
+"""The interface every controller shares, and the name -> class registry.
+
+A controller is a callable ``(v, omega) = controller(t, pose)`` for world-frame poses.
+Subclasses implement :meth:`Controller.law` in the goal frame (goal at the origin,
+heading 0); the base class does the frame change, the checks and the return types.
+A new law is a new module with a new subclass decorated by :func:`register`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validate import FloatArray, poses, single_pose
+from ..coordinates import to_goal_frame
+from ..errors import TBGInputError
+from ..timebase import TimeBaseGenerator
+
+CONTROLLERS: dict[str, type[Controller]] = {}
+C = TypeVar("C", bound="type[Controller]")
+
+
+def register(cls: C) -> C:
+    """Class decorator: make ``cls`` selectable by its ``name`` (CLI ``--controller``)."""
+    CONTROLLERS[cls.name] = cls
+    return cls
+
+
+class Controller(ABC):
+    """Feedback law ``u = (v [m/s], omega [rad/s])`` of time and pose.
+
+    Parameters
+    ----------
+    goal : array_like, shape (3,)
+        Goal pose ``(x [m], y [m], theta [rad])`` in the world frame.
+
+    Notes
+    -----
+    Calling with one pose of shape ``(3,)`` returns two Python floats; with poses of
+    shape ``(..., 3)`` it returns two arrays of the batch shape, ``t`` broadcasting
+    against it.
+    """
+
+    #: Registry name, as used by ``tbg simulate --controller NAME``.
+    name: ClassVar[str] = ""
+    #: Source of the law (shown in docs and plots).
+    reference: ClassVar[str] = ""
+
+    def __init__(self, goal: ArrayLike = (0.0, 0.0, 0.0)) -> None:
+        self.goal = single_pose(goal, "goal")
+
+    @property
+    def timebase(self) -> TimeBaseGenerator | None:
+        """The time base of a prescribed-time law, ``None`` for asymptotic laws."""
+        return None
+
+    @property
+    def params(self) -> dict[str, Any]:
+        """The law's parameters (gains, tf, ...) as plain values, for result files."""
+        return {}
+
+    @abstractmethod
+    def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The law in the goal frame.
+
+        Parameters
+        ----------
+        t : ndarray
+            Time in s, broadcastable against ``pose[..., 0]``.
+        pose : ndarray, shape (..., 3)
+            Finite goal-frame poses (m, m, rad).
+
+        Returns
+        -------
+        v, omega : ndarray
+            Linear (m/s) and angular (rad/s) speeds, finite, of the batch shape.
+        """
+
+    def __call__(self, t: ArrayLike, pose: ArrayLike) -> tuple[Any, Any]:
+        """Command ``(v [m/s], omega [rad/s])`` at time ``t`` (s) for world ``pose``."""
+        p = poses(pose)
+        tt = np.asarray(t, dtype=np.float64)
+        if not np.all(np.isfinite(tt)):
+            raise TBGInputError(f"t must be finite, got {t!r}")
+        q = to_goal_frame(p, self.goal)
+        v, w = self.law(np.broadcast_to(tt, q.shape[:-1]), q)
+        if p.ndim == 1:
+            return float(v), float(w)
+        return np.asarray(v, dtype=np.float64), np.asarray(w, dtype=np.float64)
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.params.items())
+        return f"{type(self).__name__}(goal={tuple(float(g) for g in self.goal)}, {args})"
+
+
+def make_controller(name: str | Controller | type[Controller], **params: Any) -> Controller:
+    """Return a controller from a registered name, a class, or an instance (returned as is).
+
+    Parameters
+    ----------
+    name : str or Controller subclass or Controller
+        ``"tbg"``, ``"canudas"``, ... (see :data:`CONTROLLERS`), or a class or instance.
+    **params
+        Keyword arguments of the controller's constructor (``goal``, gains, ``tf`` ...).
+
+    Raises
+    ------
+    TBGInputError
+        For an unknown name or an unknown parameter.
+    """
+    if isinstance(name, Controller):
+        if params:
+            raise TBGInputError(f"parameters {sorted(params)} given with a controller instance")
+        return name
+    if isinstance(name, str):
+        try:
+            cls = CONTROLLERS[name]
+        except KeyError:
+            known = ", ".join(sorted(CONTROLLERS))
+            raise TBGInputError(f"unknown controller {name!r}; choose one of: {known}") from None
+    else:
+        cls = name
+    try:
+        return cls(**params)
+    except TypeError as exc:
+        raise TBGInputError(f"bad parameters for controller {cls.name!r}: {exc}") from None

@@ -1,0 +1,130 @@
+"""Coordinates of the paper (eqs. 7-18): goal frame, ``r``, ``theta_d``, ``alpha``, ``b1``, ``b2``.
+
+Every function takes one pose ``(x, y, theta)`` (shape ``(3,)``) or an array of poses
+(shape ``(..., 3)``); lengths in m, angles in rad.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._validate import FloatArray, poses
+
+TWO_PI = 2.0 * np.pi
+#: Angles within this of +pi are taken as -pi, so that the tie-break at the
+#: discontinuity alpha = +-pi does not depend on the last bit of a rounding.
+PI_TIE_TOL = 1e-12
+
+
+def wrap_angle(angle: ArrayLike) -> FloatArray:
+    """Wrap angles (rad) into ``[-pi, pi)``; values within 1e-12 rad of ``+pi`` map to ``-pi``.
+
+    Parameters
+    ----------
+    angle : array_like
+        Angles in rad.
+
+    Returns
+    -------
+    ndarray
+        Wrapped angles in rad, same shape.
+    """
+    a = np.asarray(angle, dtype=np.float64)
+    w = np.mod(a + np.pi, TWO_PI) - np.pi
+    return np.where(w >= np.pi - PI_TIE_TOL, w - TWO_PI, w)
+
+
+def to_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
+    """Express world poses in the frame of ``goal`` (the goal becomes ``(0, 0, 0)``).
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,) or (..., 3)
+        World poses ``(x [m], y [m], theta [rad])``.
+    goal : array_like, shape (3,)
+        Goal pose in the world frame.
+
+    Returns
+    -------
+    ndarray
+        Poses in the goal frame; theta is not wrapped.
+    """
+    p = np.asarray(pose, dtype=np.float64)
+    g = np.asarray(goal, dtype=np.float64)
+    c, s = np.cos(g[2]), np.sin(g[2])
+    dx = p[..., 0] - g[0]
+    dy = p[..., 1] - g[1]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, p[..., 2] - g[2]], axis=-1)
+
+
+def from_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
+    """Inverse of :func:`to_goal_frame`: goal-frame poses back to the world frame."""
+    p = np.asarray(pose, dtype=np.float64)
+    g = np.asarray(goal, dtype=np.float64)
+    c, s = np.cos(g[2]), np.sin(g[2])
+    x, y = p[..., 0], p[..., 1]
+    return np.stack([g[0] + c * x - s * y, g[1] + s * x + c * y, p[..., 2] + g[2]], axis=-1)
+
+
+class PolarState(NamedTuple):
+    """The paper's reduced coordinates of a goal-frame pose (arrays of the pose's batch shape).
+
+    Attributes
+    ----------
+    r : ndarray
+        Distance to the goal, m (eq. 7).
+    theta_d : ndarray
+        ``2 atan2(y, x)``, tangent direction of the circle through the goal, rad (eq. 10).
+    alpha : ndarray
+        ``wrap(theta - theta_d)`` in ``[-pi, pi)``, rad (eqs. 8-9). At ``r = 0`` it is
+        ``wrap(theta)``, the heading error.
+    b1 : ndarray
+        ``(x cos theta + y sin theta) / r``, dimensionless (eq. 17); 0 at ``r = 0``.
+    b2 : ndarray
+        ``2 (y cos theta - x sin theta) / r**2``, 1/m (eq. 18); 0 at ``r = 0``.
+    """
+
+    r: FloatArray
+    theta_d: FloatArray
+    alpha: FloatArray
+    b1: FloatArray
+    b2: FloatArray
+
+
+def polar_state(pose: ArrayLike) -> PolarState:
+    """Reduced coordinates ``(r, theta_d, alpha, b1, b2)`` of goal-frame poses.
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,) or (..., 3)
+        Poses in the goal frame (m, m, rad).
+
+    Returns
+    -------
+    PolarState
+        Named arrays; see :class:`PolarState`. The row of J for ``r`` is
+        ``(x/r, y/r, 0)`` (eq. 14 of the paper misprints it).
+    """
+    p = poses(pose)
+    x, y, th = p[..., 0], p[..., 1], p[..., 2]
+    r = np.hypot(x, y)
+    theta_d = 2.0 * np.arctan2(y, x)
+    alpha = wrap_angle(th - theta_d)
+    safe = np.where(r > 0.0, r, 1.0)
+    ux, uy = x / safe, y / safe
+    c, s = np.cos(th), np.sin(th)
+    b1 = ux * c + uy * s
+    b2 = 2.0 * (uy * c - ux * s) / safe
+    return PolarState(r, theta_d, alpha, b1, b2)
+
+
+def relative_heading(pose: ArrayLike) -> FloatArray:
+    """``psi = wrap(theta - atan2(y, x))``, heading relative to the goal-to-robot line, rad.
+
+    ``b1 = cos(psi)``; ``psi = +-pi/2`` is the singular set of law (19).
+    """
+    p = poses(pose)
+    return wrap_angle(p[..., 2] - np.arctan2(p[..., 1], p[..., 0]))

@@ -1,0 +1,88 @@
+"""Robot models: the unicycle of eqs. (1)-(2) and a two-wheel differential drive."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._validate import FloatArray, poses, positive_float
+
+
+def unicycle_rates(pose: ArrayLike, v: ArrayLike, omega: ArrayLike) -> FloatArray:
+    """Pose rates ``G(x) u`` of eq. (1): ``(v cos theta, v sin theta, omega)``.
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,) or (..., 3)
+        Poses (m, m, rad).
+    v : array_like
+        Linear speeds, m/s, broadcast against the pose batch.
+    omega : array_like
+        Angular speeds, rad/s.
+
+    Returns
+    -------
+    ndarray, shape like ``pose``
+        ``(x_dot [m/s], y_dot [m/s], theta_dot [rad/s])``.
+    """
+    p = poses(pose)
+    vv = np.asarray(v, dtype=np.float64)
+    th = p[..., 2]
+    return np.stack(
+        np.broadcast_arrays(vv * np.cos(th), vv * np.sin(th), np.asarray(omega, dtype=np.float64)),
+        axis=-1,
+    )
+
+
+def nonholonomic_residual(pose: ArrayLike, pose_rate: ArrayLike) -> FloatArray:
+    """Residual of constraint (3), ``x_dot sin theta - y_dot cos theta`` in m/s (0 if rolling)."""
+    p = poses(pose)
+    d = np.asarray(pose_rate, dtype=np.float64)
+    return np.asarray(d[..., 0] * np.sin(p[..., 2]) - d[..., 1] * np.cos(p[..., 2]))
+
+
+@dataclass(frozen=True)
+class DifferentialDrive:
+    """Two driving wheels on one axle, the axle centre being the unicycle's point.
+
+    Parameters
+    ----------
+    wheel_radius : float
+        Wheel radius, m (> 0).
+    track : float
+        Distance between the two wheels' contact points, m (> 0).
+
+    Examples
+    --------
+    >>> robot = DifferentialDrive(wheel_radius=0.05, track=0.3)
+    >>> robot.wheel_speeds(1.0, 0.0)
+    (20.0, 20.0)
+    """
+
+    wheel_radius: float
+    track: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "wheel_radius", positive_float(self.wheel_radius, "wheel_radius"))
+        object.__setattr__(self, "track", positive_float(self.track, "track"))
+
+    def wheel_speeds(self, v: ArrayLike, omega: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Wheel angular speeds ``(right, left)`` in rad/s for ``v`` (m/s) and ``omega`` (rad/s)."""
+        vv = np.asarray(v, dtype=np.float64)
+        ww = np.asarray(omega, dtype=np.float64)
+        half = 0.5 * self.track * ww
+        right = (vv + half) / self.wheel_radius
+        left = (vv - half) / self.wheel_radius
+        return _scalar_or_array(right), _scalar_or_array(left)
+
+    def body_velocity(self, right: ArrayLike, left: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``(v [m/s], omega [rad/s])`` from wheel angular speeds ``right``, ``left`` (rad/s)."""
+        wr = np.asarray(right, dtype=np.float64) * self.wheel_radius
+        wl = np.asarray(left, dtype=np.float64) * self.wheel_radius
+        return _scalar_or_array(0.5 * (wr + wl)), _scalar_or_array((wr - wl) / self.track)
+
+
+def _scalar_or_array(a: FloatArray) -> FloatArray:
+    return float(a) if np.ndim(a) == 0 else a  # type: ignore[return-value]

@@ -1,0 +1,354 @@
+"""Closed-loop simulation: ``simulate(controller, start, ...)`` and its result.
+
+Two integrators, chosen by the controller:
+
+* **In the TBG's own variable** ``s = ln xi`` for prescribed-time laws (those with a
+  ``timebase``). The gain ``xi'/xi`` of law (19) blows up at ``tf``, so a solver stepping
+  in ``t`` loses accuracy exactly where it matters; with ``ds/dt = xi'/xi`` the closed loop
+  ``d pose/ds = G(pose) u / (xi'/xi)`` is smooth (for law (19) it is
+  ``(r cos theta / b1, r sin theta / b1, alpha - b2 r / b1)``), and the closed form
+  ``t(s) = tf (1 - I_{e^s}(1-beta, 1-beta))`` maps it back to time. The same gain divides
+  the controller's command and the rate, so the computed *path* is exact whatever the
+  rounding of ``t(s)``. The run stops at ``xi < 1e-13``-ish (``r < 1e-13 r0``), the pose
+  held from there to ``tf``.
+* **In time** for every other law: DOP853 with tight tolerances.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.integrate import solve_ivp
+
+from ._io import atomic_write_text
+from ._validate import FloatArray, finite_float, positive_float, single_pose
+from .controllers.base import Controller
+from .coordinates import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
+from .errors import TBGInputError
+from .robot import unicycle_rates
+from .timebase import TimeBaseGenerator
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+CSV_COLUMNS = ("t", "x", "y", "theta", "v", "omega")
+#: Offset below s = 0 where the s-integration starts (xi' = 0 exactly at s = 0).
+_S_START = -1e-15
+#: The s-integration stops where tf - t = this * tf, or at s = _S_FLOOR.
+_TAU_STOP = 1e-13
+_S_FLOOR = -60.0
+
+
+@dataclass
+class SimulationResult:
+    """One closed-loop run, sampled at the output times.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Output times, s.
+    pose : ndarray, shape (n, 3)
+        World poses ``(x [m], y [m], theta [rad])``, theta continuous (unwrapped).
+    u : ndarray, shape (n, 2)
+        Commands ``(v [m/s], omega [rad/s])`` the controller gives at those poses.
+    controller : Controller
+        The law that ran.
+    start, goal : ndarray, shape (3,)
+        Start and goal poses, world frame.
+    method : str
+        How the run was integrated.
+    success : bool
+        Whether the integrator finished.
+    message : str
+        The integrator's message.
+    nfev : int
+        Number of closed-loop evaluations.
+    """
+
+    t: FloatArray
+    pose: FloatArray
+    u: FloatArray
+    controller: Controller
+    start: FloatArray
+    goal: FloatArray
+    method: str
+    success: bool = True
+    message: str = ""
+    nfev: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+    pose_goal: FloatArray | None = None
+
+    @property
+    def v(self) -> FloatArray:
+        """Linear speed column, m/s."""
+        return self.u[:, 0]
+
+    @property
+    def omega(self) -> FloatArray:
+        """Angular speed column, rad/s."""
+        return self.u[:, 1]
+
+    @property
+    def params(self) -> dict[str, Any]:
+        """Run parameters: controller name and parameters, start, goal, method."""
+        return {
+            "controller": self.controller.name,
+            **self.controller.params,
+            "start": [float(a) for a in self.start],
+            "goal": [float(a) for a in self.goal],
+            "method": self.method,
+            **self.extra,
+        }
+
+    def goal_frame(self) -> FloatArray:
+        """Poses in the goal frame, shape (n, 3), as integrated (full relative precision)."""
+        if self.pose_goal is not None:
+            return self.pose_goal
+        return to_goal_frame(self.pose, self.goal)
+
+    def polar(self) -> PolarState:
+        """The paper's ``(r, theta_d, alpha, b1, b2)`` along the run (goal frame)."""
+        return polar_state(self.goal_frame())
+
+    def pose_error(self, index: int = -1) -> tuple[float, float]:
+        """``(position error [m], |heading error| [rad])`` at row ``index`` (default: last)."""
+        q = self.goal_frame()[index]
+        return float(math.hypot(q[0], q[1])), float(abs(wrap_angle(q[2])))
+
+    def at(self, t: float) -> FloatArray:
+        """Pose at output time ``t`` (s), which must be one of the rows."""
+        hits = np.flatnonzero(np.isclose(self.t, t, rtol=0.0, atol=1e-12 * max(1.0, abs(t))))
+        if hits.size == 0:
+            raise TBGInputError(f"t={t!r} is not an output time of this run")
+        return self.pose[hits[0]]
+
+    # -- output ------------------------------------------------------------------------
+    def table(self) -> FloatArray:
+        """The run as one array with columns ``t, x, y, theta, v, omega``."""
+        return np.column_stack([self.t, self.pose, self.u])
+
+    def to_csv(self, path: str | Path | None = None) -> str:
+        """CSV with header ``t,x,y,theta,v,omega`` (SI units, rad); written atomically if ``path``."""
+        lines = [",".join(CSV_COLUMNS)]
+        lines += [",".join(repr(float(c)) for c in row) for row in self.table()]
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            atomic_write_text(path, text)
+        return text
+
+    def to_json(self, path: str | Path | None = None) -> str:
+        """JSON: the CSV's columns as arrays plus ``params``; written atomically if ``path``."""
+        doc: dict[str, Any] = {name: col.tolist() for name, col in zip(CSV_COLUMNS, self.table().T, strict=True)}
+        doc["params"] = self.params
+        text = json.dumps(doc, indent=1) + "\n"
+        if path is not None:
+            atomic_write_text(path, text)
+        return text
+
+    def plot(self, path: str | Path | None = None, **kw: Any) -> Figure:
+        """Path in the plane with the robot drawn, and ``v(t)``, ``omega(t)``, ``r(t)``.
+
+        See :func:`tbgcontrol.plotting.plot_run`; saved atomically when ``path`` is given.
+        """
+        from .plotting import plot_run
+
+        return plot_run(self, path, **kw)
+
+
+def output_times(t_end: float, dt: float, tf: float | None = None) -> FloatArray:
+    """Rows every ``dt`` from 0, with exact rows at ``tf`` (if ``<= t_end``) and ``t_end``.
+
+    Parameters
+    ----------
+    t_end : float
+        Last time, s.
+    dt : float
+        Spacing, s.
+    tf : float, optional
+        Arrival time that must have its own row, s.
+    """
+    n = math.floor(t_end / dt * (1.0 + 1e-12))
+    grid = dt * np.arange(n + 1, dtype=np.float64)
+    must = [t_end] + ([tf] if tf is not None and tf <= t_end else [])
+    keep = np.ones(grid.shape, dtype=bool)
+    for m in must:
+        keep &= np.abs(grid - m) > 1e-9 * dt
+    return np.unique(np.concatenate([grid[keep], must]))
+
+
+def simulate(
+    controller: Controller,
+    start: ArrayLike,
+    *,
+    t_end: float | None = None,
+    dt: float | None = None,
+    t_eval: ArrayLike | None = None,
+    rtol: float = 1e-12,
+) -> SimulationResult:
+    """Simulate the unicycle (1) under ``controller`` from ``start``.
+
+    Parameters
+    ----------
+    controller : Controller
+        Any law with the :class:`~tbgcontrol.controllers.Controller` interface.
+    start : array_like, shape (3,)
+        Start pose ``(x [m], y [m], theta [rad])``, world frame.
+    t_end : float, optional
+        Last output time, s. Default: the controller's ``tf``; required for laws without
+        a time base.
+    dt : float, optional
+        Output spacing, s. Default ``tf / 1000`` (or ``t_end / 1000``).
+    t_eval : array_like, optional
+        Explicit output times (s, ascending, >= 0), instead of ``dt``.
+    rtol : float
+        Relative tolerance of the integrator.
+
+    Returns
+    -------
+    SimulationResult
+        The run; ``result.t``, ``result.pose``, ``result.u``.
+
+    Examples
+    --------
+    >>> from tbgcontrol import TBGController, simulate
+    >>> run = simulate(TBGController.from_params(tf=1.0, beta=0.75), (3.0, 4.0, 2.0))
+    >>> bool(run.pose_error()[0] < 1e-8 * 5.0)
+    True
+    """
+    if not isinstance(controller, Controller):
+        raise TBGInputError(f"controller must be a Controller, got {controller!r}")
+    p0 = single_pose(start, "start")
+    tb = controller.timebase
+    if t_end is None:
+        if tb is None:
+            raise TBGInputError(
+                f"t_end is required for controller {controller.name!r} (it has no tf)"
+            )
+        t_end = tb.tf
+    t_end = positive_float(t_end, "t_end")
+    rtol = positive_float(rtol, "rtol")
+    if t_eval is None:
+        step = positive_float(dt, "dt") if dt is not None else (tb.tf if tb else t_end) / 1000.0
+        times = output_times(t_end, step, tb.tf if tb else None)
+    else:
+        times = np.asarray(t_eval, dtype=np.float64).ravel()
+        if times.size == 0 or not np.all(np.isfinite(times)) or np.any(np.diff(times) < 0):
+            raise TBGInputError("t_eval must be finite, non-empty and ascending")
+        if times[0] < 0:
+            raise TBGInputError(f"t_eval must be >= 0, got {times[0]!r}")
+        t_end = max(t_end, float(times[-1]))
+    # Integrated in the goal frame: the pose error keeps its relative precision down to
+    # 1e-20 r0 and beyond, where world coordinates near a goal at (1, 2) would be noise.
+    q0 = to_goal_frame(p0, controller.goal)
+    scale = max(1.0, float(np.hypot(q0[0], q0[1])))
+    if tb is not None:
+        pose_at, info = _integrate_timebase(controller, tb, q0, t_end, rtol, scale)
+        method = "DOP853 in s = ln xi (TBG time), mapped to t by the closed form"
+    else:
+        pose_at, info = _integrate_time(controller, q0, t_end, rtol, scale)
+        method = "DOP853 in t"
+    pose_goal = pose_at(times)
+    pose = from_goal_frame(pose_goal, controller.goal)
+    if times[0] == 0.0:
+        pose[0] = p0  # the exact start, not its round trip through the goal frame
+    v, w = controller.law(times, pose_goal)
+    return SimulationResult(
+        t=times,
+        pose=pose,
+        u=np.column_stack([v, w]),
+        controller=controller,
+        start=p0,
+        goal=controller.goal.copy(),
+        method=method,
+        success=bool(info["success"]),
+        message=str(info["message"]),
+        nfev=int(info["nfev"]),
+        pose_goal=pose_goal,
+    )
+
+
+PoseFunction = Callable[[FloatArray], FloatArray]
+
+
+def _integrate_time(
+    controller: Controller, p0: FloatArray, t_end: float, rtol: float, scale: float
+) -> tuple[PoseFunction, dict[str, Any]]:
+    def rhs(t: float, y: FloatArray) -> FloatArray:
+        v, w = controller.law(np.asarray(t), y)
+        return np.array([v * math.cos(y[2]), v * math.sin(y[2]), w])
+
+    sol = solve_ivp(
+        rhs, (0.0, t_end), p0, method="DOP853", rtol=rtol, atol=rtol * 1e-2 * scale,
+        dense_output=True,
+    )
+
+    def pose_at(times: FloatArray) -> FloatArray:
+        return np.asarray(sol.sol(np.clip(times, 0.0, t_end)).T, dtype=np.float64)
+
+    return pose_at, {"success": sol.success, "message": sol.message, "nfev": sol.nfev}
+
+
+def s_stop(tb: TimeBaseGenerator) -> float:
+    """Where the s-integration of a TBG run ends: ``ln xi`` at ``tf - 1e-13 tf``, >= -60."""
+    xi_stop = float(tb.xi(tb.tf * (1.0 - _TAU_STOP)))
+    return max(math.log(xi_stop) if xi_stop > 0.0 else _S_FLOOR, _S_FLOOR)
+
+
+def log_xi(tb: TimeBaseGenerator, t: ArrayLike) -> FloatArray:
+    """``ln xi(t)``, accurate near ``t = 0`` (via ``log1p(-(1 - xi))``); ``-inf`` at ``tf``."""
+    xi, om = tb.xi_pair(t)
+    with np.errstate(divide="ignore"):
+        return np.where(xi > 0.5, np.log1p(-om), np.log(xi))
+
+
+def _integrate_timebase(
+    controller: Controller,
+    tb: TimeBaseGenerator,
+    p0: FloatArray,
+    t_end: float,
+    rtol: float,
+    scale: float,
+) -> tuple[PoseFunction, dict[str, Any]]:
+    s_last = s_stop(tb) if t_end >= tb.tf else max(float(log_xi(tb, t_end)), s_stop(tb))
+
+    def rhs(s: float, y: FloatArray) -> FloatArray:
+        t = float(tb.time_at_log(s))
+        g = float(tb.gain(t))
+        if not (math.isfinite(g) and g < 0.0):
+            return np.zeros(3)
+        v, w = controller.law(np.asarray(t), y)
+        return np.asarray(unicycle_rates(y, v, w), dtype=np.float64) / g
+
+    if s_last < _S_START:
+        sol = solve_ivp(
+            rhs, (_S_START, s_last), p0, method="DOP853", rtol=rtol, atol=rtol * 1e-2 * scale,
+            dense_output=True,
+        )
+        info = {"success": sol.success, "message": sol.message, "nfev": sol.nfev}
+        dense = sol.sol
+        y_last = sol.y[:, -1]
+    else:
+        info = {"success": True, "message": "no motion before t_end", "nfev": 0}
+        dense = None
+        y_last = p0
+
+    def pose_at(times: FloatArray) -> FloatArray:
+        s = log_xi(tb, times)
+        out = np.empty((times.size, 3))
+        before = s >= _S_START
+        after = s <= s_last
+        mid = ~before & ~after
+        out[before] = p0
+        out[after] = y_last
+        if dense is not None and np.any(mid):
+            out[mid] = dense(s[mid]).T
+        return out
+
+    return pose_at, info

@@ -1,0 +1,231 @@
+"""The Time Base Generator (TBG) of Tsuji, Morasso and Kaneko (1995), eqs. (4)-(6).
+
+``xi(t)`` falls from 1 to 0 in exactly ``tf`` seconds with a bell-shaped rate
+``xi_dot = -gamma (xi (1 - xi))**beta``. Integrating eq. (4) from ``xi = 1`` gives the
+closed form
+
+    1 - t / tf = I_xi(1 - beta, 1 - beta)     so     xi(t) = I^-1_{1 - t/tf}(1 - beta, 1 - beta)
+
+with ``I`` the regularized incomplete beta function; this module evaluates it with
+:func:`scipy.special.betaincinv`, using the symmetry ``I_x(a, a) = 1 - I_{1-x}(a, a)`` so
+that both ``xi`` and ``1 - xi`` keep full relative precision at either end.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.integrate import solve_ivp
+from scipy.special import betainc, betaincinv, gammaln
+
+from ._validate import FloatArray, open_unit, positive_float
+
+#: Below this xi the asymptotic gain -1/((1-beta)(tf-t)) is exact to double precision.
+_XI_ASYMPTOTIC = 1e-200
+
+
+@dataclass(frozen=True)
+class TimeBaseGenerator:
+    """Time Base Generator ``xi(t)`` of eq. (4), exact closed form.
+
+    Parameters
+    ----------
+    tf : float
+        Convergence time in s; ``xi(tf) = 0``. Must be finite and > 0.
+    beta : float
+        Power parameter of eq. (4), dimensionless, in the open interval (0, 1).
+
+    Attributes
+    ----------
+    gamma : float
+        Rate constant of eq. (6), in 1/s: ``Gamma(1-beta)**2 / (tf Gamma(2-2beta))``.
+
+    Notes
+    -----
+    ``xi = 1`` for ``t <= 0`` and ``xi = 0`` for ``t >= tf``. The gain ``xi_dot/xi`` of the
+    feedback law behaves like ``-1 / ((1 - beta) (tf - t))`` as ``t -> tf``.
+
+    Examples
+    --------
+    >>> tbg = TimeBaseGenerator(tf=1.0, beta=0.75)
+    >>> float(tbg.xi(0.5))
+    0.5
+    >>> bool(abs(tbg.xi_dot(0.5) + tbg.gamma * 4 ** -0.75) < 1e-12)
+    True
+    """
+
+    tf: float
+    beta: float
+    gamma: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tf", positive_float(self.tf, "tf"))
+        object.__setattr__(self, "beta", open_unit(self.beta, "beta"))
+        a = 1.0 - self.beta
+        # Gamma(a)^2 / Gamma(2a) = B(a, a); in logs so that beta close to 1 does not overflow.
+        g = math.exp(2.0 * gammaln(a) - gammaln(2.0 * a)) / self.tf
+        object.__setattr__(self, "gamma", g)
+
+    # -- the closed form ---------------------------------------------------------------
+    @property
+    def a(self) -> float:
+        """Shape parameter ``1 - beta`` of the incomplete beta function."""
+        return 1.0 - self.beta
+
+    def xi_pair(self, t: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Return ``(xi(t), 1 - xi(t))``, each with full relative precision.
+
+        Parameters
+        ----------
+        t : array_like
+            Time in s.
+
+        Returns
+        -------
+        xi, one_minus_xi : ndarray
+            Arrays of the shape of ``t``.
+        """
+        tt = np.asarray(t, dtype=np.float64)
+        a = self.a
+        u = np.clip(tt / self.tf, 0.0, 1.0)
+        early = u <= 0.5
+        xi = np.empty_like(u)
+        om = np.empty_like(u)
+        # 1 - xi from the left end, xi from the right end: no cancellation either way.
+        om_early = betaincinv(a, a, u[early])
+        om[early] = om_early
+        xi[early] = 1.0 - om_early
+        tau = np.clip((self.tf - tt[~early]) / self.tf, 0.0, 1.0)
+        xi_late = betaincinv(a, a, tau)
+        xi[~early] = xi_late
+        om[~early] = 1.0 - xi_late
+        return xi, om
+
+    def xi(self, t: ArrayLike) -> FloatArray:
+        """TBG output ``xi(t)`` (dimensionless), 1 at ``t <= 0`` and 0 at ``t >= tf``.
+
+        Parameters
+        ----------
+        t : array_like
+            Time in s.
+
+        Returns
+        -------
+        ndarray
+            ``xi`` with the shape of ``t``.
+        """
+        return self.xi_pair(t)[0]
+
+    def xi_dot(self, t: ArrayLike) -> FloatArray:
+        """Rate ``d xi/dt = -gamma (xi (1 - xi))**beta`` in 1/s (eq. 4); 0 outside (0, tf)."""
+        xi, om = self.xi_pair(t)
+        return np.asarray(-self.gamma * (xi * om) ** self.beta, dtype=np.float64)
+
+    def xi_ddot(self, t: ArrayLike) -> FloatArray:
+        """Second derivative ``gamma**2 beta (xi(1-xi))**(2beta-1) (1 - 2 xi)`` in 1/s^2.
+
+        It is 0 outside ``[0, tf]``; at ``t = 0`` and ``t = tf`` it is infinite for
+        ``beta < 1/2`` (the TBG's acceleration is unbounded there).
+        """
+        tt = np.asarray(t, dtype=np.float64)
+        xi, om = self.xi_pair(tt)
+        with np.errstate(divide="ignore"):
+            out = self.gamma**2 * self.beta * (xi * om) ** (2.0 * self.beta - 1.0) * (1.0 - 2.0 * xi)
+        return np.where((tt < 0.0) | (tt > self.tf), 0.0, out)
+
+    def gain(self, t: ArrayLike) -> FloatArray:
+        """Feedback gain ``xi_dot / xi`` in 1/s, evaluated without 0/0.
+
+        Returns 0 for ``t <= 0`` and ``-inf`` for ``t >= tf``. Near ``tf`` it uses
+        ``-1 / ((1 - beta) (tf - t))``, exact to double precision once ``xi < 1e-200``.
+        """
+        tt = np.asarray(t, dtype=np.float64)
+        xi, om = self.xi_pair(tt)
+        small = xi < _XI_ASYMPTOTIC
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = -self.gamma * np.where(small, 1.0, xi) ** (self.beta - 1.0) * om**self.beta
+            asym = -1.0 / (self.a * (self.tf - tt))
+        g = np.where(small, asym, g)
+        return np.where(tt >= self.tf, -np.inf, np.where(tt <= 0.0, 0.0, g))
+
+    def time_at(self, xi: ArrayLike) -> FloatArray:
+        """Inverse of :meth:`xi`: the time in s at which the TBG reaches ``xi`` in [0, 1]."""
+        x = np.clip(np.asarray(xi, dtype=np.float64), 0.0, 1.0)
+        a = self.a
+        return np.where(
+            x >= 0.5, self.tf * betainc(a, a, 1.0 - x), self.tf * (1.0 - betainc(a, a, x))
+        )
+
+    def time_at_log(self, s: ArrayLike) -> FloatArray:
+        """Time in s at which ``ln xi = s`` (``s <= 0``), accurate near ``t = 0`` too."""
+        ss = np.minimum(np.asarray(s, dtype=np.float64), 0.0)
+        a = self.a
+        x = np.exp(ss)
+        om = -np.expm1(ss)
+        return np.where(
+            x >= 0.5, self.tf * betainc(a, a, om), self.tf * (1.0 - betainc(a, a, x))
+        )
+
+    @property
+    def peak_rate(self) -> float:
+        """Largest ``|xi_dot|``, ``gamma 4**-beta`` in 1/s, reached at ``t = tf/2``."""
+        return self.gamma * 4.0**-self.beta
+
+    # -- the paper's own form ----------------------------------------------------------
+    def xi_ode(self, t: ArrayLike, eps: float = 1e-9) -> FloatArray:
+        """Eq. (4) integrated numerically from ``xi(0) = 1 - eps``, as in the paper.
+
+        ``xi = 1`` is a non-Lipschitz equilibrium, so the paper starts just below it; the
+        result is the closed form shifted earlier by ``time_at(1 - eps)`` (a few 1e-5 tf
+        for ``eps = 1e-9``).
+
+        Parameters
+        ----------
+        t : array_like
+            Times in s, >= 0.
+        eps : float
+            Initial offset from 1, in (0, 1).
+
+        Returns
+        -------
+        ndarray
+            ``xi`` at ``t``.
+        """
+        eps = open_unit(eps, "eps")
+        tt = np.asarray(t, dtype=np.float64)
+        flat = tt.ravel()
+        beta, gamma = self.beta, self.gamma
+        t_max = float(max(flat.max(initial=0.0), 1e-300))
+
+        # Eq. (4) is integrated for 1 - xi while xi > 1/2 and for xi after: the state that
+        # is small keeps its relative precision (xi(0) = 1 - 1e-9 has 7 digits in 1 - xi).
+        def rhs(_t: float, y: FloatArray) -> FloatArray:
+            w = max(float(y[0]), 0.0)
+            return np.array([gamma * (w * max(1.0 - w, 0.0)) ** beta])
+
+        def at_half(_t: float, y: FloatArray) -> float:
+            return float(y[0]) - 0.5
+
+        def at_zero(_t: float, y: FloatArray) -> float:
+            return float(y[0])
+
+        at_half.terminal = True  # type: ignore[attr-defined]
+        at_zero.terminal = True  # type: ignore[attr-defined]
+        opts = {"method": "DOP853", "rtol": 1e-13, "atol": 1e-300, "dense_output": True}
+        first = solve_ivp(rhs, (0.0, t_max), [eps], events=at_half, **opts)
+        t_half = float(first.t[-1])
+        out = np.full_like(flat, 1.0 - eps)
+        one = (flat > 0.0) & (flat <= t_half)
+        out[one] = 1.0 - first.sol(flat[one])[0]
+        if first.status == 1 and t_half < t_max:
+            second = solve_ivp(
+                lambda _t, y: -rhs(_t, y), (t_half, t_max), [0.5], events=at_zero, **opts
+            )
+            t_zero = float(second.t[-1])
+            two = (flat > t_half) & (flat <= t_zero)
+            out[two] = second.sol(flat[two])[0]
+            out[flat > t_zero] = 0.0
+        return np.clip(out, 0.0, 1.0).reshape(tt.shape)
