@@ -19,7 +19,7 @@ def check_writable(path: str | Path) -> Path:
     return p
 
 
-def atomic_write(path: str | Path, write: Callable[[Path], None]) -> None:
+def atomic_write(path: str | Path, write: Callable[[Path], object]) -> None:
     """Call ``write(tmp)`` on a temporary file in the target's folder, then rename it over ``path``.
 
     A crash leaves the old file (or none), never a half-written one.

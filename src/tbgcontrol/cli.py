@@ -64,6 +64,9 @@ def _setup_simulate(p: argparse.ArgumentParser) -> None:
 def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
     """The controller and the run's last time (s) named by ``--controller`` and its options."""
     goal = tuple(args.goal) if args.goal is not None else (0.0, 0.0, 0.0)
+    if args.controller not in CONTROLLERS:
+        known = ", ".join(sorted(CONTROLLERS))
+        raise TBGInputError(f"--controller {args.controller!r} is unknown; choose one of: {known}")
     if args.controller == "tbg":
         if args.tf is None or args.beta is None:
             raise TBGInputError("--controller tbg needs --tf and --beta")
@@ -71,8 +74,11 @@ def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
         t_end = args.tf if args.t_end is None else args.t_end
     else:
         if args.tf is not None or args.beta is not None:
-            print(f"tbg: warning: --tf/--beta apply to --controller tbg only; ignored for "
-                  f"{args.controller!r}", file=sys.stderr)
+            print(
+                f"tbg: warning: --tf/--beta apply to --controller tbg only; ignored for "
+                f"{args.controller!r}",
+                file=sys.stderr,
+            )
         if args.t_end is None:
             raise TBGInputError(f"--controller {args.controller} needs --t-end (it has no tf)")
         ctrl = make_controller(args.controller, goal=goal)

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from matplotlib.patches import Polygon, Rectangle
+from matplotlib.patches import Polygon
 
 from ._io import atomic_write
 
@@ -35,25 +35,36 @@ def robot_outline(x: float, y: float, theta: float, size: float) -> dict[str, An
     h = 0.5 * size
 
     def place(pts: list[tuple[float, float]]) -> np.ndarray:
-        return np.asarray(pts) @ rot.T + np.array([x, y])
+        return np.asarray(np.asarray(pts) @ rot.T + np.array([x, y]), dtype=np.float64)
 
     body = place([(-h, -0.8 * h), (h, -0.8 * h), (h, 0.8 * h), (-h, 0.8 * h)])
     nose = place([(h, -0.35 * h), (1.6 * h, 0.0), (h, 0.35 * h)])
     wheels = [
-        place([(-0.45 * h, side * 0.8 * h - 0.15 * h), (0.45 * h, side * 0.8 * h - 0.15 * h),
-               (0.45 * h, side * 0.8 * h + 0.15 * h), (-0.45 * h, side * 0.8 * h + 0.15 * h)])
+        place(
+            [
+                (-0.45 * h, side * 0.8 * h - 0.15 * h),
+                (0.45 * h, side * 0.8 * h - 0.15 * h),
+                (0.45 * h, side * 0.8 * h + 0.15 * h),
+                (-0.45 * h, side * 0.8 * h + 0.15 * h),
+            ]
+        )
         for side in (-1.0, 1.0)
     ]
     return {"body": body, "nose": nose, "wheels": wheels}
 
 
-def draw_robot(ax: Axes, pose: Any, size: float, color: str = "C0", alpha: float = 1.0) -> list[Any]:
+def draw_robot(
+    ax: Axes, pose: Any, size: float, color: str = "C0", alpha: float = 1.0
+) -> list[Any]:
     """Draw the two-wheel robot at ``pose`` (m, m, rad) on ``ax``; return the artists."""
     o = robot_outline(float(pose[0]), float(pose[1]), float(pose[2]), size)
-    arts = [ax.add_patch(Polygon(w, closed=True, fc="0.15", ec="none", alpha=alpha))
-            for w in o["wheels"]]
-    arts.append(ax.add_patch(Polygon(o["body"], closed=True, fc=color, ec="k", lw=0.6,
-                                     alpha=alpha)))
+    arts = [
+        ax.add_patch(Polygon(w, closed=True, fc="0.15", ec="none", alpha=alpha))
+        for w in o["wheels"]
+    ]
+    arts.append(
+        ax.add_patch(Polygon(o["body"], closed=True, fc=color, ec="k", lw=0.6, alpha=alpha))
+    )
     arts.append(ax.add_patch(Polygon(o["nose"], closed=True, fc="k", ec="none", alpha=alpha)))
     return arts
 
@@ -62,8 +73,13 @@ def mark_goal(ax: Axes, goal: Any, size: float) -> None:
     """Mark the goal pose with a cross and an arrow along its heading."""
     gx, gy, gt = (float(a) for a in goal)
     ax.plot(gx, gy, marker="x", color="k", ms=8, mew=2, zorder=5)
-    ax.annotate("", xy=(gx + size * np.cos(gt), gy + size * np.sin(gt)), xytext=(gx, gy),
-                arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.5}, zorder=5)
+    ax.annotate(
+        "",
+        xy=(gx + size * np.cos(gt), gy + size * np.sin(gt)),
+        xytext=(gx, gy),
+        arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.5},
+        zorder=5,
+    )
 
 
 def path_extent(xs: np.ndarray, ys: np.ndarray) -> float:

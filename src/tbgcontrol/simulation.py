@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from ._io import atomic_write_text
-from ._validate import FloatArray, finite_float, positive_float, single_pose
+from ._validate import FloatArray, positive_float, single_pose
 from .controllers.base import Controller
 from .coordinates import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
 from .errors import TBGInputError
@@ -127,7 +127,7 @@ class SimulationResult:
         hits = np.flatnonzero(np.isclose(self.t, t, rtol=0.0, atol=1e-12 * max(1.0, abs(t))))
         if hits.size == 0:
             raise TBGInputError(f"t={t!r} is not an output time of this run")
-        return self.pose[hits[0]]
+        return np.asarray(self.pose[hits[0]], dtype=np.float64)
 
     # -- output ------------------------------------------------------------------------
     def table(self) -> FloatArray:
@@ -135,7 +135,7 @@ class SimulationResult:
         return np.column_stack([self.t, self.pose, self.u])
 
     def to_csv(self, path: str | Path | None = None) -> str:
-        """CSV with header ``t,x,y,theta,v,omega`` (SI units, rad); written atomically if ``path``."""
+        """CSV, header ``t,x,y,theta,v,omega`` (SI units, rad); written atomically if ``path``."""
         lines = [",".join(CSV_COLUMNS)]
         lines += [",".join(repr(float(c)) for c in row) for row in self.table()]
         text = "\n".join(lines) + "\n"
@@ -145,7 +145,9 @@ class SimulationResult:
 
     def to_json(self, path: str | Path | None = None) -> str:
         """JSON: the CSV's columns as arrays plus ``params``; written atomically if ``path``."""
-        doc: dict[str, Any] = {name: col.tolist() for name, col in zip(CSV_COLUMNS, self.table().T, strict=True)}
+        doc: dict[str, Any] = {
+            name: col.tolist() for name, col in zip(CSV_COLUMNS, self.table().T, strict=True)
+        }
         doc["params"] = self.params
         text = json.dumps(doc, indent=1) + "\n"
         if path is not None:
@@ -285,7 +287,12 @@ def _integrate_time(
         return np.array([v * math.cos(y[2]), v * math.sin(y[2]), w])
 
     sol = solve_ivp(
-        rhs, (0.0, t_end), p0, method="DOP853", rtol=rtol, atol=rtol * 1e-2 * scale,
+        rhs,
+        (0.0, t_end),
+        p0,
+        method="DOP853",
+        rtol=rtol,
+        atol=rtol * 1e-2 * scale,
         dense_output=True,
     )
 
@@ -328,7 +335,12 @@ def _integrate_timebase(
 
     if s_last < _S_START:
         sol = solve_ivp(
-            rhs, (_S_START, s_last), p0, method="DOP853", rtol=rtol, atol=rtol * 1e-2 * scale,
+            rhs,
+            (_S_START, s_last),
+            p0,
+            method="DOP853",
+            rtol=rtol,
+            atol=rtol * 1e-2 * scale,
             dense_output=True,
         )
         info = {"success": sol.success, "message": sol.message, "nfev": sol.nfev}

@@ -133,7 +133,9 @@ class TimeBaseGenerator:
         tt = np.asarray(t, dtype=np.float64)
         xi, om = self.xi_pair(tt)
         with np.errstate(divide="ignore"):
-            out = self.gamma**2 * self.beta * (xi * om) ** (2.0 * self.beta - 1.0) * (1.0 - 2.0 * xi)
+            out = (
+                self.gamma**2 * self.beta * (xi * om) ** (2.0 * self.beta - 1.0) * (1.0 - 2.0 * xi)
+            )
         return np.where((tt < 0.0) | (tt > self.tf), 0.0, out)
 
     def gain(self, t: ArrayLike) -> FloatArray:
@@ -155,9 +157,8 @@ class TimeBaseGenerator:
         """Inverse of :meth:`xi`: the time in s at which the TBG reaches ``xi`` in [0, 1]."""
         x = np.clip(np.asarray(xi, dtype=np.float64), 0.0, 1.0)
         a = self.a
-        return np.where(
-            x >= 0.5, self.tf * betainc(a, a, 1.0 - x), self.tf * (1.0 - betainc(a, a, x))
-        )
+        t = np.where(x >= 0.5, betainc(a, a, 1.0 - x), 1.0 - betainc(a, a, x))
+        return np.asarray(self.tf * t, dtype=np.float64)
 
     def time_at_log(self, s: ArrayLike) -> FloatArray:
         """Time in s at which ``ln xi = s`` (``s <= 0``), accurate near ``t = 0`` too."""
@@ -165,14 +166,13 @@ class TimeBaseGenerator:
         a = self.a
         x = np.exp(ss)
         om = -np.expm1(ss)
-        return np.where(
-            x >= 0.5, self.tf * betainc(a, a, om), self.tf * (1.0 - betainc(a, a, x))
-        )
+        t = np.where(x >= 0.5, betainc(a, a, om), 1.0 - betainc(a, a, x))
+        return np.asarray(self.tf * t, dtype=np.float64)
 
     @property
     def peak_rate(self) -> float:
         """Largest ``|xi_dot|``, ``gamma 4**-beta`` in 1/s, reached at ``t = tf/2``."""
-        return self.gamma * 4.0**-self.beta
+        return float(self.gamma * 4.0**-self.beta)
 
     # -- the paper's own form ----------------------------------------------------------
     def xi_ode(self, t: ArrayLike, eps: float = 1e-9) -> FloatArray:
@@ -219,13 +219,15 @@ class TimeBaseGenerator:
         t_half = float(first.t[-1])
         out = np.full_like(flat, 1.0 - eps)
         one = (flat > 0.0) & (flat <= t_half)
-        out[one] = 1.0 - first.sol(flat[one])[0]
+        if np.any(one):
+            out[one] = 1.0 - first.sol(flat[one])[0]
         if first.status == 1 and t_half < t_max:
             second = solve_ivp(
                 lambda _t, y: -rhs(_t, y), (t_half, t_max), [0.5], events=at_zero, **opts
             )
             t_zero = float(second.t[-1])
             two = (flat > t_half) & (flat <= t_zero)
-            out[two] = second.sol(flat[two])[0]
+            if np.any(two):
+                out[two] = second.sol(flat[two])[0]
             out[flat > t_zero] = 0.0
         return np.clip(out, 0.0, 1.0).reshape(tt.shape)

@@ -12,6 +12,9 @@ from ..coordinates import wrap_angle
 from ..timebase import TimeBaseGenerator
 from .base import Controller, register
 
+#: ``|b1|`` at or below this is an exact tie on the singular set (resolved forward).
+B1_TIE_TOL = 1e-12
+
 
 @register
 class TBGController(Controller):
@@ -27,7 +30,10 @@ class TBGController(Controller):
     goal : array_like, shape (3,)
         Goal pose (m, m, rad), world frame.
     b1_floor : float
-        Smallest ``|b1|`` used in ``v = r xi'/(b1 xi)``; default 1e-9.
+        Smallest ``|b1|`` used in ``v = r xi'/(b1 xi)``; default 1e-4. A start that has to
+        climb out of ``|b1| < b1_floor`` ends with ``r / (r0 xi)`` off 1 by about
+        ``b1_floor**2 / 2`` (5e-9 at the default), and the command at a singular pose is
+        bounded by ``r |xi'/xi| / b1_floor``.
 
     Notes
     -----
@@ -37,8 +43,9 @@ class TBGController(Controller):
     * ``r = 0`` with a heading error: ``v = 0`` and ``omega = alpha xi'/xi`` with
       ``alpha = wrap(theta - goal_theta)``, a turn on the spot with error ``alpha0 xi(t)``.
     * ``|b1| < b1_floor`` (heading perpendicular to the line to the goal): ``b1`` is replaced
-      by ``sign(b1) b1_floor`` and ``b1 = 0`` exactly counts as negative, i.e. the robot drives
-      *forward*. ``omega`` uses the same ``b1``, so ``alpha = alpha0 xi`` stays exact, and
+      by ``sign(b1) b1_floor``, and ``|b1| <= 1e-12`` (zero up to the rounding of, say,
+      ``cos(pi/2)``) counts as negative, i.e. the robot drives *forward*. ``omega`` uses
+      the same ``b1``, so ``alpha = alpha0 xi`` stays exact, and
       ``r / xi`` stays constant once ``|b1|`` exceeds the floor (the singular set is
       repelling, so that happens almost at once): the run still ends at ``tf``.
     * ``alpha = +-pi`` (the discontinuity of the piecewise-smooth law): ``alpha = -pi``
@@ -59,7 +66,7 @@ class TBGController(Controller):
         self,
         tbg: TimeBaseGenerator,
         goal: ArrayLike = (0.0, 0.0, 0.0),
-        b1_floor: float = 1e-9,
+        b1_floor: float = 1e-4,
     ) -> None:
         super().__init__(goal)
         if not isinstance(tbg, TimeBaseGenerator):
@@ -94,7 +101,7 @@ class TBGController(Controller):
         b1 = ux * c + uy * s
         q = uy * c - ux * s  # r b2 / 2
         floor = self.b1_floor
-        b1e = np.where(np.abs(b1) >= floor, b1, np.where(b1 > 0.0, floor, -floor))
+        b1e = np.where(np.abs(b1) >= floor, b1, np.where(b1 > B1_TIE_TOL, floor, -floor))
         alpha = wrap_angle(th - 2.0 * np.arctan2(y, x))
         v = r * g / b1e
         omega = g * (alpha - 2.0 * q / b1e)
