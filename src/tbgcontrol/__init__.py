@@ -4,7 +4,13 @@ The Time Base Generator law of Tsuji, Morasso and Kaneko (ICRA 1995) drives a un
 from any pose to a goal pose in exactly ``tf`` seconds with a bell-shaped speed profile.
 """
 
-from .controllers import CONTROLLERS, Controller, TBGController, make_controller
+from .controllers import (
+    CONTROLLERS,
+    CanudasController,
+    Controller,
+    TBGController,
+    make_controller,
+)
 from .coordinates import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
 from .errors import TBGInputError
 from .robot import DifferentialDrive, nonholonomic_residual, unicycle_rates
@@ -15,6 +21,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CONTROLLERS",
+    "CanudasController",
     "Controller",
     "DifferentialDrive",
     "PolarState",

@@ -116,10 +116,104 @@ def _run_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- reproduce -------------------------------------------------------------------------
+def _setup_reproduce(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, help="output folder (created; its parent must exist)")
+    p.add_argument("--fast", action="store_true", help="coarser output grids, same checks")
+    p.add_argument(
+        "--figure",
+        action="append",
+        dest="figures",
+        metavar="NAME",
+        help="only this figure (fig3, fig4, fig7, fig8, fig9, fig11); repeatable",
+    )
+
+
+def _run_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import checks_markdown, reproduce
+
+    checks = reproduce(
+        args.out, fast=args.fast, figures=args.figures, progress=lambda m: print(m, file=sys.stderr)
+    )
+    sys.stdout.write(checks_markdown(checks))
+    print(f"wrote {args.out}/", file=sys.stderr)
+    return 0 if all(c.passed for c in checks) else 1
+
+
+# -- animate ---------------------------------------------------------------------------
+def _setup_animate(p: argparse.ArgumentParser) -> None:
+    _pose_arg(p, "--start", False, "start pose: x [m], y [m], theta [rad]")
+    _pose_arg(p, "--goal", False, "goal pose (default 0 0 0)")
+    p.add_argument("--controller", default="tbg", help="law: " + ", ".join(sorted(CONTROLLERS)))
+    p.add_argument("--tf", type=float, help="arrival time [s] (tbg)")
+    p.add_argument("--beta", type=float, help="TBG power parameter in (0, 1) (tbg)")
+    p.add_argument("--dt", type=float, help="simulation output step [s]")
+    p.add_argument("--t-end", type=float, dest="t_end", help="last time [s] (default tf)")
+    p.add_argument(
+        "--figure",
+        type=int,
+        choices=(7, 8, 9, 11),
+        help="animate all runs of a paper experiment instead of --start",
+    )
+    p.add_argument("--fps", type=int, default=25, help="frames per second (default 25)")
+    p.add_argument("--duration", type=float, default=4.0, help="GIF length [s] (default 4)")
+    p.add_argument("--out", required=True, help="output .gif")
+
+
+def _run_animate(args: argparse.Namespace) -> int:
+    from .animation import animate_runs
+    from .simulation import simulate
+
+    out = _check_out(args.out, (".gif",), "--out")
+    assert out is not None
+    if args.fps <= 0:
+        raise TBGInputError(f"--fps must be > 0, got {args.fps}")
+    positive_float(args.duration, "--duration")
+    if (args.figure is None) == (args.start is None):
+        raise TBGInputError("give exactly one of --start and --figure")
+    if args.figure is not None:
+        runs, title = _figure_runs(args.figure)
+    else:
+        ctrl, t_end = controller_from_args(args)
+        runs = [simulate(ctrl, args.start, t_end=t_end, dt=args.dt)]
+        title = f"{ctrl.name} from {tuple(args.start)}"
+    animate_runs(runs, out, fps=args.fps, duration=args.duration, title=title)
+    return 0
+
+
+def _figure_runs(number: int) -> tuple[list[Any], str]:
+    import math
+
+    from .controllers import CanudasController
+    from .reproduce import SQ50, circle_starts
+    from .simulation import simulate
+    from .timebase import TimeBaseGenerator
+
+    if number == 7:
+        runs = [
+            simulate(TBGController(TimeBaseGenerator(tf, 0.75)), (-10.0, 0.0, 0.0), t_end=3.0)
+            for tf in (1.0, 2.0, 3.0)
+        ]
+        return runs, "Fig. 7: straight runs, tf = 1, 2, 3 s"
+    if number == 11:
+        start = (SQ50, SQ50, math.pi / 2)
+        runs = [
+            simulate(TBGController(TimeBaseGenerator(1.0, 0.75)), start, t_end=3.0),
+            simulate(CanudasController(), start, t_end=3.0),
+        ]
+        return runs, "Fig. 11: TBG (C0) vs Canudas de Wit-Sordalen (C1)"
+    theta0 = math.pi / 2 if number == 8 else 0.0
+    ctrl = TBGController(TimeBaseGenerator(1.0, 0.75))
+    runs = [simulate(ctrl, s, dt=2e-3) for s in circle_starts(theta0)]
+    return runs, f"Fig. {number}: TBG from the 10 m circle, tf = 1 s"
+
+
 Setup = Callable[[argparse.ArgumentParser], None]
 Run = Callable[[argparse.Namespace], int]
 COMMANDS: dict[str, tuple[Setup, Run, str]] = {
     "simulate": (_setup_simulate, _run_simulate, "simulate one closed-loop run"),
+    "reproduce": (_setup_reproduce, _run_reproduce, "reproduce the paper's figures and check them"),
+    "animate": (_setup_animate, _run_animate, "write an animated GIF of a run or a paper figure"),
 }
 
 
