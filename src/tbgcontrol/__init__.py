@@ -6,8 +6,11 @@ from any pose to a goal pose in exactly ``tf`` seconds with a bell-shaped speed 
 
 from .controllers import (
     CONTROLLERS,
+    AicardiController,
     CanudasController,
     Controller,
+    PolarController,
+    SamsonController,
     TBGController,
     make_controller,
 )
@@ -21,10 +24,13 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CONTROLLERS",
+    "AicardiController",
     "CanudasController",
     "Controller",
     "DifferentialDrive",
+    "PolarController",
     "PolarState",
+    "SamsonController",
     "SimulationResult",
     "TBGController",
     "TBGInputError",

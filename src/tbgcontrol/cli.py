@@ -208,12 +208,71 @@ def _figure_runs(number: int) -> tuple[list[Any], str]:
     return runs, f"Fig. {number}: TBG from the 10 m circle, tf = 1 s"
 
 
+# -- compare ---------------------------------------------------------------------------
+def _setup_compare(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set",
+        default="standard",
+        dest="start_set",
+        help="starts: standard (64 on a 10 m circle), paper, or a CSV x,y,theta",
+    )
+    p.add_argument("--horizon", type=float, default=20.0, help="length of every run [s] (20)")
+    p.add_argument("--fair", choices=("peak-speed",), help="compare at equal peak speed")
+    p.add_argument(
+        "--peak-speed",
+        type=float,
+        default=5.0,
+        dest="peak_speed",
+        help="the common peak |v| for --fair peak-speed [m/s] (5)",
+    )
+    p.add_argument("--tf", type=float, default=2.0, help="TBG arrival time [s] (2)")
+    p.add_argument("--beta", type=float, default=0.75, help="TBG beta (0.75)")
+    p.add_argument(
+        "--controllers",
+        default="tbg,canudas,aicardi,polar,samson",
+        help="comma-separated names (default: all five)",
+    )
+    p.add_argument("--workers", type=int, default=2, help="processes (2)")
+    p.add_argument("--out", required=True, help="output folder (created; its parent must exist)")
+
+
+def _run_compare(args: argparse.Namespace) -> int:
+    from .compare import compare, load_starts, progress_bar, write_outputs
+
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise TBGInputError(f"parent folder of --out {str(out)!r} does not exist")
+    names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    for n in names:
+        if n not in CONTROLLERS:
+            raise TBGInputError(f"--controllers: unknown controller {n!r}")
+    if args.workers < 1:
+        raise TBGInputError(f"--workers must be >= 1, got {args.workers}")
+    starts = load_starts(args.start_set)
+    peak = positive_float(args.peak_speed, "--peak-speed") if args.fair else None
+    result = compare(
+        starts,
+        names,
+        tf=args.tf,
+        beta=args.beta,
+        horizon=args.horizon,
+        peak_speed=peak,
+        workers=args.workers,
+        progress=progress_bar,
+    )
+    out.mkdir(exist_ok=True)
+    write_outputs(result, out, args.fair)
+    sys.stdout.write((out / "summary.md").read_text())
+    return 0
+
+
 Setup = Callable[[argparse.ArgumentParser], None]
 Run = Callable[[argparse.Namespace], int]
 COMMANDS: dict[str, tuple[Setup, Run, str]] = {
     "simulate": (_setup_simulate, _run_simulate, "simulate one closed-loop run"),
     "reproduce": (_setup_reproduce, _run_reproduce, "reproduce the paper's figures and check them"),
     "animate": (_setup_animate, _run_animate, "write an animated GIF of a run or a paper figure"),
+    "compare": (_setup_compare, _run_compare, "compare the TBG law with the baselines"),
 }
 
 

@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from scipy.optimize import minimize_scalar
 
 from ._io import atomic_write_text
+from .analysis import settle_time, sign_changes
 from .controllers import CanudasController, TBGController
 from .errors import TBGInputError
 from .plotting import draw_robot, mark_goal, save_figure
@@ -243,11 +244,6 @@ def circle_starts(theta0: float) -> list[tuple[float, float, float]]:
     return out
 
 
-def _sign_changes(v: np.ndarray) -> int:
-    s = np.sign(v[np.abs(v) > 1e-12 * max(np.max(np.abs(v)), 1e-300)])
-    return int(np.count_nonzero(np.diff(s)))
-
-
 def _figure_circle(name: str, theta0: float, fast: bool) -> FigureResult:
     tbg = TimeBaseGenerator(1.0, 0.75)
     ctrl = TBGController(tbg)
@@ -267,7 +263,7 @@ def _figure_circle(name: str, theta0: float, fast: bool) -> FigureResult:
         checks += [
             Check(name, f"{lab}: position error at tf / r0", pos / r0, 1e-8),
             Check(name, f"{lab}: heading error at tf [rad]", head, 1e-7),
-            Check(name, f"{lab}: forward/backward switches of v", _sign_changes(run.v), 0),
+            Check(name, f"{lab}: forward/backward switches of v", sign_changes(run.v), 0),
         ]
         if theta0 == math.pi / 2 and abs(abs(start[0]) - SQ50) < 1e-9 and start[0] * start[1] > 0:
             checks += _circle_checks(name, lab, run)
@@ -322,17 +318,6 @@ def figure9(fast: bool = False) -> FigureResult:
 
 
 # -- Fig 11: against Canudas de Wit - Sordalen -----------------------------------------
-def settle_time(run: SimulationResult, fraction: float) -> float:
-    """First time (s) after which ``r <= fraction r0`` for the rest of the run; inf if never."""
-    r = run.polar().r
-    above = np.flatnonzero(r > fraction * r[0])
-    if above.size == 0:
-        return 0.0
-    if above[-1] == r.size - 1:
-        return math.inf
-    return float(run.t[above[-1] + 1])
-
-
 def figure11(fast: bool = False) -> FigureResult:
     """Fig. 11: x(t) and v(t) from (sqrt 50, sqrt 50, pi/2), TBG against CdW-S."""
     start = (SQ50, SQ50, math.pi / 2)
@@ -360,7 +345,8 @@ def figure11(fast: bool = False) -> FigureResult:
     r0 = 10.0
     pos, head = tbg_run.pose_error(int(np.flatnonzero(tbg_run.t == 1.0)[0]))
     r_cdw_tf = float(cdw_run.polar().r[np.flatnonzero(cdw_run.t == 1.0)[0]])
-    t1 = settle_time(cdw_run, 0.01)
+    r = cdw_run.polar().r
+    t1 = settle_time(cdw_run.t, r - 0.01 * r[0])
     checks = [
         Check("fig11", "TBG: position error at tf / r0", pos / r0, 1e-8),
         Check("fig11", "TBG: heading error at tf [rad]", head, 1e-7),

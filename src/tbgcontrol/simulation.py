@@ -227,7 +227,10 @@ def simulate(
     if not isinstance(controller, Controller):
         raise TBGInputError(f"controller must be a Controller, got {controller!r}")
     p0 = single_pose(start, "start")
+    controller.reset(0.0, p0)
     tb = controller.timebase
+    if t_end is None and t_eval is not None:
+        t_end = float(np.max(np.asarray(t_eval, dtype=np.float64)))
     if t_end is None:
         if tb is None:
             raise TBGInputError(

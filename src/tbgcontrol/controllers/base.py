@@ -62,6 +62,24 @@ class Controller(ABC):
         """The law's parameters (gains, tf, ...) as plain values, for result files."""
         return {}
 
+    def reset(self, t0: float, pose0: ArrayLike) -> None:  # noqa: B027 - optional hook
+        """Start a run at time ``t0`` (s) from world pose ``pose0``; stateless laws ignore it.
+
+        :func:`~tbgcontrol.simulate` calls it before integrating. Laws that choose
+        something once per run (a driving direction, a clock origin) do it here.
+        """
+
+    def scaled(self, c: float) -> Controller:
+        """The same law run ``c`` times faster: ``pose_c(t) = pose(c t)``, speeds times ``c``.
+
+        Used to compare laws at equal peak speed. Laws for which no such scaling exists
+        raise :class:`NotImplementedError`.
+        """
+        raise NotImplementedError(f"{type(self).__name__} has no time scaling")
+
+    def _goal_frame_pose(self, pose: ArrayLike) -> FloatArray:
+        return to_goal_frame(single_pose(pose), self.goal)
+
     @abstractmethod
     def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The law in the goal frame.

@@ -94,6 +94,10 @@ class CanudasController(Controller):
     def params(self) -> dict[str, Any]:
         return {"gamma": self.gamma, "k": self.k}
 
+    def scaled(self, c: float) -> CanudasController:
+        """The same law run ``c`` times faster (``gamma`` and ``k`` times ``c``)."""
+        return CanudasController(self.goal, self.gamma * c, self.k * c)
+
     def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
         x, y, th = pose[..., 0], pose[..., 1], pose[..., 2]
         _, a, alpha, h = circle_coordinates(pose)

@@ -89,6 +89,12 @@ class TBGController(Controller):
     def params(self) -> dict[str, Any]:
         return {"tf": self.tbg.tf, "beta": self.tbg.beta, "gamma": self.tbg.gamma}
 
+    def scaled(self, c: float) -> TBGController:
+        """The same law run ``c`` times faster: ``tf / c``, same ``beta`` and path."""
+        return TBGController(
+            TimeBaseGenerator(self.tbg.tf / c, self.tbg.beta), self.goal, self.b1_floor
+        )
+
     def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
         x, y, th = pose[..., 0], pose[..., 1], pose[..., 2]
         g = self.tbg.gain(t)

@@ -1,0 +1,116 @@
+"""Benchmarks, each beside a baseline measured in the same run; prints a table of ratios.
+
+Run: python benchmarks/run.py
+Timing never enters the pass/fail tests.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from tbgcontrol import TBGController, TimeBaseGenerator, simulate
+
+
+def best_of(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> float:
+    """Median wall time (s) of ``number`` calls, over ``repeat`` rounds, per call."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return statistics.median(times)
+
+
+def polar_math(x: float, y: float, th: float) -> tuple[float, float]:
+    """The yardstick step: the polar law written with the math module only."""
+    rho = math.hypot(x, y)
+    alpha = math.remainder(math.atan2(-y, -x) - th, 2 * math.pi)
+    beta = math.remainder(-th - alpha, 2 * math.pi)
+    return 3.0 * rho, 8.0 * alpha - 3.0 * beta
+
+
+def rk4_tbg(ctrl: TBGController, start: np.ndarray, n: int) -> np.ndarray:
+    """What a user writes first: fixed-step RK4 of law (19) in t, n steps to tf."""
+    tf = ctrl.tbg.tf
+    h = tf / n
+    y = start.astype(float)
+
+    def f(t: float, p: np.ndarray) -> np.ndarray:
+        v, w = ctrl(t, p)
+        return np.array([v * math.cos(p[2]), v * math.sin(p[2]), w])
+
+    for k in range(n):
+        t = k * h
+        k1 = f(t, y)
+        k2 = f(t + h / 2, y + h / 2 * k1)
+        k3 = f(t + h / 2, y + h / 2 * k2)
+        k4 = f(t + h, y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y
+
+
+def main() -> None:
+    rows = []
+    ctrl = TBGController(TimeBaseGenerator(5.0, 0.75))
+    pose = (2.0, 1.5, -0.5)
+    n = 20000
+    t_tbg = best_of(lambda: ctrl(1.3, pose), number=n)
+    t_polar = best_of(lambda: polar_math(*pose), number=n)
+    rows.append(
+        (
+            "controller step, one pose",
+            f"{t_tbg * 1e6:.1f} us",
+            "math-module polar law",
+            f"{t_polar * 1e6:.2f} us",
+            t_tbg / t_polar,
+        )
+    )
+    batch = np.random.default_rng(0).normal(size=(100_000, 3))
+    t_batch = best_of(lambda: ctrl(1.3, batch), repeat=3)
+    rows.append(
+        (
+            "controller step, 1e5 poses at once",
+            f"{t_batch / 1e5 * 1e9:.0f} ns/pose",
+            "one pose at a time",
+            f"{t_tbg * 1e9:.0f} ns/pose",
+            (t_batch / 1e5) / t_tbg,
+        )
+    )
+    start = np.array([3.0, 4.0, 2.0])
+    tb1 = TBGController(TimeBaseGenerator(1.0, 0.75))
+    t_sim = best_of(lambda: simulate(tb1, start), repeat=3)
+    err_sim = simulate(tb1, start).pose_error()
+    for steps in (1000, 10000):
+        t_rk = best_of(lambda s=steps: rk4_tbg(tb1, start, s), repeat=1)
+        fin = rk4_tbg(tb1, start, steps)
+        err_rk = math.hypot(fin[0], fin[1])
+        head_rk = abs(math.remainder(fin[2], 2 * math.pi))
+        rows.append(
+            (
+                f"single run to tf (pos err {err_sim[0]:.0e} m, heading {err_sim[1]:.0e})",
+                f"{t_sim * 1e3:.0f} ms",
+                f"RK4 in t, {steps} steps (pos err {err_rk:.0e} m, heading {head_rk:.0e})",
+                f"{t_rk * 1e3:.0f} ms",
+                t_sim / t_rk,
+            )
+        )
+    w = [max(len(str(r[i])) for r in rows) for i in range(4)]
+    print(
+        f"| {'measure':<{w[0]}} | {'time':<{w[1]}} | {'baseline':<{w[2]}} | "
+        f"{'baseline time':<{w[3]}} | ratio |"
+    )
+    print(f"|{'-' * (w[0] + 2)}|{'-' * (w[1] + 2)}|{'-' * (w[2] + 2)}|{'-' * (w[3] + 2)}|-------|")
+    for r in rows:
+        print(
+            f"| {r[0]:<{w[0]}} | {r[1]:<{w[1]}} | {r[2]:<{w[2]}} | {r[3]:<{w[3]}} | {r[4]:5.2f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
