@@ -55,6 +55,115 @@ def rk4_tbg(ctrl: TBGController, start: np.ndarray, n: int) -> np.ndarray:
     return y
 
 
+def rk4_batch(starts: np.ndarray, tf: float, beta: float, n: int) -> np.ndarray:
+    """The yardstick a user writes first for many starts: fixed-step numpy RK4 of law (19) in t."""
+    ctrl = TBGController(TimeBaseGenerator(tf, beta))
+    h = tf / n
+    y = starts.copy()
+
+    def f(t: float, p: np.ndarray) -> np.ndarray:
+        v, w = ctrl.law(np.asarray(t), p)
+        return np.stack([v * np.cos(p[:, 2]), v * np.sin(p[:, 2]), w], axis=-1)
+
+    for k in range(n):
+        t = k * h
+        k1 = f(t, y)
+        k2 = f(t + h / 2, y + h / 2 * k1)
+        k3 = f(t + h / 2, y + h / 2 * k2)
+        k4 = f(t + h, y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y
+
+
+def control_one_run(start: np.ndarray, tf: float, beta: float) -> tuple[float, np.ndarray]:
+    """python-control's input_output_response for one run of the same closed loop."""
+    import control as ct
+
+    ctrl = TBGController(TimeBaseGenerator(tf, beta))
+
+    def updfcn(t: float, x: np.ndarray, u: np.ndarray, params: dict) -> np.ndarray:
+        v, w = ctrl(min(t, tf), x)
+        return np.array([v * math.cos(x[2]), v * math.sin(x[2]), w])
+
+    sys_ = ct.nlsys(updfcn, None, states=3, inputs=0, outputs=3, name="tbg")
+    t = np.linspace(0, tf, 1001)
+    t0 = time.perf_counter()
+    try:
+        resp = ct.input_output_response(
+            sys_,
+            t,
+            0,
+            start,
+            solve_ivp_method="RK45",
+            solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-12},
+        )
+    except RuntimeError:  # the gain xi'/xi blows up at tf: solve_ivp gives up there
+        return time.perf_counter() - t0, np.full(3, np.nan)
+    return time.perf_counter() - t0, resp.states[:, -1]
+
+
+def batch_rows() -> list[tuple[str, str, str, str, float]]:
+    """Batch throughput and atlas time, each against its yardstick."""
+    from tbgcontrol.atlas import compute_atlas
+    from tbgcontrol.batch import simulate_batch
+
+    rows = []
+    rng = np.random.default_rng(0)
+    n = 200_000
+    starts = np.column_stack(
+        [rng.uniform(-10, 10, n), rng.uniform(-10, 10, n), rng.uniform(-math.pi, math.pi, n)]
+    )
+    tf, beta = 1.0, 0.75
+    t_b = best_of(lambda: simulate_batch(starts, (0, 0, 0), tf, beta, workers=2), repeat=3)
+    res = simulate_batch(starts, (0, 0, 0), tf, beta, workers=2)
+    r0 = np.hypot(starts[:, 0], starts[:, 1])
+    pos = np.hypot(res.final_pose[:, 0], res.final_pose[:, 1]) / r0
+    head = np.abs(np.remainder(res.final_pose[:, 2] + math.pi, 2 * math.pi) - math.pi)
+    sub = starts[:20_000]
+    steps = 1000
+    t_rk = best_of(lambda: rk4_batch(sub, tf, beta, steps), repeat=1)
+    fin = rk4_batch(sub, tf, beta, steps)
+    pos_rk = np.hypot(fin[:, 0], fin[:, 1]) / r0[:20_000]
+    head_rk = np.abs(np.remainder(fin[:, 2] + math.pi, 2 * math.pi) - math.pi)
+    rate_b, rate_rk = n / t_b, sub.shape[0] / t_rk
+    rows.append(
+        (
+            f"batch engine, runs/s (worst err {pos.max():.0e} r0, {head.max():.0e} rad)",
+            f"{rate_b:,.0f}",
+            f"numpy RK4 in t, {steps} steps (worst err {pos_rk.max():.0e} r0,"
+            f" {head_rk.max():.1e} rad)",
+            f"{rate_rk:,.0f}",
+            rate_b / rate_rk,
+        )
+    )
+    try:
+        t_ct, x_ct = control_one_run(np.array([3.0, 4.0, 2.0]), tf, beta)
+        err_ct = math.hypot(x_ct[0], x_ct[1])
+        what = "failed near tf: step size" if math.isnan(err_ct) else f"err {err_ct:.0e} m"
+        rows.append(
+            (
+                "batch engine, time per run",
+                f"{1e6 / rate_b:.1f} us",
+                f"python-control input_output_response, 1 run ({what})",
+                f"{t_ct * 1e3:.0f} ms",
+                (1 / rate_b) / t_ct,
+            )
+        )
+    except ImportError:
+        rows.append(
+            (
+                "batch engine, time per run",
+                f"{1e6 / rate_b:.1f} us",
+                "python-control (not installed: pip install control)",
+                "-",
+                math.nan,
+            )
+        )
+    t_at = best_of(lambda: compute_atlas(0.75, 256, workers=2), repeat=3)
+    rows.append(("atlas 256 x 256, one beta", f"{t_at:.2f} s", "target", "3 s", t_at / 3.0))
+    return rows
+
+
 def main() -> None:
     rows = []
     ctrl = TBGController(TimeBaseGenerator(5.0, 0.75))
@@ -100,6 +209,7 @@ def main() -> None:
                 t_sim / t_rk,
             )
         )
+    rows += batch_rows()
     w = [max(len(str(r[i])) for r in rows) for i in range(4)]
     print(
         f"| {'measure':<{w[0]}} | {'time':<{w[1]}} | {'baseline':<{w[2]}} | "

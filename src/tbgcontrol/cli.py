@@ -266,6 +266,127 @@ def _run_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- batch -----------------------------------------------------------------------------
+BATCH_COLUMNS = (
+    "x0",
+    "y0",
+    "theta0",
+    "x_f",
+    "y_f",
+    "theta_f",
+    "peak_v",
+    "peak_omega",
+    "min_abs_b1",
+    "cusps",
+    "status",
+)
+
+
+def _setup_batch(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--starts", required=True, help="CSV with columns x,y,theta")
+    _pose_arg(p, "--goal", False, "goal pose (default 0 0 0)")
+    p.add_argument("--tf", type=float, required=True, help="arrival time [s]")
+    p.add_argument("--beta", type=float, required=True, help="TBG power parameter in (0, 1)")
+    p.add_argument("--workers", type=int, default=2, help="processes for large chunks (2)")
+    p.add_argument("--out", required=True, help="output CSV")
+
+
+def _run_batch(args: argparse.Namespace) -> int:
+    import csv
+
+    from ._io import atomic_write
+    from .batch import simulate_batch
+    from .timebase import TimeBaseGenerator
+
+    TimeBaseGenerator(args.tf, args.beta)  # validates tf and beta
+    out = _check_out(args.out, (".csv",), "--out")
+    assert out is not None
+    src = Path(args.starts)
+    if not src.is_file():
+        raise TBGInputError(f"--starts {args.starts!r}: no such file")
+    goal = tuple(args.goal) if args.goal is not None else (0.0, 0.0, 0.0)
+    with src.open(newline="") as fh:
+        reader = csv.reader(fh)
+        header = next(reader, None)
+        if header is None or not {"x", "y", "theta"} <= {h.strip() for h in header}:
+            raise TBGInputError(f"--starts {args.starts!r}: needs a header with x,y,theta")
+        cols = [[h.strip() for h in header].index(c) for c in ("x", "y", "theta")]
+
+        def write(tmp: Path) -> None:
+            with tmp.open("w", newline="") as fo:
+                fo.write(",".join(BATCH_COLUMNS) + "\n")
+                while True:
+                    chunk = [row for _, row in zip(range(65536), reader, strict=False)]
+                    if not chunk:
+                        break
+                    _batch_chunk(chunk, cols, goal, args, fo, simulate_batch)
+
+        atomic_write(out, write)
+    return 0
+
+
+def _batch_chunk(
+    chunk: list[list[str]],
+    cols: list[int],
+    goal: tuple[float, ...],
+    args: argparse.Namespace,
+    fo: Any,
+    engine: Any,
+) -> None:
+    raw, vals, ok = [], [], []
+    for row in chunk:
+        cells = [row[c].strip() if c < len(row) else "" for c in cols]
+        raw.append(cells)
+        try:
+            nums = [float(c) for c in cells]
+            good = all(np.isfinite(nums))
+        except ValueError:
+            nums, good = [0.0, 0.0, 0.0], False
+        vals.append(nums if good else [0.0, 0.0, 0.0])
+        ok.append(good)
+    mask = np.array(ok)
+    res = None
+    if mask.any():
+        res = engine(np.array(vals)[mask], goal, args.tf, args.beta, workers=args.workers)
+    k = 0
+    lines = []
+    for cells, good in zip(raw, ok, strict=True):
+        if not good:
+            lines.append(",".join(cells) + ",,,,,,,,invalid")
+            continue
+        assert res is not None
+        f = res.final_pose[k]
+        nums = [*res.start[k], *f, res.peak_v[k], res.peak_omega[k], res.min_abs_b1[k]]
+        lines.append(",".join(repr(float(x)) for x in nums) + f",{int(res.cusps[k])},ok")
+        k += 1
+    fo.write("\n".join(lines) + "\n")
+
+
+# -- atlas -----------------------------------------------------------------------------
+def _setup_atlas(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--beta", type=float, required=True, help="TBG power parameter in (0, 1)")
+    p.add_argument("--res", type=int, default=256, help="points per axis (256)")
+    p.add_argument("--workers", type=int, default=2, help="processes (2)")
+    p.add_argument("--out", required=True, help="output folder (created; its parent must exist)")
+
+
+def _run_atlas(args: argparse.Namespace) -> int:
+    from .atlas import compute_atlas, write_atlas
+    from .compare import progress_bar
+
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise TBGInputError(f"parent folder of --out {str(out)!r} does not exist")
+    big = args.res > 256
+    atlas = compute_atlas(
+        args.beta, args.res, workers=args.workers, progress=progress_bar if big else None
+    )
+    out.mkdir(exist_ok=True)
+    write_atlas(atlas, out)
+    sys.stdout.write((out / "atlas.md").read_text())
+    return 0
+
+
 Setup = Callable[[argparse.ArgumentParser], None]
 Run = Callable[[argparse.Namespace], int]
 COMMANDS: dict[str, tuple[Setup, Run, str]] = {
@@ -273,6 +394,8 @@ COMMANDS: dict[str, tuple[Setup, Run, str]] = {
     "reproduce": (_setup_reproduce, _run_reproduce, "reproduce the paper's figures and check them"),
     "animate": (_setup_animate, _run_animate, "write an animated GIF of a run or a paper figure"),
     "compare": (_setup_compare, _run_compare, "compare the TBG law with the baselines"),
+    "batch": (_setup_batch, _run_batch, "run many starts at once through the batch engine"),
+    "atlas": (_setup_atlas, _run_atlas, "the singularity and feasibility atlas of law (19)"),
 }
 
 

@@ -1,0 +1,224 @@
+"""The singularity and feasibility atlas of law (19) over every start, ``tbg atlas``.
+
+By the reduction in :mod:`tbgcontrol.batch` a run is fixed, up to rotation and scale, by
+``(psi0, alpha0)`` in ``[-pi, pi) x [-pi, pi)``; ``tf`` only times it (speeds scale as 1/tf,
+accelerations as 1/tf^2) and ``beta`` only shapes its timing. So one chart per ``beta``
+holds every start: peak speed in units of ``r0/tf``, peak turn rate in ``1/tf``, peak
+acceleration in ``r0/tf^2``, path length in ``r0``, the smallest ``|b1|`` along the run and
+whether it ever meets the singular set ``b1 = 0`` after ``t = 0``.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import LogNorm
+from matplotlib.figure import Figure
+
+from ._io import atomic_write, atomic_write_text
+from ._validate import FloatArray, open_unit
+from .batch import integrate_reduced
+from .errors import TBGInputError
+from .plotting import save_figure
+
+FIELDS = ("peak_v", "peak_omega", "peak_accel", "path_length", "min_abs_b1", "cusps")
+
+
+@dataclass
+class Atlas:
+    """The chart: 1-D ``psi0``, ``alpha0`` (rad) and 2-D fields indexed ``[i_psi0, j_alpha0]``."""
+
+    beta: float
+    psi0: FloatArray
+    alpha0: FloatArray
+    peak_v: FloatArray
+    peak_omega: FloatArray
+    peak_accel: FloatArray
+    path_length: FloatArray
+    min_abs_b1: FloatArray
+    cusps: FloatArray
+    turn: FloatArray
+
+    @property
+    def clear(self) -> np.ndarray:
+        """True where the run never meets ``b1 = 0`` after ``t = 0``."""
+        return np.asarray(self.cusps == 0)
+
+
+def compute_atlas(
+    beta: float,
+    res: int = 256,
+    workers: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> Atlas:
+    """The atlas at ``beta`` on a ``res x res`` grid of ``[-pi, pi) x [-pi, pi)``.
+
+    Parameters
+    ----------
+    beta : float
+        TBG power parameter in (0, 1).
+    res : int
+        Points per axis (>= 4).
+    workers : int
+        Processes.
+    progress : callable, optional
+        ``progress(done, total)``.
+    """
+    beta = open_unit(beta, "beta")
+    if not isinstance(res, int) or res < 4:
+        raise TBGInputError(f"res must be an integer >= 4, got {res!r}")
+    axis = np.linspace(-np.pi, np.pi, res, endpoint=False)
+    psi, alpha = np.meshgrid(axis, axis, indexing="ij")
+    red = integrate_reduced(psi.ravel(), alpha.ravel(), beta, workers=workers, progress=progress)
+    shape = (res, res)
+    # total turn of the heading: theta_f - theta0 = 2 dpsi + alpha0 (eq. in batch)
+    turn = 2.0 * red.dpsi + alpha.ravel()
+    return Atlas(
+        beta,
+        axis,
+        axis.copy(),
+        red.peak_v.reshape(shape),
+        red.peak_omega.reshape(shape),
+        red.peak_accel.reshape(shape),
+        red.path_length.reshape(shape),
+        red.min_abs_b1.reshape(shape),
+        red.cusps.reshape(shape).astype(np.float64),
+        turn.reshape(shape),
+    )
+
+
+def save_npz(atlas: Atlas, path: Path) -> None:
+    """``atlas.npz`` with ``psi0``, ``alpha0``, the fields of :data:`FIELDS`, ``turn``, ``beta``."""
+    buf = io.BytesIO()
+    np.savez(
+        buf,
+        beta=atlas.beta,
+        psi0=atlas.psi0,
+        alpha0=atlas.alpha0,
+        turn=atlas.turn,
+        clear=atlas.clear,
+        **{f: getattr(atlas, f) for f in FIELDS},
+    )
+    atomic_write(path, lambda tmp: tmp.write_bytes(buf.getvalue()))
+
+
+def plot_atlas(atlas: Atlas) -> Figure:
+    """Heatmaps of every field with the singular set drawn."""
+    titles = {
+        "peak_v": "peak |v|  [r0/tf]",
+        "peak_omega": "peak |omega|  [1/tf]",
+        "peak_accel": "peak |dv/dt|  [r0/tf^2]",
+        "path_length": "path length  [r0]",
+        "min_abs_b1": "min |b1| along the run",
+        "turn": "heading turn theta_f - theta0  [rad]",
+    }
+    fig, axes = plt.subplots(2, 3, figsize=(14, 8.5), layout="constrained")
+    ext = (-math.pi, math.pi, -math.pi, math.pi)
+    for ax, key in zip(axes.ravel(), titles, strict=True):
+        data = np.asarray(getattr(atlas, key), dtype=np.float64).T  # rows: alpha0
+        finite = data[np.isfinite(data)]
+        if (
+            key in ("peak_v", "peak_omega", "peak_accel", "path_length")
+            and finite.size
+            and np.all(finite > 0)
+        ):
+            lo, hi = float(np.min(finite)), float(np.percentile(finite, 99.5))
+            im = ax.imshow(
+                data,
+                origin="lower",
+                extent=ext,
+                aspect="auto",
+                cmap="viridis",
+                norm=LogNorm(vmin=lo, vmax=max(hi, lo * 1.0001)),
+            )
+        else:
+            im = ax.imshow(
+                data,
+                origin="lower",
+                extent=ext,
+                aspect="auto",
+                cmap="twilight" if key == "turn" else "viridis",
+            )
+        fig.colorbar(im, ax=ax, shrink=0.85)
+        for x in (-math.pi / 2, math.pi / 2):
+            ax.axvline(x, color="w", lw=1.2, ls="--")
+        for y in (-math.pi, math.pi - 1e-9):
+            ax.axhline(y, color="r", lw=2.0)
+        ax.set_title(titles[key], fontsize=10)
+        ax.set_xlabel("psi0 = theta0 - phi0 [rad]")
+        ax.set_ylabel("alpha0 [rad]")
+    fig.suptitle(
+        f"Atlas of law (19), beta = {atlas.beta:g}: white dashed b1 = 0 "
+        "(psi0 = +-pi/2), red alpha0 = +-pi",
+        fontsize=11,
+    )
+    return fig
+
+
+def summary_markdown(atlas: Atlas) -> str:
+    """What the atlas shows, measured."""
+    a = atlas
+    i, j = np.unravel_index(
+        np.nanargmax(np.where(np.isfinite(a.peak_v), a.peak_v, -1)), a.peak_v.shape
+    )
+    regular = np.abs(np.cos(a.psi0)) > 1e-12
+    k, m = np.unravel_index(
+        np.nanargmin(np.where(regular[:, None], a.peak_v, np.inf)), a.peak_v.shape
+    )
+    n_touch = int(np.count_nonzero(a.cusps))
+    jump = np.abs(a.turn[:, 0] - a.turn[:, -1])
+    step = 2 * math.pi / a.alpha0.size
+    near_half = np.abs(np.abs(a.psi0) - math.pi / 2) < 3 * step
+    ratio = float(np.median(a.peak_v[near_half])) / float(np.median(a.peak_v[~near_half]))
+    acc = (
+        "infinite for beta < 1/2 (the TBG's own acceleration is unbounded at t = 0 and tf)"
+        if not np.any(np.isfinite(a.peak_accel))
+        else f"largest {np.nanmax(a.peak_accel[np.isfinite(a.peak_accel)]):.4g} r0/tf^2"
+    )
+    lines = [
+        f"# Atlas of law (19), beta = {a.beta:g}, {a.psi0.size} x {a.alpha0.size} starts",
+        "",
+        "Chart: `psi0 = theta0 - phi0` (heading relative to the line from the goal to the "
+        "robot) by `alpha0`; every start of the plane is one point of it, up to rotation and "
+        "scale, whatever `tf`.",
+        "",
+        f"- **Peak speed** is largest, {a.peak_v[i, j]:.4g} r0/tf, at psi0 = {a.psi0[i]:.4f}, "
+        f"alpha0 = {a.alpha0[j]:.4f} rad (psi0 = +-pi/2 is the singular set b1 = 0, where the "
+        f"robot starts perpendicular to the line to the goal). Within 3 grid steps of "
+        f"psi0 = +-pi/2 the median peak speed is {ratio:.3g} times that elsewhere. The smallest, "
+        f"{a.peak_v[k, m]:.4g} r0/tf, is at psi0 = {a.psi0[k]:.4f}, "
+        f"alpha0 = {a.alpha0[m]:.4f} "
+        f"(the straight runs, psi0 = 0 or -pi with alpha0 = 0, peak at B 4^-beta).",
+        f"- **Peak turn rate**: largest {np.nanmax(a.peak_omega):.4g} 1/tf. "
+        f"**Peak acceleration**: {acc}.",
+        f"- **Path length** from {np.nanmin(a.path_length):.4g} r0 (straight) to "
+        f"{np.nanmax(a.path_length):.4g} r0.",
+        f"- **The singular set b1 = 0 is never reached after t = 0**: {n_touch} of "
+        f"{a.cusps.size} runs touch it (cusps). Along every run |b1| stays above "
+        f"{np.nanmin(a.min_abs_b1[regular]):.3g} for the regular starts (psi0 != +-pi/2); the "
+        "lines psi0 = +-pi/2 themselves start at b1 = 0 and leave it at once (d psi/ds = tan psi "
+        "+ alpha0 e^s pushes psi away from +-pi/2): the singular set repels.",
+        f"- **Across alpha0 = +-pi** the law is discontinuous: the total heading turn "
+        f"theta_f - theta0 jumps by a median {np.median(jump):.4f} rad (2 pi = 6.2832) "
+        "between alpha0 = -pi and alpha0 = pi - step: the two sides turn opposite ways round. "
+        "alpha0 = +-pi itself is taken as -pi.",
+        "",
+        "Arrays in `atlas.npz` are indexed `[i_psi0, j_alpha0]`.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_atlas(atlas: Atlas, out: Path) -> None:
+    """Write ``atlas.npz``, ``atlas.png``, ``atlas.svg`` and ``atlas.md`` into ``out``."""
+    save_npz(atlas, out / "atlas.npz")
+    fig = plot_atlas(atlas)
+    save_figure(fig, out / "atlas.png", dpi=110)
+    save_figure(fig, out / "atlas.svg")
+    plt.close(fig)
+    atomic_write_text(out / "atlas.md", summary_markdown(atlas))

@@ -1,0 +1,347 @@
+r"""Batch engine: many TBG runs at once in the reduced coordinates of law (19).
+
+Under law (19), with ``s = ln xi`` and ``psi = theta - phi`` (heading relative to the line
+from the goal to the robot, ``phi = atan2(y, x)`` in the goal frame):
+
+    r = r0 e^s,   alpha = alpha0 e^s,   d psi/ds = alpha0 e^s + tan(psi),
+    phi = phi0 + (psi - psi0) - alpha0 (e^s - 1),
+    theta = theta0 + 2 (psi - psi0) - alpha0 (e^s - 1).
+
+So the path from any start is fixed, up to a rotation (``phi0``) and a scale (``r0``), by
+``(psi0, alpha0)`` alone; ``tf`` and ``beta`` only time it. In ``u = sin(psi)`` the scalar ODE
+is ``du/ds = u + alpha0 e^s cos(psi)``, with ``cos(psi) = c_sign sqrt(1 - u^2)`` and
+``c_sign = sign(b1)`` fixed along the run (the singular set ``b1 = cos(psi) = 0`` repels: it
+is never reached after ``t = 0``). It is smooth even from an exactly singular start.
+
+The engine integrates it for all starts at once with classical RK4 on a fixed grid in ``s``
+(``s = -6 w^2`` for ``w`` in [0, 1], fine near the start where it matters and where the
+``sqrt`` of a singular start is regularised, then long steps to ``s = -40``), and reads off
+the per-run peaks in dimensionless form:
+
+* ``v tf / r0 = -B e^{beta s} (1 - e^s)^beta / cos(psi)``, ``B = Gamma(1-beta)^2/Gamma(2-2beta)``;
+* ``omega tf = -B e^{beta s} (1 - e^s)^beta (alpha0 + 2 tan(psi) e^{-s})``;
+* ``(dv/dt) tf^2 / r0 = (g tf) d(v tf / r0)/ds`` with ``g tf = -B e^{(beta-1) s} (1-e^s)^beta``;
+* path length ``/ r0 = int e^s / |cos(psi)| ds``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.special import gammaln
+
+from ._validate import FloatArray, open_unit, poses, positive_float, single_pose
+from .controllers.tbg import B1_TIE_TOL
+from .coordinates import from_goal_frame, to_goal_frame, wrap_angle
+from .errors import TBGInputError
+
+#: Grid: ``N_NEAR`` RK4 steps on s in [-6, 0] (s = -6 w^2), ``N_FAR`` steps on [-40, -6].
+N_NEAR = 120
+N_FAR = 20
+S_NEAR = -6.0
+S_END = -40.0
+
+
+def s_grid(n_near: int = N_NEAR, n_far: int = N_FAR) -> FloatArray:
+    """The fixed integration grid in ``s = ln xi``, from 0 down to -40 (ascending in time)."""
+    w = np.linspace(0.0, 1.0, n_near + 1)
+    near = S_NEAR * w**2
+    far = np.linspace(S_NEAR, S_END, n_far + 1)[1:]
+    return np.concatenate([near, far])
+
+
+def reduced_start(pose: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(r0 [m], phi0 [rad], psi0 [rad], alpha0 [rad])`` of goal-frame poses ``(..., 3)``."""
+    p = poses(pose)
+    x, y, th = p[..., 0], p[..., 1], p[..., 2]
+    r0 = np.hypot(x, y)
+    phi0 = np.arctan2(y, x)
+    psi0 = wrap_angle(th - phi0)
+    alpha0 = np.where(r0 > 0.0, wrap_angle(th - 2.0 * phi0), wrap_angle(th))
+    return r0, phi0, psi0, alpha0
+
+
+@dataclass
+class ReducedRuns:
+    """Dimensionless per-run results of :func:`integrate_reduced` (arrays of shape (N,)).
+
+    Attributes
+    ----------
+    dpsi : ndarray
+        ``psi(s_end) - psi0`` (rad): what the heading and the bearing turn by.
+    peak_v : ndarray
+        ``max |v| tf / r0``.
+    peak_omega : ndarray
+        ``max |omega| tf``.
+    peak_accel : ndarray
+        ``max |dv/dt| tf^2 / r0``; ``inf`` for ``beta < 1/2`` (the TBG's own acceleration
+        is unbounded at ``t = 0`` and ``tf`` then).
+    path_length : ndarray
+        Path length / ``r0``.
+    min_abs_b1 : ndarray
+        Smallest ``|b1| = |cos(psi)|`` along the run (the start included).
+    cusps : ndarray of int
+        Forward/backward switches: steps at which ``|sin(psi)|`` reached 1 after the start.
+    """
+
+    dpsi: FloatArray
+    peak_v: FloatArray
+    peak_omega: FloatArray
+    peak_accel: FloatArray
+    path_length: FloatArray
+    min_abs_b1: FloatArray
+    cusps: NDArrayInt
+
+
+NDArrayInt = np.ndarray
+
+
+def _peak(values: FloatArray) -> FloatArray:
+    """Max over axis 0 refined by a parabola through the largest sample and its neighbours."""
+    n = values.shape[0]
+    k = np.argmax(values, axis=0)
+    cols = np.arange(values.shape[1])
+    km = np.clip(k, 1, n - 2)
+    y0, y1, y2 = values[km - 1, cols], values[km, cols], values[km + 1, cols]
+    den = y0 - 2.0 * y1 + y2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vertex = y1 - 0.125 * (y2 - y0) ** 2 / den
+    refined = np.where((k == km) & (den < 0.0) & np.isfinite(vertex), vertex, values[k, cols])
+    return np.asarray(np.maximum(refined, values[k, cols]), dtype=np.float64)
+
+
+#: Runs integrated together: small enough that a chunk's (grid x runs) arrays stay in cache.
+CHUNK = 2048
+
+
+def integrate_reduced(
+    psi0: ArrayLike,
+    alpha0: ArrayLike,
+    beta: float,
+    workers: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> ReducedRuns:
+    """Integrate ``du/ds = u + alpha0 e^s cos(psi)`` for many ``(psi0, alpha0)`` at once.
+
+    Parameters
+    ----------
+    psi0 : array_like, shape (N,)
+        Start heading relative to the goal-to-robot line, rad.
+    alpha0 : array_like, shape (N,)
+        Start ``alpha``, rad, in ``[-pi, pi)``.
+    beta : float
+        TBG power parameter (only the peaks depend on it).
+    workers : int
+        Processes; more than one is used only for more than ``8 * CHUNK`` runs.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each chunk.
+
+    Returns
+    -------
+    ReducedRuns
+    """
+    beta = open_unit(beta, "beta")
+    psi0 = np.asarray(psi0, dtype=np.float64).ravel()
+    a0 = np.asarray(alpha0, dtype=np.float64).ravel()
+    if psi0.shape != a0.shape:
+        raise TBGInputError(f"psi0 and alpha0 differ in shape: {psi0.shape} vs {a0.shape}")
+    bounds = [(i, min(i + CHUNK, psi0.size)) for i in range(0, psi0.size, CHUNK)] or [(0, 0)]
+    jobs = [(psi0[i:j], a0[i:j], beta) for i, j in bounds]
+    parts: list[ReducedRuns] = []
+    if workers > 1 and psi0.size > 8 * CHUNK:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for part in pool.map(_integrate_job, jobs, chunksize=4):
+                parts.append(part)
+                if progress:
+                    progress(min(len(parts) * CHUNK, psi0.size), psi0.size)
+    else:
+        for job in jobs:
+            parts.append(_integrate_job(job))
+            if progress:
+                progress(min(len(parts) * CHUNK, psi0.size), psi0.size)
+    return ReducedRuns(
+        *(np.concatenate([getattr(p, f) for p in parts]) for f in ReducedRuns.__dataclass_fields__)
+    )
+
+
+def _integrate_job(job: tuple[FloatArray, FloatArray, float]) -> ReducedRuns:
+    return _integrate_chunk(*job)
+
+
+def _integrate_chunk(psi0: FloatArray, a0: FloatArray, beta: float) -> ReducedRuns:
+    # b1 = cos(psi0) = 0 up to rounding is the documented tie: drive forward (b1 < 0)
+    cs = np.where(np.cos(psi0) > B1_TIE_TOL, 1.0, -1.0)
+    u = np.sin(psi0)
+    s = s_grid()
+    big_b = math.exp(2.0 * gammaln(1.0 - beta) - gammaln(2.0 - 2.0 * beta))
+
+    n = s.size
+    us = np.empty((n, u.size))
+    us[0] = u
+    touched = np.zeros(u.size, dtype=np.int64)
+    ex = np.exp(s)
+    ex_mid = np.exp(0.5 * (s[1:] + s[:-1]))
+    coef = a0 * cs  # du/ds = u + alpha0 e^s cs sqrt(1 - u^2)
+
+    def rate(e: float, uk: FloatArray) -> FloatArray:
+        root = np.sqrt(np.maximum(1.0 - uk * uk, 0.0))
+        root *= coef * e
+        root += uk
+        return root
+
+    for k in range(n - 1):
+        h = s[k + 1] - s[k]
+        k1 = rate(ex[k], u)
+        k2 = rate(ex_mid[k], u + (0.5 * h) * k1)
+        k3 = rate(ex_mid[k], u + (0.5 * h) * k2)
+        k4 = rate(ex[k + 1], u + h * k3)
+        k2 += k3
+        k2 *= 2.0
+        k1 += k2
+        k1 += k4
+        u = u + (h / 6.0) * k1
+        over = np.abs(u) >= 1.0
+        if over.any():
+            touched += over
+            u = np.clip(u, -1.0, 1.0)
+        us[k + 1] = u
+    e1 = np.exp(s)
+    es = e1[:, None]
+    c = cs * np.sqrt(np.maximum(1.0 - us * us, 0.0))
+    abs_c = np.abs(c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # functions of s alone, computed once on the grid and broadcast over the runs
+        bell = (big_b * e1**beta * (1.0 - e1) ** beta)[:, None]  # = |xi'| tf
+        g_tf = (-big_b * e1 ** (beta - 1.0) * (1.0 - e1) ** beta)[:, None]  # xi'/xi tf
+        shape = (beta - beta * e1 / (1.0 - e1))[:, None]
+        inv_c = 1.0 / c
+        tan_psi = us * inv_c
+        vhat = -bell * inv_c
+        what = -bell * (a0 + 2.0 * tan_psi / es)  # tan(psi) e^{-s} stays bounded
+        ahat = g_tf * vhat * (shape + tan_psi * (a0 * es + tan_psi))
+    vhat[0] = 0.0  # xi' = 0 at t = 0: v(0) = 0 and omega(0) = 0, also for a singular start
+    what[0] = 0.0
+    # dv/dt at t = 0 is 0/0 on the grid: its limit is 0 for beta > 1/2, infinite for beta < 1/2
+    # and finite at beta = 1/2, where the first interior points are extrapolated (linear in w)
+    ahat[0] = 2.0 * ahat[1] - ahat[2] if beta == 0.5 else 0.0
+    finite = np.isfinite(ahat)
+    peak_accel = _peak(np.where(finite, np.abs(ahat), 0.0))
+    if beta < 0.5:
+        peak_accel = np.full(u.size, math.inf)
+    # path length int e^s / |cos psi| ds, Simpson in w on the near grid (smooth there even
+    # for a singular start, whose integrand ~ 1/sqrt(-s)), trapezoid on the far grid
+    w = np.linspace(0.0, 1.0, N_NEAR + 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dens = es[: N_NEAR + 1] / abs_c[: N_NEAR + 1] * (-2.0 * S_NEAR * w)[:, None]
+    dens[0] = np.where(abs_c[0] > 0.0, 0.0, _singular_density(a0))
+    near = _simpson(dens, w[1] - w[0])
+    # long steps: e^s integrated exactly over each, times the mean of 1/|cos psi|
+    inv = 1.0 / abs_c[N_NEAR:]
+    far = np.sum(np.diff(-es[N_NEAR:], axis=0) * 0.5 * (inv[1:] + inv[:-1]), axis=0)
+    psi_end = np.where(cs > 0, np.arcsin(us[-1]), np.pi - np.arcsin(us[-1]))
+    psi_start = np.where(cs > 0, np.arcsin(us[0]), np.pi - np.arcsin(us[0]))
+    return ReducedRuns(
+        dpsi=psi_end - psi_start,
+        peak_v=_peak(np.abs(vhat)),
+        peak_omega=_peak(np.abs(what)),
+        peak_accel=peak_accel,
+        path_length=near + far,
+        min_abs_b1=np.minimum(np.min(abs_c, axis=0), np.abs(np.cos(psi0))),
+        cusps=touched,
+    )
+
+
+def _singular_density(a0: FloatArray) -> FloatArray:
+    """Limit of e^s/|cos psi| * 12 w at w = 0 for a start with cos(psi0) = 0.
+
+    There ``1 - u^2 ~ -2 s`` so ``|cos psi| ~ sqrt(12) w`` and the density tends to
+    ``12 / sqrt(12) = sqrt(12)`` (the alpha0 term is of higher order).
+    """
+    return np.full(a0.shape, math.sqrt(-2.0 * S_NEAR))
+
+
+def _simpson(f: FloatArray, h: float) -> FloatArray:
+    n = f.shape[0] - 1
+    if n % 2:
+        raise ValueError("Simpson needs an even number of intervals")
+    return np.asarray(
+        h / 3.0 * (f[0] + f[-1] + 4.0 * f[1:-1:2].sum(axis=0) + 2.0 * f[2:-1:2].sum(axis=0)),
+        dtype=np.float64,
+    )
+
+
+@dataclass
+class BatchResult:
+    """Per-start results of :func:`simulate_batch` (arrays of shape (N,) or (N, 3)).
+
+    ``final_pose`` is the pose at ``tf`` (world frame, heading continuous from the start);
+    ``peak_v`` in m/s, ``peak_omega`` in rad/s, ``peak_accel`` in m/s^2, ``path_length`` in m.
+    """
+
+    start: FloatArray
+    final_pose: FloatArray
+    peak_v: FloatArray
+    peak_omega: FloatArray
+    peak_accel: FloatArray
+    path_length: FloatArray
+    min_abs_b1: FloatArray
+    cusps: NDArrayInt
+
+
+def simulate_batch(
+    starts: ArrayLike,
+    goal: ArrayLike = (0.0, 0.0, 0.0),
+    tf: float = 1.0,
+    beta: float = 0.75,
+    workers: int = 1,
+) -> BatchResult:
+    """Run law (19) from every start to ``tf``, vectorized; the final poses and per-run peaks.
+
+    Parameters
+    ----------
+    starts : array_like, shape (N, 3)
+        Start poses (m, m, rad), world frame.
+    goal : array_like, shape (3,)
+        Goal pose, world frame.
+    tf : float
+        Arrival time, s.
+    beta : float
+        TBG power parameter.
+    workers : int
+        Processes for large batches (see :func:`integrate_reduced`).
+
+    Returns
+    -------
+    BatchResult
+    """
+    p = poses(starts, "starts").reshape(-1, 3)
+    g = single_pose(goal, "goal")
+    tf = positive_float(tf, "tf")
+    q = to_goal_frame(p, g)
+    r0, phi0, psi0, a0 = reduced_start(q)
+    red = integrate_reduced(psi0, a0, beta, workers=workers)
+    xi_end = math.exp(S_END)
+    at_goal = r0 == 0.0
+    # at the goal position: a turn on the spot, theta = theta0 - alpha0 (1 - xi)
+    turn = np.where(at_goal, -a0 * (1.0 - xi_end), 2.0 * red.dpsi + a0 * (1.0 - xi_end))
+    phi_f = phi0 + red.dpsi + a0 * (1.0 - xi_end)
+    r_f = r0 * xi_end
+    qf = np.stack([r_f * np.cos(phi_f), r_f * np.sin(phi_f), q[:, 2] + turn], axis=-1)
+    final = from_goal_frame(qf, g)
+    bell_peak = math.exp(2.0 * gammaln(1.0 - beta) - gammaln(2.0 - 2.0 * beta)) * 4.0**-beta
+    peak_omega = np.where(at_goal, np.abs(a0) * bell_peak / tf, red.peak_omega / tf)
+    return BatchResult(
+        start=p,
+        final_pose=final,
+        peak_v=np.where(at_goal, 0.0, red.peak_v * r0 / tf),
+        peak_omega=peak_omega,
+        peak_accel=np.where(at_goal, 0.0, red.peak_accel * r0 / tf**2),
+        path_length=red.path_length * r0,
+        min_abs_b1=np.where(at_goal, np.nan, red.min_abs_b1),
+        cusps=np.where(at_goal, 0, red.cusps),
+    )
