@@ -119,12 +119,22 @@ def test_time_scaling_is_exact(name: str) -> None:
     np.testing.assert_allclose(fast.v, c * base.v, atol=1e-6 * np.abs(base.v).max())
 
 
-def test_every_law_reaches_the_goal_from_the_standard_set() -> None:
-    """All 64 standard starts, goal at the origin: each asymptotic law gets close in 20 s."""
+def _reach_goal(every: int) -> None:
     tol = {"canudas": 1e-4, "aicardi": 1e-6, "polar": 1e-6}
     for name, bound in tol.items():
         ctrl = make_controller(name)
-        for s in standard_starts():
+        for s in standard_starts()[::every]:
             run = simulate(ctrl, s, t_end=20.0, dt=0.1)
             assert run.pose_error()[0] < bound * 10, (name, s)
     assert set(CONTROLLERS) >= {"tbg", "canudas", "aicardi", "polar", "samson"}
+
+
+def test_laws_reach_the_goal_from_part_of_the_standard_set() -> None:
+    """Every 7th standard start, goal at the origin: each asymptotic law gets close in 20 s."""
+    _reach_goal(7)
+
+
+@pytest.mark.slow
+def test_every_law_reaches_the_goal_from_the_standard_set() -> None:
+    """All 64 standard starts."""
+    _reach_goal(1)

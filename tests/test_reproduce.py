@@ -100,3 +100,9 @@ def test_animate_run_and_figure(tmp_path: Path, capsys: pytest.CaptureFixture[st
     )
     err = capsys.readouterr().err
     assert "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_reproduce_full_passes(tmp_path: Path) -> None:
+    checks = reproduce(tmp_path / "full")
+    assert all(c.passed for c in checks), [c for c in checks if not c.passed]
