@@ -57,6 +57,13 @@ def build_parser() -> argparse.ArgumentParser:
 # -- simulate ---------------------------------------------------------------------------
 def _setup_simulate(p: argparse.ArgumentParser) -> None:
     _add_run_options(p)
+    p.add_argument("--rate", type=float, help="sampled-data run: zero-order hold at RATE Hz")
+    p.add_argument(
+        "--sampled-law",
+        dest="sampled_law",
+        choices=("exact", "naive"),
+        help="with --rate: exact (default for tbg) or naive (hold law (19))",
+    )
     p.add_argument("--out", help="trajectory file: .csv (default: CSV on stdout) or .json")
     p.add_argument("--plot", help="figure file: .png, .svg or .pdf")
 
@@ -104,7 +111,13 @@ def _run_simulate(args: argparse.Namespace) -> int:
         positive_float(args.dt, "--dt")
     ctrl, t_end = controller_from_args(args)
     start = [finite_float(a, "--start") for a in args.start]
-    run = simulate(ctrl, start, t_end=t_end, dt=args.dt)
+    if args.rate is not None:
+        positive_float(args.rate, "--rate")
+    elif args.sampled_law is not None:
+        raise TBGInputError("--sampled-law needs --rate")
+    run = simulate(
+        ctrl, start, t_end=t_end, dt=args.dt, rate=args.rate, sampled_law=args.sampled_law
+    )
     if out is None:
         sys.stdout.write(run.to_csv())
     elif out.suffix.lower() == ".json":
@@ -387,6 +400,52 @@ def _run_atlas(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- plan ------------------------------------------------------------------------------
+def _setup_plan(p: argparse.ArgumentParser) -> None:
+    _pose_arg(p, "--start", True, "start pose: x [m], y [m], theta [rad]")
+    _pose_arg(p, "--goal", False, "goal pose (default 0 0 0)")
+    p.add_argument("--beta", type=float, required=True, help="TBG power parameter in (0, 1)")
+    p.add_argument("--v-max", type=float, dest="v_max", help="largest |v| [m/s]")
+    p.add_argument("--w-max", type=float, dest="w_max", help="largest |omega| [rad/s]")
+    p.add_argument("--a-max", type=float, dest="a_max", help="largest |dv/dt| [m/s^2]")
+    p.add_argument(
+        "--alpha-max", type=float, dest="alpha_max", help="largest |d omega/dt| [rad/s^2]"
+    )
+    p.add_argument("--wheel-max", type=float, dest="wheel_max", help="largest wheel speed [rad/s]")
+    p.add_argument("--wheel-radius", type=float, dest="wheel_radius", help="wheel radius [m]")
+    p.add_argument("--track", type=float, help="wheel track [m]")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def _run_plan(args: argparse.Namespace) -> int:
+    import json
+
+    from .planning import plan
+
+    goal = tuple(args.goal) if args.goal is not None else (0.0, 0.0, 0.0)
+    res = plan(
+        args.start,
+        goal,
+        args.beta,
+        v_max=args.v_max,
+        omega_max=args.w_max,
+        a_max=args.a_max,
+        alpha_max=args.alpha_max,
+        wheel_speed_max=args.wheel_max,
+        wheel_radius=args.wheel_radius,
+        track=args.track,
+    )
+    if args.json:
+        print(json.dumps(res.as_dict()))
+    else:
+        d = res.as_dict()
+        print(f"tf = {res.tf:.6g} s (binding: {res.binding})")
+        for k in ("peak_v", "peak_omega", "peak_accel", "peak_alpha", "peak_wheel"):
+            if d[k] is not None:
+                print(f"  {k} = {d[k]:.6g}")
+    return 0
+
+
 Setup = Callable[[argparse.ArgumentParser], None]
 Run = Callable[[argparse.Namespace], int]
 COMMANDS: dict[str, tuple[Setup, Run, str]] = {
@@ -396,6 +455,7 @@ COMMANDS: dict[str, tuple[Setup, Run, str]] = {
     "compare": (_setup_compare, _run_compare, "compare the TBG law with the baselines"),
     "batch": (_setup_batch, _run_batch, "run many starts at once through the batch engine"),
     "atlas": (_setup_atlas, _run_atlas, "the singularity and feasibility atlas of law (19)"),
+    "plan": (_setup_plan, _run_plan, "the shortest tf that respects speed and wheel limits"),
 }
 
 

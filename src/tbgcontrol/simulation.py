@@ -193,6 +193,8 @@ def simulate(
     dt: float | None = None,
     t_eval: ArrayLike | None = None,
     rtol: float = 1e-12,
+    rate: float | None = None,
+    sampled_law: str | None = None,
 ) -> SimulationResult:
     """Simulate the unicycle (1) under ``controller`` from ``start``.
 
@@ -211,6 +213,14 @@ def simulate(
         Explicit output times (s, ascending, >= 0), instead of ``dt``.
     rtol : float
         Relative tolerance of the integrator.
+    rate : float, optional
+        Sample rate of a zero-order hold, Hz: the command is computed at each sample and
+        held, and the plant moves along the exact arc (or segment) in between. Output rows
+        are the sample instants (and every ``dt`` in between if ``dt`` is given).
+    sampled_law : {"exact", "naive"}, optional
+        With ``rate`` and the TBG law: ``"exact"`` (default) is the sampled-data law of
+        :meth:`~tbgcontrol.robot_loop.TBGRobotController.sample_command`, exact at the
+        samples; ``"naive"`` holds law (19). Other laws are always held as they are.
 
     Returns
     -------
@@ -239,6 +249,17 @@ def simulate(
         t_end = tb.tf
     t_end = positive_float(t_end, "t_end")
     rtol = positive_float(rtol, "rtol")
+    if rate is not None:
+        return _simulate_sampled(
+            controller,
+            p0,
+            t_end,
+            positive_float(rate, "rate"),
+            sampled_law,
+            None if dt is None else positive_float(dt, "dt"),
+        )
+    if sampled_law is not None:
+        raise TBGInputError("sampled_law needs rate (a sampled-data run)")
     if t_eval is None:
         step = positive_float(dt, "dt") if dt is not None else (tb.tf if tb else t_end) / 1000.0
         times = output_times(t_end, step, tb.tf if tb else None)
@@ -367,3 +388,79 @@ def _integrate_timebase(
         return out
 
     return pose_at, info
+
+
+SAMPLED_LAWS = ("exact", "naive")
+
+
+def _simulate_sampled(
+    controller: Controller,
+    p0: FloatArray,
+    t_end: float,
+    rate: float,
+    law: str | None,
+    dt: float | None,
+) -> SimulationResult:
+    """Zero-order hold at ``rate`` Hz, exact arcs in between (see :func:`simulate`)."""
+    from .robot_loop import TBGRobotController, arc
+
+    tb = controller.timebase
+    if law is None:
+        law = "exact" if tb is not None else "naive"
+    if law not in SAMPLED_LAWS:
+        raise TBGInputError(f"sampled_law must be one of {SAMPLED_LAWS}, got {law!r}")
+    if law == "exact" and tb is None:
+        raise TBGInputError(
+            f"the exact sampled-data law is the TBG law's; {controller.name!r} "
+            "can only be held (sampled_law='naive')"
+        )
+    h = 1.0 / rate
+    n = math.floor(t_end / h * (1.0 + 1e-12))
+    marks = [k * h for k in range(n + 1)] + [t_end]
+    if tb is not None and tb.tf < t_end:
+        marks.append(tb.tf)  # the run's last sample ends at tf
+    bounds = np.unique(np.array(marks))
+    bounds = bounds[np.concatenate([[True], np.diff(bounds) > 1e-12 * h])]
+    loop = None
+    if law == "exact" and tb is not None:
+        loop = TBGRobotController(
+            tb.tf, tb.beta, controller.goal, b1_floor=getattr(controller, "b1_floor", 1e-4)
+        )
+        loop.start(0.0, p0)
+    rows_t = bounds if dt is None else np.union1d(bounds, output_times(t_end, dt))
+    q = to_goal_frame(p0, controller.goal)
+    x, y, th = float(q[0]), float(q[1]), float(q[2])
+    out_pose = np.empty((rows_t.size, 3))
+    out_u = np.empty((rows_t.size, 2))
+    j = 0
+    for k in range(bounds.size):
+        t_k = float(bounds[k])
+        t_next = float(bounds[k + 1]) if k + 1 < bounds.size else math.inf
+        if loop is not None:
+            v, w = loop.sample_command(
+                t_k, from_goal_frame(np.array([x, y, th]), controller.goal), h
+            )
+        else:
+            vv, ww = controller.law(np.asarray(t_k), np.array([x, y, th]))
+            v, w = float(vv), float(ww)
+        while j < rows_t.size and rows_t[j] < t_next - 1e-12 * h:
+            out_pose[j] = arc(x, y, th, v, w, float(rows_t[j]) - t_k)
+            out_u[j] = (v, w)
+            j += 1
+        if math.isfinite(t_next):
+            x, y, th = arc(x, y, th, v, w, t_next - t_k)
+    pose = from_goal_frame(out_pose, controller.goal)
+    pose[0] = p0
+    return SimulationResult(
+        t=rows_t,
+        pose=pose,
+        u=out_u,
+        controller=controller,
+        start=p0,
+        goal=controller.goal.copy(),
+        method=f"zero-order hold at {rate:g} Hz, exact arcs; {law} sampled law",
+        message="sampled-data run",
+        nfev=int(bounds.size),
+        extra={"rate": rate, "sampled_law": law},
+        pose_goal=out_pose,
+    )

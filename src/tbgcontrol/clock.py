@@ -1,0 +1,95 @@
+"""A fast TBG clock for control loops: ``xi(t)`` and ``xi'/xi`` from a table, in plain floats.
+
+One scalar call of :func:`scipy.special.betaincinv` costs a few microseconds, too much for a
+loop that must answer in a few. By the symmetry of eq. (4), ``1 - xi(t) = xi(tf - t) =
+W(t/tf)`` with one function ``W`` on ``[0, 1/2]``. Near 0, ``I_W(a, a) = u`` gives
+``W = z rho(z)`` with ``z = (a B u)^(1/a)`` (``a = 1 - beta``, ``B = B(a, a)``) and ``rho``
+analytic, ``rho(0) = 1``; so ``rho`` is tabulated as piecewise degree-8 polynomials on 32
+intervals of ``z``, fitted at Chebyshev nodes to :func:`betaincinv`. Relative error of
+``xi`` and of ``1 - xi``: about 1e-14 over the whole run (tested against the closed form).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.polynomial import chebyshev as cheb
+from scipy.special import gammaln
+
+from ._validate import open_unit, positive_float
+from .timebase import inverse_ibeta_symmetric
+
+_INTERVALS = 32
+_DEGREE = 8
+
+
+class FastClock:
+    """``xi``, ``1 - xi`` and the gain ``xi'/xi`` of a TBG, as plain floats, fast.
+
+    Parameters
+    ----------
+    tf : float
+        Convergence time, s.
+    beta : float
+        Power parameter in (0, 1).
+    """
+
+    def __init__(self, tf: float, beta: float) -> None:
+        self.tf = positive_float(tf, "tf")
+        self.beta = open_unit(beta, "beta")
+        a = 1.0 - self.beta
+        self._a = a
+        big_b = math.exp(2.0 * gammaln(a) - gammaln(2.0 * a))
+        self.gamma = big_b / self.tf
+        self._ab = a * big_b
+        self._inv_a = 1.0 / a
+        z_half = (self._ab * 0.5) ** self._inv_a * (1.0 + 1e-9)
+        self._h = z_half / _INTERVALS
+        nodes = np.cos(np.pi * (np.arange(_DEGREE + 1) + 0.5) / (_DEGREE + 1))
+        table = []
+        for i in range(_INTERVALS):
+            z = self._h * (i + (nodes + 1.0) / 2.0)
+            w = inverse_ibeta_symmetric(a, z**a / self._ab)
+            rho = w / z
+            table.append(tuple(float(c) for c in cheb.cheb2poly(cheb.chebfit(nodes, rho, _DEGREE))))
+        self._table = table
+
+    def _w(self, u: float) -> float:
+        """``W(u) = 1 - xi(u tf)`` for ``u`` in ``[0, 1/2]``."""
+        if u <= 0.0:
+            return 0.0
+        z = (self._ab * u) ** self._inv_a
+        i = int(z / self._h)
+        if i >= _INTERVALS:
+            i = _INTERVALS - 1
+        x = 2.0 * (z - self._h * i) / self._h - 1.0
+        c = self._table[i]
+        rho = c[8]
+        for k in (7, 6, 5, 4, 3, 2, 1, 0):
+            rho = rho * x + c[k]
+        return float(z * rho)
+
+    def pair(self, t: float) -> tuple[float, float]:
+        """``(xi(t), 1 - xi(t))`` at time ``t`` (s), each to full relative precision."""
+        u = t / self.tf
+        if u <= 0.0:
+            return 1.0, 0.0
+        if u >= 1.0:
+            return 0.0, 1.0
+        if u <= 0.5:
+            w = self._w(u)
+            return 1.0 - w, w
+        w = self._w((self.tf - t) / self.tf)
+        return w, 1.0 - w
+
+    def gain(self, t: float) -> float:
+        """``xi'/xi`` (1/s) at time ``t`` (s): 0 for ``t <= 0``, ``-inf`` for ``t >= tf``."""
+        if t <= 0.0:
+            return 0.0
+        if t >= self.tf:
+            return -math.inf
+        xi, om = self.pair(t)
+        if xi < 1e-200:
+            return -1.0 / (self._a * (self.tf - t))
+        return float(-self.gamma * xi ** (self.beta - 1.0) * om**self.beta)

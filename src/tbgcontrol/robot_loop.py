@@ -1,0 +1,290 @@
+"""The TBG law for a real robot's control loop: plain floats, a fast clock, a sampled-data law.
+
+:class:`TBGRobotController` is what a loop drives: ``start(t0, pose0)`` once, then
+``command(t, pose)`` (or ``wheel_speeds(t, pose)``) every tick, until ``finished(t)``.
+
+Two laws:
+
+* ``command`` is law (19) itself, evaluated with :class:`~tbgcontrol.clock.FastClock`.
+* ``sample_command`` is its **sampled-data** version for a zero-order hold of period ``h``:
+  the constant ``(v, omega)`` whose arc, driven for ``h``, ends where the continuous design
+  puts the next sample, ``r(t_k+1) = r(t_k) xi(t_k+1)/xi(t_k)`` and the same for ``alpha``.
+  So at the samples ``r = r0 xi`` and ``alpha = alpha0 xi`` hold exactly (as feedback: each
+  sample starts from the measured pose). The last two samples finish exactly: the one before
+  last aims at ``alpha = 0`` (the circle family), and the last one drives the arc of that
+  circle into the goal, which arrives with the goal heading. Holding law (19) instead (the
+  *naive* sampled law) leaves heading errors of radians at ``tf``, because the gain
+  ``xi'/xi`` grows without bound.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numpy.typing import ArrayLike
+
+from ._validate import positive_float, single_pose
+from .clock import FastClock
+from .controllers.tbg import B1_TIE_TOL
+from .coordinates import PI_TIE_TOL
+from .errors import TBGInputError
+from .robot import DifferentialDrive
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap(a: float) -> float:
+    """Scalar :func:`~tbgcontrol.coordinates.wrap_angle`: into ``[-pi, pi)``, ties to ``-pi``."""
+    w = (a + math.pi) % TWO_PI - math.pi
+    return w - TWO_PI if w >= math.pi - PI_TIE_TOL else w
+
+
+def arc(x: float, y: float, th: float, v: float, w: float, dt: float) -> tuple[float, float, float]:
+    """Exact unicycle motion for constant ``v`` (m/s), ``w`` (rad/s) over ``dt`` (s)."""
+    big = w * dt
+    half = 0.5 * big
+    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
+    d = v * dt * sinc
+    return x + d * math.cos(th + half), y + d * math.sin(th + half), th + big
+
+
+class TBGRobotController:
+    """Law (19) for a control loop: ``start``, then ``command`` each tick, plain floats.
+
+    Parameters
+    ----------
+    tf : float
+        Duration of the run, s.
+    beta : float
+        TBG power parameter in (0, 1).
+    goal : array_like, shape (3,)
+        Goal pose (m, m, rad), world frame.
+    robot : DifferentialDrive, optional
+        Wheel geometry for :meth:`wheel_speeds`.
+    b1_floor : float
+        As in :class:`~tbgcontrol.controllers.TBGController`.
+
+    Examples
+    --------
+    >>> ctl = TBGRobotController(tf=2.0, beta=0.75)
+    >>> ctl.start(0.0, (1.0, 1.0, 0.0))
+    >>> v, w = ctl.command(0.5, (1.0, 1.0, 0.0))
+    >>> type(v).__name__
+    'float'
+    """
+
+    def __init__(
+        self,
+        tf: float,
+        beta: float,
+        goal: ArrayLike = (0.0, 0.0, 0.0),
+        robot: DifferentialDrive | None = None,
+        b1_floor: float = 1e-4,
+    ) -> None:
+        self.clock = FastClock(tf, beta)
+        self.tf = self.clock.tf
+        self.beta = self.clock.beta
+        g = single_pose(goal, "goal")
+        self.goal = (float(g[0]), float(g[1]), float(g[2]))
+        self._c, self._s = math.cos(self.goal[2]), math.sin(self.goal[2])
+        self.robot = robot
+        self.b1_floor = positive_float(b1_floor, "b1_floor")
+        self.t0: float | None = None
+        self.r0 = math.nan
+        self.alpha0 = math.nan
+
+    # -- frames --------------------------------------------------------------------------
+    def _local(self, pose: ArrayLike) -> tuple[float, float, float]:
+        x, y, th = (float(a) for a in pose)  # type: ignore[union-attr,arg-type]
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+            raise TBGInputError(f"pose must be finite, got {(x, y, th)!r}")
+        dx, dy = x - self.goal[0], y - self.goal[1]
+        return self._c * dx + self._s * dy, -self._s * dx + self._c * dy, th - self.goal[2]
+
+    def start(self, t0: float, pose0: ArrayLike) -> None:
+        """Start a run at time ``t0`` (s) from ``pose0``: fixes the clock, ``r0`` and ``alpha0``."""
+        if not math.isfinite(float(t0)):
+            raise TBGInputError(f"t0 must be finite, got {t0!r}")
+        x, y, th = self._local(pose0)
+        self.t0 = float(t0)
+        self.r0 = math.hypot(x, y)
+        self.alpha0 = wrap(th - 2.0 * math.atan2(y, x)) if self.r0 > 0 else wrap(th)
+
+    def elapsed(self, t: float) -> float:
+        """Seconds since :meth:`start`."""
+        if self.t0 is None:
+            raise TBGInputError("call start(t0, pose0) before using the controller")
+        return float(t) - self.t0
+
+    def finished(self, t: float) -> bool:
+        """Whether the run is over (``t >= t0 + tf``)."""
+        return self.elapsed(t) >= self.tf
+
+    # -- law (19) ------------------------------------------------------------------------
+    def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
+        """``(v [m/s], omega [rad/s])`` of law (19) at time ``t`` (s) for world ``pose``."""
+        tau = self.elapsed(t)
+        x, y, th = self._local(pose)
+        if tau <= 0.0 or tau >= self.tf:
+            return 0.0, 0.0
+        g = self.clock.gain(tau)
+        r = math.hypot(x, y)
+        if r > 0.0:
+            ux, uy = x / r, y / r
+            alpha = wrap(th - 2.0 * math.atan2(y, x))
+        else:
+            ux = uy = 0.0
+            alpha = wrap(th)
+        c, s = math.cos(th), math.sin(th)
+        b1 = ux * c + uy * s
+        q = uy * c - ux * s
+        fl = self.b1_floor
+        if abs(b1) < fl:
+            b1 = fl if b1 > B1_TIE_TOL else -fl
+        return r * g / b1, g * (alpha - 2.0 * q / b1)
+
+    def wheel_speeds(self, t: float, pose: ArrayLike) -> tuple[float, float]:
+        """``(right, left)`` wheel angular speeds (rad/s) for :meth:`command`."""
+        if self.robot is None:
+            raise TBGInputError("wheel_speeds needs a DifferentialDrive (robot=...)")
+        v, w = self.command(t, pose)
+        right, left = self.robot.wheel_speeds(v, w)
+        return float(right), float(left)
+
+    # -- the sampled-data law ------------------------------------------------------------
+    def sample_command(self, t: float, pose: ArrayLike, period: float) -> tuple[float, float]:
+        """Constant ``(v, omega)`` to hold for ``period`` s so the next sample is on the design.
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s.
+        pose : array_like
+            Measured world pose at ``t``.
+        period : float
+            Hold time, s (the last sample of the run may be shorter: ``t0 + tf - t``).
+        """
+        h = positive_float(period, "period")
+        tau = self.elapsed(t)
+        x, y, th = self._local(pose)
+        if tau >= self.tf - 1e-12 * self.tf:
+            return 0.0, 0.0
+        tau = max(tau, 0.0)
+        t_next = min(tau + h, self.tf)
+        h_eff = t_next - tau
+        r = math.hypot(x, y)
+        if t_next >= self.tf * (1.0 - 1e-12):
+            return self._final_arc(x, y, th, r, h_eff)
+        xi_now, _ = self.clock.pair(tau)
+        xi_next, _ = self.clock.pair(t_next)
+        ratio = xi_next / xi_now
+        alpha = wrap(th - 2.0 * math.atan2(y, x)) if r > 0 else wrap(th)
+        last_but_one = t_next + h >= self.tf * (1.0 - 1e-12)
+        r_target = r * ratio
+        a_target = 0.0 if last_but_one else alpha * ratio
+        if r == 0.0:  # turn on the spot
+            return 0.0, (a_target - alpha) / h_eff
+        return self._solve_arc(x, y, th, r_target, a_target, h_eff, tau, t_next)
+
+    def _final_arc(self, x: float, y: float, th: float, r: float, h: float) -> tuple[float, float]:
+        """The arc from the pose through the goal: the circle family's arc if alpha = 0."""
+        if r == 0.0:
+            return 0.0, -wrap(th) / h
+        chi = math.atan2(-y, -x)
+        delta = wrap(chi - th)
+        sign = 1.0
+        if abs(delta) > math.pi / 2:  # the goal is behind: back along the circle
+            delta = wrap(chi - th - math.pi)
+            sign = -1.0
+        length = r * (delta / math.sin(delta) if abs(delta) > 1e-8 else 1.0 + delta * delta / 6.0)
+        return sign * length / h, 2.0 * delta / h
+
+    def _solve_arc(
+        self,
+        x: float,
+        y: float,
+        th: float,
+        r_t: float,
+        a_t: float,
+        h: float,
+        tau: float,
+        t_next: float,
+    ) -> tuple[float, float]:
+        """Newton on (v, omega) so the arc ends at r = r_t and alpha = a_t."""
+        v, w = self._continuous_guess(x, y, th, tau, t_next)
+
+        def residual(v_: float, w_: float) -> tuple[float, float]:
+            x1, y1, th1 = arc(x, y, th, v_, w_, h)
+            return math.hypot(x1, y1) - r_t, wrap(th1 - 2.0 * math.atan2(y1, x1) - a_t)
+
+        scale_v = max(abs(v), r_t / h, 1e-12)
+        scale_w = max(abs(w), 1.0 / h)
+        for _ in range(30):
+            f1, f2 = residual(v, w)
+            if abs(f1) <= 1e-14 * max(r_t, 1e-300) + 1e-300 and abs(f2) <= 1e-15:
+                break
+            dv, dw = 1e-7 * scale_v, 1e-7 * scale_w
+            a1, a2 = residual(v + dv, w)
+            c1, c2 = residual(v, w + dw)
+            j11, j21 = (a1 - f1) / dv, (a2 - f2) / dv
+            j12, j22 = (c1 - f1) / dw, (c2 - f2) / dw
+            det = j11 * j22 - j12 * j21
+            if det == 0.0 or not math.isfinite(det):
+                break
+            v -= (f1 * j22 - f2 * j12) / det
+            w -= (j11 * f2 - j21 * f1) / det
+        return v, w
+
+    def _continuous_guess(
+        self, x: float, y: float, th: float, tau: float, t_next: float
+    ) -> tuple[float, float]:
+        """Mean (v, omega) of law (19) over the sample, from a few RK4 steps in time."""
+        n = 8
+        dt = (t_next - tau) / n
+        px, py, pth = x, y, th
+        dist = 0.0
+        for k in range(n):
+            t = tau + k * dt
+            p = (px, py, pth)
+            k1 = self._rate(t, p)
+            k2 = self._rate(t + dt / 2, _add(p, k1, dt / 2))
+            k3 = self._rate(t + dt / 2, _add(p, k2, dt / 2))
+            k4 = self._rate(t + dt, _add(p, k3, dt))
+            nx, ny, nth = (
+                p[i] + dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(3)
+            )
+            dist += k1[3] * dt
+            px, py, pth = nx, ny, nth
+        dth = pth - th
+        chord = math.hypot(px - x, py - y)
+        half = 0.5 * dth
+        sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
+        h = t_next - tau
+        sign = 1.0 if dist >= 0 else -1.0
+        return sign * chord / max(sinc, 1e-6) / h, dth / h
+
+    def _rate(self, t: float, p: tuple[float, float, float]) -> tuple[float, float, float, float]:
+        x, y, th = p
+        v, w = self._law_local(t, x, y, th)
+        return v * math.cos(th), v * math.sin(th), w, v
+
+    def _law_local(self, tau: float, x: float, y: float, th: float) -> tuple[float, float]:
+        if tau <= 0.0 or tau >= self.tf:
+            return 0.0, 0.0
+        g = self.clock.gain(tau)
+        r = math.hypot(x, y)
+        if r == 0.0:
+            return 0.0, g * wrap(th)
+        ux, uy = x / r, y / r
+        c, s = math.cos(th), math.sin(th)
+        b1 = ux * c + uy * s
+        q = uy * c - ux * s
+        if abs(b1) < self.b1_floor:
+            b1 = self.b1_floor if b1 > B1_TIE_TOL else -self.b1_floor
+        return r * g / b1, g * (wrap(th - 2.0 * math.atan2(y, x)) - 2.0 * q / b1)
+
+
+def _add(
+    p: tuple[float, float, float], k: tuple[float, ...], h: float
+) -> tuple[float, float, float]:
+    return p[0] + h * k[0], p[1] + h * k[1], p[2] + h * k[2]
