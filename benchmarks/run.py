@@ -164,8 +164,66 @@ def batch_rows() -> list[tuple[str, str, str, str, float]]:
     return rows
 
 
+def loop_rows() -> list[tuple[str, str, str, str, float]]:
+    """Robot-loop command() latency, and the sampled-data error table."""
+    from tbgcontrol.robot_loop import TBGRobotController
+
+    loop = TBGRobotController(5.0, 0.75)
+    pose = (2.0, 1.5, -0.5)
+    loop.start(0.0, pose)
+    n = 50_000
+    samples = [best_of(lambda: loop.command(2.3, pose), repeat=1, number=n) for _ in range(7)]
+    polar = [best_of(lambda: polar_math(*pose), repeat=1, number=n) for _ in range(7)]
+    t_c, t_p = statistics.median(samples), statistics.median(polar)
+    return [
+        (
+            "robot loop command(), one tick (median)",
+            f"{t_c * 1e6:.2f} us",
+            "math-module polar law",
+            f"{t_p * 1e6:.2f} us",
+            t_c / t_p,
+        )
+    ]
+
+
+def sampled_table() -> str:
+    """Worst and median final errors of both sampled laws at 10/20/50/100 samples per tf."""
+    from tbgcontrol import simulate as sim
+
+    rng = np.random.default_rng(2)
+    starts = []
+    while len(starts) < 200:
+        r0, phi, psi = (
+            rng.uniform(0.5, 20),
+            rng.uniform(-math.pi, math.pi),
+            rng.uniform(-math.pi, math.pi),
+        )
+        if abs(math.cos(psi)) >= 0.05:
+            starts.append((r0 * math.cos(phi), r0 * math.sin(phi), phi + psi))
+    lines = [
+        "| law | samples per tf | worst pos / r0 | median pos / r0 | worst heading [rad] | "
+        "median heading [rad] |",
+        "|---|---|---|---|---|---|",
+    ]
+    tf, beta = 5.0, 0.75
+    ctrl = TBGController(TimeBaseGenerator(tf, beta))
+    for law in ("exact", "naive"):
+        for per in (10, 20, 50, 100):
+            pos, head = [], []
+            for s in starts:
+                run = sim(ctrl, s, rate=per / tf, sampled_law=law)
+                p, h = run.pose_error()
+                pos.append(p / math.hypot(s[0], s[1]))
+                head.append(h)
+            lines.append(
+                f"| {law} | {per} | {max(pos):.1e} | {statistics.median(pos):.1e} | "
+                f"{max(head):.1e} | {statistics.median(head):.1e} |"
+            )
+    return "\n".join(lines)
+
+
 def main() -> None:
-    rows = []
+    rows = loop_rows()
     ctrl = TBGController(TimeBaseGenerator(5.0, 0.75))
     pose = (2.0, 1.5, -0.5)
     n = 20000
@@ -222,5 +280,17 @@ def main() -> None:
         )
 
 
-if __name__ == "__main__":
+def report() -> None:
+    """Print both tables."""
     main()
+    print()
+    print(
+        "Sampled-data TBG law against holding law (19) (200 random starts, |b1| >= 0.05, "
+        "tf = 5 s, beta = 0.75):"
+    )
+    print()
+    print(sampled_table())
+
+
+if __name__ == "__main__":
+    report()

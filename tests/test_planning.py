@@ -22,8 +22,8 @@ def _measured(start, goal, beta, tf, robot=None):  # type: ignore[no-untyped-def
         "alpha_max": np.abs(np.gradient(run.omega, t)).max(),
     }
     if robot is not None:
-        r, l = robot.wheel_speeds(run.v, run.omega)
-        out["wheel_speed_max"] = max(np.abs(r).max(), np.abs(l).max())
+        right, left = robot.wheel_speeds(run.v, run.omega)
+        out["wheel_speed_max"] = max(np.abs(right).max(), np.abs(left).max())
     return out
 
 
