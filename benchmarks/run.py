@@ -175,6 +175,8 @@ def loop_rows() -> list[tuple[str, str, str, str, float]]:
     samples = [best_of(lambda: loop.command(2.3, pose), repeat=1, number=n) for _ in range(7)]
     polar = [best_of(lambda: polar_math(*pose), repeat=1, number=n) for _ in range(7)]
     t_c, t_p = statistics.median(samples), statistics.median(polar)
+    m = 2000
+    t_s = best_of(lambda: loop.sample_command(2.3, pose, 0.02), repeat=5, number=m)
     return [
         (
             "robot loop command(), one tick (median)",
@@ -182,7 +184,58 @@ def loop_rows() -> list[tuple[str, str, str, str, float]]:
             "math-module polar law",
             f"{t_p * 1e6:.2f} us",
             t_c / t_p,
+        ),
+        (
+            "robot loop sample_command(), one tick",
+            f"{t_s * 1e6:.1f} us",
+            "command() (law (19))",
+            f"{t_c * 1e6:.2f} us",
+            t_s / t_c,
+        ),
+    ]
+
+
+def plan_rows() -> list[tuple[str, str, str, str, float]]:
+    """plan(): reduced-coordinate peaks against a full simulation; atlas look-up against both."""
+    from tbgcontrol.atlas import compute_atlas
+    from tbgcontrol.planning import plan
+
+    start, beta = (3.0, 4.0, 2.0), 0.75
+    ctrl = TBGController(TimeBaseGenerator(1.0, beta))
+    t_grid = np.linspace(0.0, 1.0, 20001)
+
+    def by_simulation() -> float:
+        run = simulate(ctrl, start, t_eval=t_grid)
+        return float(np.abs(run.v).max())
+
+    t_plan = best_of(lambda: plan(start, beta=beta, v_max=1.0, omega_max=2.0), repeat=5)
+    t_sim = best_of(by_simulation, repeat=3)
+    atlas = compute_atlas(beta, 256)
+    n = 200
+    t_look = (
+        best_of(
+            lambda: [
+                plan(start, beta=beta, v_max=1.0, omega_max=2.0, atlas=atlas) for _ in range(n)
+            ],
+            repeat=3,
         )
+        / n
+    )
+    return [
+        (
+            "plan(): peaks in reduced coordinates",
+            f"{t_plan * 1e3:.1f} ms",
+            "peaks from a simulate() run on 20001 points",
+            f"{t_sim * 1e3:.0f} ms",
+            t_plan / t_sim,
+        ),
+        (
+            "plan(atlas=...): table look-up",
+            f"{t_look * 1e6:.0f} us",
+            "plan() integrating",
+            f"{t_plan * 1e3:.1f} ms",
+            t_look / t_plan,
+        ),
     ]
 
 
@@ -223,7 +276,7 @@ def sampled_table() -> str:
 
 
 def main() -> None:
-    rows = loop_rows()
+    rows = loop_rows() + plan_rows()
     ctrl = TBGController(TimeBaseGenerator(5.0, 0.75))
     pose = (2.0, 1.5, -0.5)
     n = 20000

@@ -1,11 +1,13 @@
-"""Plug the TBG law into your own control loop: a 100 Hz loop with a zero-order hold.
+"""Plug the TBG law into your own control loop: 50 Hz, zero-order hold, noisy pose, a push.
 
-Each tick the loop measures the pose, asks the controller for (v, omega), converts them to
-wheel speeds and holds them for one period; the plant moves along the exact arc. Holding
-law (19) constant over a sample is the *naive* sampled law: the position arrives, but the
-heading is badly off at tf, because the gain xi'/xi grows without bound as t -> tf and the
-last samples overshoot. A sampled-data law exact at the samples is future work (see the
-project's issues); this script shows the problem it solves.
+Each tick the loop measures the pose (with noise), asks the controller for (v, omega),
+converts them to wheel speeds and holds them for one period; the plant moves along the exact
+arc. Three loops are compared:
+
+1. law (19) held over each sample (the *naive* sampled law): the heading misses at tf;
+2. the sampled-data TBG law (``sample_command``): exact at the samples, arrives at tf;
+3. the same with a noisy pose, speed limits and a push after arrival: the terminal phase
+   keeps the commands bounded, and the push starts a new run planned for the limits.
 
 Run: python examples/own_loop.py
 """
@@ -13,41 +15,83 @@ Run: python examples/own_loop.py
 from __future__ import annotations
 
 import math
+import random
+import warnings
 
-from tbgcontrol import DifferentialDrive, TBGController, TimeBaseGenerator
+from tbgcontrol import DifferentialDrive
+from tbgcontrol.planning import Limits
+from tbgcontrol.robot_loop import LimitWarning, TBGRobotController, arc
 
 
-def arc_step(
-    pose: tuple[float, float, float], v: float, w: float, dt: float
-) -> tuple[float, float, float]:
-    """Exact unicycle motion for constant (v, w) over dt: a circular arc or a segment."""
-    x, y, th = pose
-    if abs(w) < 1e-12:
-        return x + v * dt * math.cos(th), y + v * dt * math.sin(th), th
-    th1 = th + w * dt
-    return (
-        x + v / w * (math.sin(th1) - math.sin(th)),
-        y - v / w * (math.cos(th1) - math.cos(th)),
-        th1,
+def drive(
+    ctl: TBGRobotController,
+    pose: tuple[float, float, float],
+    rate: float,
+    t_end: float,
+    naive: bool = False,
+    noise: tuple[float, float] = (0.0, 0.0),
+    push: tuple[float, float, float, float] | None = None,
+) -> tuple[tuple[float, float, float], float]:
+    """Run the loop from ``pose`` for ``t_end`` s; returns the final pose and peak wheel speed."""
+    rng = random.Random(1)
+    robot = ctl.robot or DifferentialDrive(0.05, 0.30)
+    period = 1.0 / rate
+    ctl.start(0.0, pose)
+    peak_wheel = 0.0
+    for k in range(round(t_end * rate)):
+        t = k * period
+        if push is not None and abs(t - push[0]) < 0.5 * period:
+            pose = (pose[0] + push[1], pose[1] + push[2], pose[2] + push[3])
+        measured = (
+            pose[0] + rng.gauss(0.0, noise[0]),
+            pose[1] + rng.gauss(0.0, noise[0]),
+            pose[2] + rng.gauss(0.0, noise[1]),
+        )
+        if naive:
+            v, w = ctl.command(t, measured)  # law (19), held for a period
+        else:
+            v, w = ctl.sample_command(t, measured, period)  # plain floats
+        right, left = robot.wheel_speeds(v, w)
+        peak_wheel = max(peak_wheel, abs(float(right)), abs(float(left)))
+        pose = arc(*pose, v, w, period)
+    return pose, peak_wheel
+
+
+def report(name: str, pose: tuple[float, float, float], peak_wheel: float) -> None:
+    err = math.hypot(pose[0], pose[1])
+    head = abs(math.remainder(pose[2], 2 * math.pi))
+    print(
+        f"{name:<38} final position error {err:.2e} m, heading {head:.2e} rad, "
+        f"peak wheel {peak_wheel:.1f} rad/s"
     )
 
 
 def main() -> None:
-    tf, rate = 5.0, 100.0
-    ctrl = TBGController(TimeBaseGenerator(tf, beta=0.75), goal=(0.0, 0.0, 0.0))
+    tf, rate, start = 5.0, 50.0, (2.0, 1.5, -0.5)
     robot = DifferentialDrive(wheel_radius=0.05, track=0.30)
-    pose = (2.0, 1.5, -0.5)
-    dt = 1.0 / rate
-    peak_wheel = 0.0
-    for k in range(round(tf * rate)):
-        v, w = ctrl(k * dt, pose)  # plain floats
-        right, left = robot.wheel_speeds(v, w)
-        peak_wheel = max(peak_wheel, abs(right), abs(left))
-        pose = arc_step(pose, v, w, dt)
-    err = math.hypot(pose[0], pose[1])
-    head = abs(math.remainder(pose[2], 2 * math.pi))
-    print(f"{rate:g} Hz, tf = {tf:g} s: final position error {err:.2e} m, heading {head:.2e} rad")
-    print(f"peak wheel speed {peak_wheel:.1f} rad/s")
+    slow = 10.0  # 50 samples per tf
+    report(
+        "10 Hz, naive (law 19 held)", *drive(TBGRobotController(tf, 0.75), start, slow, tf, True)
+    )
+    report("10 Hz, sampled-data TBG law", *drive(TBGRobotController(tf, 0.75), start, slow, tf))
+    noise = (1e-3, math.radians(0.5))
+    raw = TBGRobotController(tf, 0.75, robot=robot)
+    report("50 Hz, noisy pose, no terminal phase", *drive(raw, start, rate, tf, noise=noise))
+    ctl = TBGRobotController(
+        tf,
+        0.75,
+        robot=robot,
+        limits=Limits(v_max=1.0, omega_max=2.0, wheel_speed_max=25.0),
+        noise=noise,
+        retrigger=(0.02, 0.05),
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LimitWarning)
+        pose, peak = drive(ctl, start, rate, 12.0, noise=noise, push=(7.0, 0.3, -0.2, 0.4))
+    for w in caught:
+        print(f"warning: {w.message}")
+    report("50 Hz, noisy, limits, push at 7 s", pose, peak)
+    print(f"runs: {ctl.runs}, second run tf = {ctl.tf:.2f} s (planned for the limits)")
 
 
 if __name__ == "__main__":

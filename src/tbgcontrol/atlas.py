@@ -20,14 +20,19 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
 from ._io import atomic_write, atomic_write_text
 from ._validate import FloatArray, open_unit
 from .batch import integrate_reduced
+from .coordinates import wrap_angle
 from .errors import TBGInputError
 from .plotting import save_figure
 
 FIELDS = ("peak_v", "peak_omega", "peak_accel", "path_length", "min_abs_b1", "cusps")
+
+#: Smallest ``|b1|`` at the start for which :meth:`Atlas.lookup` of the peaks is within 1%.
+LOOKUP_MIN_B1 = 0.1
 
 
 @dataclass
@@ -49,6 +54,36 @@ class Atlas:
     def clear(self) -> np.ndarray:
         """True where the run never meets ``b1 = 0`` after ``t = 0``."""
         return np.asarray(self.cusps == 0)
+
+    def lookup(self, field: str, psi0: ArrayLike, alpha0: ArrayLike) -> FloatArray:
+        """``field`` at any ``(psi0, alpha0)`` (rad), bilinear in the field's logarithm.
+
+        ``psi0`` is periodic; ``alpha0`` is not (law (19) jumps at ``alpha0 = +-pi``), so
+        past the last column the table is extrapolated from its own side. Interpolating the
+        logarithm follows the ``1/|b1|`` growth of the speeds near the singular set; the
+        look-up agrees with :func:`~tbgcontrol.planning.unit_peaks` within 1% for
+        ``|b1| = |cos(psi0)| >= LOOKUP_MIN_B1`` (see ``docs/atlas``).
+        """
+        if field not in FIELDS:
+            raise TBGInputError(f"unknown atlas field {field!r}; one of {', '.join(FIELDS)}")
+        table = np.log(np.maximum(np.asarray(getattr(self, field), dtype=np.float64), 1e-300))
+        psi = np.asarray(psi0, dtype=np.float64)
+        alp = np.asarray(alpha0, dtype=np.float64)
+        n_psi, n_alpha = table.shape
+        fi = (wrap_angle(psi) + np.pi) / (2.0 * np.pi / n_psi)
+        i0 = np.floor(fi).astype(np.int64)
+        ti = fi - i0
+        i0 %= n_psi
+        i1 = (i0 + 1) % n_psi
+        fj = (wrap_angle(alp) + np.pi) / (2.0 * np.pi / n_alpha)
+        j0 = np.clip(np.floor(fj).astype(np.int64), 0, n_alpha - 2)
+        tj = fj - j0
+        j1 = j0 + 1
+        val = (1.0 - ti) * ((1.0 - tj) * table[i0, j0] + tj * table[i0, j1]) + ti * (
+            (1.0 - tj) * table[i1, j0] + tj * table[i1, j1]
+        )
+        out: FloatArray = np.exp(val)
+        return out
 
 
 def compute_atlas(
@@ -106,6 +141,25 @@ def save_npz(atlas: Atlas, path: Path) -> None:
         **{f: getattr(atlas, f) for f in FIELDS},
     )
     atomic_write(path, lambda tmp: tmp.write_bytes(buf.getvalue()))
+
+
+def load_npz(path: str | Path) -> Atlas:
+    """An :class:`Atlas` from a file written by :func:`save_npz` (``tbg atlas``)."""
+    try:
+        with np.load(Path(path)) as f:
+            data = {k: f[k] for k in f.files}
+    except (OSError, ValueError) as exc:
+        raise TBGInputError(f"cannot read atlas {str(path)!r}: {exc}") from None
+    missing = {"beta", "psi0", "alpha0", "turn", *FIELDS} - set(data)
+    if missing:
+        raise TBGInputError(f"{str(path)!r} is not an atlas: no {', '.join(sorted(missing))}")
+    fields = {f: np.asarray(data[f], dtype=np.float64) for f in (*FIELDS, "turn")}
+    return Atlas(
+        beta=float(data["beta"]),
+        psi0=np.asarray(data["psi0"], dtype=np.float64),
+        alpha0=np.asarray(data["alpha0"], dtype=np.float64),
+        **fields,
+    )
 
 
 def plot_atlas(atlas: Atlas) -> Figure:

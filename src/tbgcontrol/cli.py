@@ -414,6 +414,11 @@ def _setup_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wheel-max", type=float, dest="wheel_max", help="largest wheel speed [rad/s]")
     p.add_argument("--wheel-radius", type=float, dest="wheel_radius", help="wheel radius [m]")
     p.add_argument("--track", type=float, help="wheel track [m]")
+    p.add_argument(
+        "--atlas",
+        metavar="FILE.npz",
+        help="look the peaks up in an atlas from `tbg atlas` (same beta) where it is good to 1%%",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
 
@@ -423,6 +428,11 @@ def _run_plan(args: argparse.Namespace) -> int:
     from .planning import plan
 
     goal = tuple(args.goal) if args.goal is not None else (0.0, 0.0, 0.0)
+    atlas = None
+    if args.atlas is not None:
+        from .atlas import load_npz
+
+        atlas = load_npz(args.atlas)
     res = plan(
         args.start,
         goal,
@@ -434,12 +444,14 @@ def _run_plan(args: argparse.Namespace) -> int:
         wheel_speed_max=args.wheel_max,
         wheel_radius=args.wheel_radius,
         track=args.track,
+        atlas=atlas,
     )
     if args.json:
         print(json.dumps(res.as_dict()))
     else:
         d = res.as_dict()
-        print(f"tf = {res.tf:.6g} s (binding: {res.binding})")
+        src = "; peaks from the atlas" if res.method == "atlas" else ""
+        print(f"tf = {res.tf:.6g} s (binding: {res.binding}{src})")
         for k in ("peak_v", "peak_omega", "peak_accel", "peak_alpha", "peak_wheel"):
             if d[k] is not None:
                 print(f"  {k} = {d[k]:.6g}")

@@ -15,20 +15,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.integrate import solve_ivp
+from scipy.special import gammaln
 
 from ._validate import FloatArray, open_unit, positive_float, single_pose
-from .controllers import TBGController
+from .controllers.tbg import B1_TIE_TOL
+from .coordinates import to_goal_frame, wrap_angle
 from .errors import TBGInputError
 from .robot import DifferentialDrive
-from .simulation import simulate
-from .timebase import TimeBaseGenerator
 
-#: Samples of the reference run at tf = 1 s (peaks refined by a parabola through the top 3).
-N_SAMPLES = 20001
+if TYPE_CHECKING:
+    from .atlas import Atlas
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,9 @@ class Plan:
         The peaks of the run at ``tf``.
     beta : float
         The TBG parameter planned for.
+    method : str
+        ``"integrated"`` (the run integrated in reduced coordinates) or ``"atlas"`` (peaks
+        looked up in an atlas; then ``peaks.alpha`` and ``peaks.wheel`` are NaN).
     """
 
     tf: float
@@ -73,21 +77,67 @@ class Plan:
     bounds: dict[str, float]
     peaks: Peaks
     beta: float
+    method: str = "integrated"
 
     def as_dict(self) -> dict[str, Any]:
         """Plain dict for JSON: ``tf``, ``binding``, ``peak_v``, ``peak_omega``, ... ."""
-        p = asdict(self.peaks)
+        # JSON has no NaN or inf: null is "not computed" (NaN) or "unbounded" (inf)
+        p = {k: v if math.isfinite(v) else None for k, v in asdict(self.peaks).items()}
         return {
             "tf": self.tf,
             "binding": self.binding,
             "beta": self.beta,
+            "method": self.method,
             "peak_v": p["v"],
             "peak_omega": p["omega"],
             "peak_accel": p["accel"],
             "peak_alpha": p["alpha"],
-            "peak_wheel": None if math.isnan(p["wheel"]) else p["wheel"],
+            "peak_wheel": p["wheel"],
             "bounds": self.bounds,
         }
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits of a robot; ``None`` is no limit.
+
+    Attributes
+    ----------
+    v_max : float, optional
+        Largest ``|v|``, m/s.
+    omega_max : float, optional
+        Largest ``|omega|``, rad/s.
+    a_max : float, optional
+        Largest ``|dv/dt|``, m/s^2.
+    alpha_max : float, optional
+        Largest ``|d omega/dt|``, rad/s^2.
+    wheel_speed_max : float, optional
+        Largest wheel angular speed, rad/s.
+    """
+
+    v_max: float | None = None
+    omega_max: float | None = None
+    a_max: float | None = None
+    alpha_max: float | None = None
+    wheel_speed_max: float | None = None
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if value is not None:
+                object.__setattr__(self, name, positive_float(value, name))
+
+    def shortest_tf(
+        self, start: ArrayLike, goal: ArrayLike, beta: float, robot: DifferentialDrive | None = None
+    ) -> float:
+        """Shortest feasible ``tf`` (s) from ``start`` to ``goal`` (see :func:`plan`)."""
+        kw: dict[str, Any] = {k: v for k, v in asdict(self).items() if v is not None}
+        if robot is not None:
+            kw.update(wheel_radius=robot.wheel_radius, track=robot.track)
+        elif "wheel_speed_max" in kw:
+            raise TBGInputError("wheel_speed_max needs a DifferentialDrive")
+        if not kw:
+            return 0.0
+        return plan(start, goal, beta, **kw).tf
 
 
 def _peak(values: FloatArray) -> float:
@@ -100,30 +150,97 @@ def _peak(values: FloatArray) -> float:
     return float(values[k])
 
 
+def s_samples() -> FloatArray:
+    """Where :func:`unit_peaks` samples a run, in ``s = ln xi`` (descending from 0 to -40).
+
+    Log-spaced near ``s = 0`` (a start near the singular set ``b1 = 0`` changes there on the
+    scale ``b1(0)^2``), dense in ``w`` with ``s = -10 w^2`` where the peaks of speed lie,
+    then linear to ``s = -40`` (``xi = 4e-18``), where accelerations may peak for ``beta``
+    near 1/2.
+    """
+    w = np.linspace(0.0, 1.0, 16001)[1:]
+    s = np.concatenate(
+        [-np.logspace(-16.0, -6.0, 1001), -10.0 * w**2, np.linspace(-10.0, -40.0, 3001)[1:]]
+    )
+    return np.asarray(np.unique(s)[::-1], dtype=np.float64)
+
+
 def unit_peaks(
     start: ArrayLike, goal: ArrayLike, beta: float, robot: DifferentialDrive | None = None
 ) -> Peaks:
     """Peaks of the run of law (19) from ``start`` to ``goal`` with ``tf = 1 s``.
 
-    Accelerations are infinite for ``beta < 1/2`` (the TBG's ``xi''`` is unbounded at 0 and tf).
+    The run is integrated in the reduced coordinates of :mod:`tbgcontrol.batch` (the path
+    depends on ``(psi0, alpha0)`` alone), with DOP853 at ``rtol = 1e-12``; speeds and
+    accelerations are closed-form functions of ``s = ln xi`` and ``psi`` on that path,
+    sampled on :func:`s_samples` and refined by a parabola. About 20 ms, against 0.3 s for a
+    full :func:`~tbgcontrol.simulation.simulate` run, and closer to the true peaks (no finite
+    differences in time).
+
+    Accelerations are infinite for ``beta < 1/2`` (the TBG's ``xi''`` is unbounded at 0 and
+    tf). From an exactly singular start (``b1 = 0``) the speeds are infinite for
+    ``beta < 1/2`` and the accelerations for ``beta < 3/4``.
     """
-    ctrl = TBGController(TimeBaseGenerator(1.0, beta), goal)
-    t = np.linspace(0.0, 1.0, N_SAMPLES)
-    run = simulate(ctrl, start, t_eval=t)
-    v, w = run.v, run.omega
-    dt = t[1] - t[0]
-    acc = np.abs(np.gradient(v, dt))
-    ang = np.abs(np.gradient(w, dt))
-    unbounded = beta < 0.5 and (np.any(v != 0) or np.any(w != 0))
+    q = to_goal_frame(single_pose(start, "start"), single_pose(goal, "goal"))
+    beta = open_unit(beta, "beta")
+    r0 = math.hypot(float(q[0]), float(q[1]))
+    phi0 = math.atan2(float(q[1]), float(q[0]))
+    psi0 = float(wrap_angle(q[2] - phi0))
+    a0 = float(wrap_angle(q[2] - 2.0 * phi0)) if r0 > 0.0 else float(wrap_angle(q[2]))
+    big_b = math.exp(2.0 * gammaln(1.0 - beta) - gammaln(2.0 - 2.0 * beta))
+    s = s_samples()
+    e = np.exp(s)
+    bell = big_b * e**beta * (1.0 - e) ** beta  # |xi'| at tf = 1
+    g = -big_b * e ** (beta - 1.0) * (1.0 - e) ** beta  # xi'/xi at tf = 1
+    shape = beta - beta * e / (1.0 - e)  # d ln(bell)/ds
+    if r0 == 0.0:  # turn on the spot: omega = alpha0 xi'
+        v = np.zeros_like(s)
+        dv = np.zeros_like(s)
+        w = -a0 * bell
+        dw = g * w * shape
+    else:
+        cs = 1.0 if math.cos(psi0) > B1_TIE_TOL else -1.0  # the documented tie: forward
+        k = a0 * cs
+
+        def rhs(s_: float, y: FloatArray) -> list[float]:
+            u_ = float(y[0])
+            return [u_ + k * math.exp(s_) * math.sqrt(max(1.0 - u_ * u_, 0.0))]
+
+        sol = solve_ivp(
+            rhs,
+            (0.0, s[-1]),
+            [math.sin(psi0)],
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-30,
+            dense_output=True,
+        )
+        u = np.clip(sol.sol(s)[0], -1.0, 1.0)
+        c = cs * np.sqrt(1.0 - u * u)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tan = u / c
+            ems = np.exp(-s)
+            v = -r0 * bell / c
+            w = -bell * (a0 + 2.0 * tan * ems)
+            turn = a0 * e + tan  # d psi/ds
+            dv = g * v * (shape + tan * turn)
+            dw = g * (shape * w - 2.0 * bell * ems * ((1.0 + tan * tan) * turn - tan))
+    # From b1 = 0 exactly, b1 ~ sqrt(2 |s|) at first: speeds ~ |s|^(beta - 1/2) and
+    # accelerations ~ |s|^(2 beta - 3/2), unbounded below beta = 1/2 and 3/4.
+    on_singular = r0 > 0.0 and abs(math.cos(psi0)) <= B1_TIE_TOL
+    singular = on_singular and beta < 0.5
+    inf_acc = beta < 0.5 or (on_singular and beta < 0.75)
     wheel = math.nan
     if robot is not None:
         right, left = robot.wheel_speeds(v, w)
-        wheel = _peak(np.maximum(np.abs(right), np.abs(left)))
+        wheel = math.inf if singular else _peak(np.maximum(np.abs(right), np.abs(left)))
+    moves_v = bool(np.any(v != 0))
+    moves_w = bool(np.any(w != 0))
     return Peaks(
-        v=_peak(np.abs(v)),
-        omega=_peak(np.abs(w)),
-        accel=math.inf if unbounded and np.any(v != 0) else _peak(acc),
-        alpha=math.inf if unbounded and np.any(w != 0) else _peak(ang),
+        v=math.inf if singular else _peak(np.abs(v)),
+        omega=math.inf if singular else _peak(np.abs(w)),
+        accel=math.inf if inf_acc and moves_v else _peak(np.abs(dv)),
+        alpha=math.inf if inf_acc and moves_w else _peak(np.abs(dw)),
         wheel=wheel,
     )
 
@@ -140,6 +257,7 @@ def plan(
     wheel_speed_max: float | None = None,
     wheel_radius: float | None = None,
     track: float | None = None,
+    atlas: Atlas | None = None,
 ) -> Plan:
     """The shortest ``tf`` for which the whole run of law (19) respects every given limit.
 
@@ -161,6 +279,12 @@ def plan(
         Largest wheel angular speed, rad/s; needs ``wheel_radius`` and ``track`` (m).
     wheel_radius, track : float, optional
         Differential-drive geometry, m.
+    atlas : Atlas, optional
+        A chart from :func:`~tbgcontrol.atlas.compute_atlas` at this ``beta``: the peaks
+        become a table look-up (about 0.5 ms instead of 20 ms) wherever it is good to
+        1%: limits on ``v``, ``omega`` and ``dv/dt`` only, from a start with
+        ``|b1| >= LOOKUP_MIN_B1``. Elsewhere the run is integrated as without it;
+        :attr:`Plan.method` tells which.
 
     Returns
     -------
@@ -190,7 +314,12 @@ def plan(
         if wheel_radius is None or track is None:
             raise TBGInputError("wheel_speed_max needs wheel_radius and track")
         robot = DifferentialDrive(wheel_radius, track)
-    unit = unit_peaks(p0, g, beta, robot)
+    unit, method = None, "integrated"
+    if atlas is not None:
+        unit = _atlas_peaks(atlas, p0, g, beta, set(given))
+        method = "atlas" if unit is not None else method
+    if unit is None:
+        unit = unit_peaks(p0, g, beta, robot)
     peak_of = {
         "v_max": unit.v,
         "omega_max": unit.omega,
@@ -202,13 +331,42 @@ def plan(
     for k, lim in given.items():
         peak = peak_of[k]
         if math.isinf(peak):
-            raise TBGInputError(
-                f"{k}: with beta = {beta} < 1/2 the acceleration of law (19) is "
-                "unbounded at t = 0 and tf; no tf respects it (use beta >= 0.5)"
-            )
+            if k in ("a_max", "alpha_max") and beta < 0.5:
+                why = f"with beta = {beta} < 1/2 the acceleration of law (19) is unbounded"
+                fix = "beta >= 0.5"
+            elif k in ("a_max", "alpha_max"):
+                why = f"from a start with b1 = 0 and beta = {beta} < 3/4 it is unbounded"
+                fix = "beta >= 0.75 or a start off b1 = 0"
+            else:
+                why = f"from a start with b1 = 0 and beta = {beta} < 1/2 it is unbounded"
+                fix = "beta >= 0.5 or a start off b1 = 0"
+            raise TBGInputError(f"{k}: {why}; no tf respects it (use {fix})")
         bounds[k] = math.sqrt(peak / lim) if k in ("a_max", "alpha_max") else peak / lim
     binding = max(bounds, key=lambda k: bounds[k])
     tf = bounds[binding]
     if tf <= 0.0:
         raise TBGInputError("the start is the goal: nothing to plan")
-    return Plan(tf=tf, binding=binding, bounds=bounds, peaks=unit.at(tf), beta=beta)
+    return Plan(tf=tf, binding=binding, bounds=bounds, peaks=unit.at(tf), beta=beta, method=method)
+
+
+def _atlas_peaks(
+    atlas: Atlas, start: FloatArray, goal: FloatArray, beta: float, limits: set[str]
+) -> Peaks | None:
+    """Peaks at ``tf = 1`` from the atlas, or None where the look-up is not good to 1%."""
+    from .atlas import LOOKUP_MIN_B1
+
+    if abs(atlas.beta - beta) > 1e-12:
+        raise TBGInputError(f"the atlas is for beta = {atlas.beta}, not beta = {beta}")
+    if not limits <= {"v_max", "omega_max", "a_max"}:
+        return None
+    q = to_goal_frame(start, goal)
+    r0 = math.hypot(float(q[0]), float(q[1]))
+    if r0 == 0.0:
+        return None
+    phi0 = math.atan2(float(q[1]), float(q[0]))
+    psi0 = float(wrap_angle(q[2] - phi0))
+    if abs(math.cos(psi0)) < LOOKUP_MIN_B1:
+        return None
+    a0 = float(wrap_angle(q[2] - 2.0 * phi0))
+    v, w, a = (float(atlas.lookup(f, psi0, a0)) for f in ("peak_v", "peak_omega", "peak_accel"))
+    return Peaks(v=r0 * v, omega=w, accel=r0 * a, alpha=math.nan, wheel=math.nan)

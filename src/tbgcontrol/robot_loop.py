@@ -20,17 +20,23 @@ Two laws:
 from __future__ import annotations
 
 import math
+import warnings
 
 from numpy.typing import ArrayLike
 
-from ._validate import positive_float, single_pose
+from ._validate import finite_float, nonnegative_float, positive_float, single_pose
 from .clock import FastClock
 from .controllers.tbg import B1_TIE_TOL
 from .coordinates import PI_TIE_TOL
 from .errors import TBGInputError
+from .planning import Limits
 from .robot import DifferentialDrive
 
 TWO_PI = 2.0 * math.pi
+
+
+class LimitWarning(UserWarning):
+    """A requested ``tf`` violated the limits and was stretched."""
 
 
 def wrap(a: float) -> float:
@@ -63,6 +69,26 @@ class TBGRobotController:
         Wheel geometry for :meth:`wheel_speeds`.
     b1_floor : float
         As in :class:`~tbgcontrol.controllers.TBGController`.
+    limits : Limits, optional
+        Speed, acceleration and wheel limits. At :meth:`start`, a ``tf`` too short for
+        them is stretched to the shortest feasible one (a :class:`LimitWarning` says so and
+        :attr:`delay` holds the arrival delay, s); each command is then scaled down, ``v``
+        and ``omega`` together (the path's curvature kept), if it still exceeds a limit.
+    noise : (float, float), optional
+        Standard deviations of the pose measurement, ``(sigma_xy [m], sigma_theta [rad])``.
+        Enables the noise-robust terminal phase of :meth:`sample_command`: measurements are
+        blended into a dead-reckoned estimate (gain ``filter_gain``) and, once the designed
+        distance ``r0 xi(t)`` falls below ``terminal_factor * sigma_xy``, the run is finished
+        on the estimate alone, since measurements there are mostly noise and law (19) would
+        amplify them without bound.
+    filter_gain : float
+        Weight of a new measurement in the estimate, in (0, 1]. Default 0.2.
+    terminal_factor : float
+        Where the terminal phase starts, in units of ``sigma_xy``. Default 30.
+    retrigger : (float, float), optional
+        ``(position [m], heading [rad])`` tolerances: after ``tf``, a pose pushed farther than
+        either from the goal starts a new run (its ``tf`` from :func:`~tbgcontrol.planning.plan`
+        with ``limits``, else the original ``tf``).
 
     Examples
     --------
@@ -80,10 +106,40 @@ class TBGRobotController:
         goal: ArrayLike = (0.0, 0.0, 0.0),
         robot: DifferentialDrive | None = None,
         b1_floor: float = 1e-4,
+        limits: Limits | None = None,
+        noise: tuple[float, float] | None = None,
+        filter_gain: float = 0.2,
+        terminal_factor: float = 30.0,
+        retrigger: tuple[float, float] | None = None,
     ) -> None:
         self.clock = FastClock(tf, beta)
         self.tf = self.clock.tf
+        self.tf_nominal = self.tf
         self.beta = self.clock.beta
+        self.limits = limits
+        if limits is not None and limits.wheel_speed_max is not None and robot is None:
+            raise TBGInputError("a wheel_speed_max limit needs robot=DifferentialDrive(...)")
+        if noise is not None:
+            noise = (
+                nonnegative_float(noise[0], "sigma_xy"),
+                nonnegative_float(noise[1], "sigma_theta"),
+            )
+        self.noise = noise
+        self.filter_gain = finite_float(filter_gain, "filter_gain")
+        if not 0.0 < self.filter_gain <= 1.0:
+            raise TBGInputError(f"filter_gain must lie in (0, 1], got {filter_gain!r}")
+        self.terminal_factor = positive_float(terminal_factor, "terminal_factor")
+        if retrigger is not None:
+            retrigger = (
+                positive_float(retrigger[0], "retrigger position tolerance"),
+                positive_float(retrigger[1], "retrigger heading tolerance"),
+            )
+        self.retrigger = retrigger
+        self.delay = 0.0
+        self.runs = 0
+        self._est: tuple[float, float, float] | None = None
+        self._last: tuple[float, float, float] | None = None  # (t, v, omega) held
+        self._terminal = False
         g = single_pose(goal, "goal")
         self.goal = (float(g[0]), float(g[1]), float(g[2]))
         self._c, self._s = math.cos(self.goal[2]), math.sin(self.goal[2])
@@ -95,20 +151,48 @@ class TBGRobotController:
 
     # -- frames --------------------------------------------------------------------------
     def _local(self, pose: ArrayLike) -> tuple[float, float, float]:
-        x, y, th = (float(a) for a in pose)  # type: ignore[union-attr,arg-type]
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+        try:
+            px, py, pth = pose  # type: ignore[misc,str-unpack]
+            x, y, th = float(px), float(py), float(pth)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None
+        if (x - x) + (y - y) + (th - th) != 0.0:  # one test for NaN or inf in any
             raise TBGInputError(f"pose must be finite, got {(x, y, th)!r}")
         dx, dy = x - self.goal[0], y - self.goal[1]
         return self._c * dx + self._s * dy, -self._s * dx + self._c * dy, th - self.goal[2]
 
-    def start(self, t0: float, pose0: ArrayLike) -> None:
-        """Start a run at time ``t0`` (s) from ``pose0``: fixes the clock, ``r0`` and ``alpha0``."""
+    def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None:
+        """Start a run at time ``t0`` (s) from ``pose0``: fixes the clock, ``r0`` and ``alpha0``.
+
+        With ``limits``, a ``tf`` shorter than the shortest feasible one is stretched to it
+        (warning; :attr:`delay` is the arrival delay in s). ``tf`` overrides the run's length.
+        """
         if not math.isfinite(float(t0)):
             raise TBGInputError(f"t0 must be finite, got {t0!r}")
         x, y, th = self._local(pose0)
+        want = self.tf_nominal if tf is None else positive_float(tf, "tf")
+        self.delay = 0.0
+        if self.limits is not None and (math.hypot(x, y) > 0.0 or wrap(th) != 0.0):
+            feasible = self.limits.shortest_tf(pose0, self.goal, self.beta, self.robot)
+            if feasible > want:
+                warnings.warn(
+                    f"tf = {want:g} s violates the limits; stretched to {feasible:g} s "
+                    f"(arrival {feasible - want:g} s later)",
+                    LimitWarning,
+                    stacklevel=2,
+                )
+                self.delay = feasible - want
+                want = feasible
+        if want != self.tf:
+            self.clock = FastClock(want, self.beta)
+            self.tf = want
         self.t0 = float(t0)
         self.r0 = math.hypot(x, y)
         self.alpha0 = wrap(th - 2.0 * math.atan2(y, x)) if self.r0 > 0 else wrap(th)
+        self._est = None
+        self._last = None
+        self._terminal = False
+        self.runs += 1
 
     def elapsed(self, t: float) -> float:
         """Seconds since :meth:`start`."""
@@ -166,9 +250,87 @@ class TBGRobotController:
         """
         h = positive_float(period, "period")
         tau = self.elapsed(t)
-        x, y, th = self._local(pose)
         if tau >= self.tf - 1e-12 * self.tf:
-            return 0.0, 0.0
+            if self.retrigger is not None and self._pushed(pose):
+                self._restart(float(t), pose, h)
+                tau = 0.0
+            else:
+                self._last = (float(t), 0.0, 0.0)
+                return 0.0, 0.0
+        x, y, th = self._estimate(float(t), pose, tau)
+        v, w = self._sample_law(tau, x, y, th, h)
+        v, w = self._saturate(v, w)
+        self._last = (float(t), v, w)
+        return v, w
+
+    def _restart(self, t: float, pose: ArrayLike, h: float) -> None:
+        """A new run from a pushed pose, its ``tf`` a whole number of samples.
+
+        ``tf`` is the shortest feasible one under ``limits`` (else the nominal ``tf``),
+        rounded up to a multiple of the period so the run ends on a sample.
+        """
+        want = self.tf_nominal
+        if self.limits is not None:
+            feasible = self.limits.shortest_tf(pose, self.goal, self.beta, self.robot)
+            if feasible > 0.0:
+                want = feasible
+        n = max(2, math.ceil(want / h * (1.0 - 1e-12)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LimitWarning)
+            self.start(t, pose, tf=n * h)
+        self.delay = 0.0
+
+    def _pushed(self, pose: ArrayLike) -> bool:
+        assert self.retrigger is not None
+        x, y, th = self._local(pose)
+        return math.hypot(x, y) > self.retrigger[0] or abs(wrap(th)) > self.retrigger[1]
+
+    def _estimate(self, t: float, pose: ArrayLike, tau: float) -> tuple[float, float, float]:
+        """The pose the law uses: the measurement, or (with ``noise``) the filtered estimate."""
+        m = self._local(pose)
+        if self.noise is None:
+            return m
+        if self._est is None or self._last is None:
+            est = m
+        else:
+            t_prev, v, w = self._last
+            pred = arc(*self._est, v, w, t - t_prev)
+            if self._terminal:
+                est = pred
+            else:
+                k = self.filter_gain
+                est = (
+                    pred[0] + k * (m[0] - pred[0]),
+                    pred[1] + k * (m[1] - pred[1]),
+                    pred[2] + k * wrap(m[2] - pred[2]),
+                )
+        xi, _ = self.clock.pair(max(tau, 0.0))
+        if self.r0 * xi < self.terminal_factor * self.noise[0]:
+            self._terminal = True
+        self._est = est
+        return est
+
+    def _saturate(self, v: float, w: float) -> tuple[float, float]:
+        """Scale ``(v, omega)`` together into the speed and wheel limits (curvature kept)."""
+        lim = self.limits
+        if lim is None:
+            return v, w
+        scale = 1.0
+        if lim.v_max is not None and abs(v) > lim.v_max:
+            scale = min(scale, lim.v_max / abs(v))
+        if lim.omega_max is not None and abs(w) > lim.omega_max:
+            scale = min(scale, lim.omega_max / abs(w))
+        if lim.wheel_speed_max is not None and self.robot is not None:
+            right, left = self.robot.wheel_speeds(v, w)
+            peak = max(abs(float(right)), abs(float(left)))
+            if peak > lim.wheel_speed_max:
+                scale = min(scale, lim.wheel_speed_max / peak)
+        return v * scale, w * scale
+
+    def _sample_law(
+        self, tau: float, x: float, y: float, th: float, h: float
+    ) -> tuple[float, float]:
+        """The sampled-data law in the goal frame at ``tau`` s into the run."""
         tau = max(tau, 0.0)
         t_next = min(tau + h, self.tf)
         h_eff = t_next - tau

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from ._io import atomic_write_text
-from ._validate import FloatArray, positive_float, single_pose
+from ._validate import FloatArray, nonnegative_float, positive_float, single_pose
 from .controllers.base import Controller
 from .coordinates import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
 from .errors import TBGInputError
@@ -391,6 +391,64 @@ def _integrate_timebase(
 
 
 SAMPLED_LAWS = ("exact", "naive")
+Command = Callable[[float, FloatArray], tuple[float, float]]
+
+
+def _sample_bounds(t_end: float, h: float, tf: float | None) -> FloatArray:
+    """Sample instants k h up to t_end, with t_end (and tf, where a run ends) added."""
+    n = math.floor(t_end / h * (1.0 + 1e-12))
+    marks = [k * h for k in range(n + 1)] + [t_end]
+    if tf is not None and tf < t_end:
+        marks.append(tf)
+    bounds: FloatArray = np.unique(np.array(marks, dtype=float))
+    keep = np.concatenate([[True], np.diff(bounds) > 1e-12 * h])
+    out: FloatArray = bounds[keep]
+    return out
+
+
+def _zero_order_hold(
+    goal: FloatArray,
+    p0: FloatArray,
+    bounds: FloatArray,
+    rows_t: FloatArray,
+    command: Command,
+    measure: Callable[[FloatArray], FloatArray] | None = None,
+    disturbance: Callable[[float], tuple[float, float]] | None = None,
+    push: tuple[float, float, float, float] | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Hold ``command(t_k, measured world pose)`` over each sample, exact arcs between.
+
+    The plant runs in the goal frame; ``disturbance(t_k)`` (m/s, rad/s) is added to the
+    held command; ``push = (t, dx, dy, dtheta)`` displaces the world pose at the first sample at
+    or after ``t``. Returns goal-frame poses and the held commands at ``rows_t``.
+    """
+    from .robot_loop import arc
+
+    q = to_goal_frame(p0, goal)
+    x, y, th = float(q[0]), float(q[1]), float(q[2])
+    out_pose = np.empty((rows_t.size, 3))
+    out_u = np.empty((rows_t.size, 2))
+    pushed = push is None
+    h_min = float(np.min(np.diff(bounds))) if bounds.size > 1 else 1.0
+    j = 0
+    for k in range(bounds.size):
+        t_k = float(bounds[k])
+        t_next = float(bounds[k + 1]) if k + 1 < bounds.size else math.inf
+        if not pushed and push is not None and t_k >= push[0] - 1e-12:
+            world = from_goal_frame(np.array([x, y, th]), goal) + np.asarray(push[1:])
+            x, y, th = (float(c) for c in to_goal_frame(world, goal))
+            pushed = True
+        world = from_goal_frame(np.array([x, y, th]), goal)
+        v, w = command(t_k, measure(world) if measure is not None else world)
+        dv, dw = (0.0, 0.0) if disturbance is None else disturbance(t_k)
+        va, wa = v + dv, w + dw
+        while j < rows_t.size and rows_t[j] < t_next - 1e-12 * h_min:
+            out_pose[j] = arc(x, y, th, va, wa, float(rows_t[j]) - t_k)
+            out_u[j] = (v, w)
+            j += 1
+        if math.isfinite(t_next):
+            x, y, th = arc(x, y, th, va, wa, t_next - t_k)
+    return out_pose, out_u
 
 
 def _simulate_sampled(
@@ -402,7 +460,7 @@ def _simulate_sampled(
     dt: float | None,
 ) -> SimulationResult:
     """Zero-order hold at ``rate`` Hz, exact arcs in between (see :func:`simulate`)."""
-    from .robot_loop import TBGRobotController, arc
+    from .robot_loop import TBGRobotController
 
     tb = controller.timebase
     if law is None:
@@ -415,40 +473,45 @@ def _simulate_sampled(
             "can only be held (sampled_law='naive')"
         )
     h = 1.0 / rate
-    n = math.floor(t_end / h * (1.0 + 1e-12))
-    marks = [k * h for k in range(n + 1)] + [t_end]
-    if tb is not None and tb.tf < t_end:
-        marks.append(tb.tf)  # the run's last sample ends at tf
-    bounds = np.unique(np.array(marks))
-    bounds = bounds[np.concatenate([[True], np.diff(bounds) > 1e-12 * h])]
-    loop = None
+    bounds = _sample_bounds(t_end, h, tb.tf if tb is not None else None)
+    rows_t = bounds if dt is None else np.union1d(bounds, output_times(t_end, dt))
     if law == "exact" and tb is not None:
         loop = TBGRobotController(
             tb.tf, tb.beta, controller.goal, b1_floor=getattr(controller, "b1_floor", 1e-4)
         )
         loop.start(0.0, p0)
-    rows_t = bounds if dt is None else np.union1d(bounds, output_times(t_end, dt))
-    q = to_goal_frame(p0, controller.goal)
-    x, y, th = float(q[0]), float(q[1]), float(q[2])
-    out_pose = np.empty((rows_t.size, 3))
-    out_u = np.empty((rows_t.size, 2))
-    j = 0
-    for k in range(bounds.size):
-        t_k = float(bounds[k])
-        t_next = float(bounds[k + 1]) if k + 1 < bounds.size else math.inf
-        if loop is not None:
-            v, w = loop.sample_command(
-                t_k, from_goal_frame(np.array([x, y, th]), controller.goal), h
-            )
-        else:
-            vv, ww = controller.law(np.asarray(t_k), np.array([x, y, th]))
-            v, w = float(vv), float(ww)
-        while j < rows_t.size and rows_t[j] < t_next - 1e-12 * h:
-            out_pose[j] = arc(x, y, th, v, w, float(rows_t[j]) - t_k)
-            out_u[j] = (v, w)
-            j += 1
-        if math.isfinite(t_next):
-            x, y, th = arc(x, y, th, v, w, t_next - t_k)
+
+        def command(t: float, pose: FloatArray) -> tuple[float, float]:
+            return loop.sample_command(t, pose, h)
+    else:
+
+        def command(t: float, pose: FloatArray) -> tuple[float, float]:
+            vv, ww = controller(t, pose)
+            return float(vv), float(ww)
+
+    out_pose, out_u = _zero_order_hold(controller.goal, p0, bounds, rows_t, command)
+    return _sampled_result(
+        controller,
+        p0,
+        rows_t,
+        out_pose,
+        out_u,
+        bounds.size,
+        f"zero-order hold at {rate:g} Hz, exact arcs; {law} sampled law",
+        {"rate": rate, "sampled_law": law},
+    )
+
+
+def _sampled_result(
+    controller: Controller,
+    p0: FloatArray,
+    rows_t: FloatArray,
+    out_pose: FloatArray,
+    out_u: FloatArray,
+    n: int,
+    method: str,
+    extra: dict[str, Any],
+) -> SimulationResult:
     pose = from_goal_frame(out_pose, controller.goal)
     pose[0] = p0
     return SimulationResult(
@@ -458,9 +521,108 @@ def _simulate_sampled(
         controller=controller,
         start=p0,
         goal=controller.goal.copy(),
-        method=f"zero-order hold at {rate:g} Hz, exact arcs; {law} sampled law",
+        method=method,
         message="sampled-data run",
-        nfev=int(bounds.size),
-        extra={"rate": rate, "sampled_law": law},
+        nfev=int(n),
+        extra=extra,
         pose_goal=out_pose,
+    )
+
+
+def _disturbance_fn(
+    d: tuple[float, float] | Callable[[float], tuple[float, float]] | None,
+) -> Callable[[float], tuple[float, float]] | None:
+    if d is None or callable(d):
+        return d
+    try:
+        dv, dw = (float(c) for c in d)
+    except (TypeError, ValueError):
+        raise TBGInputError(f"disturbance must be (dv, domega) or a function, got {d!r}") from None
+    if not (math.isfinite(dv) and math.isfinite(dw)):
+        raise TBGInputError(f"disturbance must be finite, got {d!r}")
+    return lambda t: (dv, dw)
+
+
+def _push_spec(p: ArrayLike | None) -> tuple[float, float, float, float] | None:
+    if p is None:
+        return None
+    a = np.asarray(p, dtype=float)
+    if a.shape != (4,) or not np.all(np.isfinite(a)):
+        raise TBGInputError(f"push must be four finite numbers (t, dx, dy, dtheta), got {p!r}")
+    return float(a[0]), float(a[1]), float(a[2]), float(a[3])
+
+
+def simulate_loop(
+    loop: Any,
+    start: ArrayLike,
+    rate: float,
+    t_end: float | None = None,
+    *,
+    dt: float | None = None,
+    noise: tuple[float, float] | None = None,
+    seed: int | None = None,
+    disturbance: tuple[float, float] | Callable[[float], tuple[float, float]] | None = None,
+    push: tuple[float, float, float, float] | None = None,
+) -> SimulationResult:
+    """Run a :class:`~tbgcontrol.robot_loop.TBGRobotController` as a robot would.
+
+    At ``rate`` Hz the loop measures the pose (with Gaussian noise ``noise = (sigma_xy [m],
+    sigma_theta [rad])``, seeded by ``seed``), calls ``loop.sample_command``, and the plant
+    holds the command plus a velocity disturbance along exact arcs: ``disturbance`` is a
+    constant ``(dv [m/s], domega [rad/s])`` or a function of the sample time ``t`` (s)
+    returning one (held over the sample like the command).
+    ``push = (t, dx, dy, dtheta)`` shoves the robot once at time ``t`` (s). The loop is
+    started at ``t = 0`` from ``start``.
+
+    Returns
+    -------
+    SimulationResult
+        True poses at the samples; ``u`` the commands sent.
+    """
+    from .robot_loop import TBGRobotController
+
+    if not isinstance(loop, TBGRobotController):
+        raise TBGInputError(f"loop must be a TBGRobotController, got {loop!r}")
+    p0 = single_pose(start, "start")
+    rate = positive_float(rate, "rate")
+    loop.start(0.0, p0)
+    tf = loop.tf
+    t_end = loop.tf if t_end is None else positive_float(t_end, "t_end")
+    h = 1.0 / rate
+    bounds = _sample_bounds(t_end, h, loop.tf)
+    rows_t = (
+        bounds if dt is None else np.union1d(bounds, output_times(t_end, positive_float(dt, "dt")))
+    )
+    rng = np.random.default_rng(seed)
+    measure = None
+    if noise is not None:
+        sxy = nonnegative_float(noise[0], "sigma_xy")
+        sth = nonnegative_float(noise[1], "sigma_theta")
+
+        def measure(world: FloatArray) -> FloatArray:
+            noisy: FloatArray = world + rng.normal(0.0, 1.0, 3) * np.array([sxy, sxy, sth])
+            return noisy
+
+    out_pose, out_u = _zero_order_hold(
+        np.asarray(loop.goal),
+        p0,
+        bounds,
+        rows_t,
+        lambda t, p: loop.sample_command(t, p, h),
+        measure,
+        _disturbance_fn(disturbance),
+        _push_spec(push),
+    )
+    from .controllers import TBGController
+
+    ctrl = TBGController(TimeBaseGenerator(tf, loop.beta), loop.goal)
+    return _sampled_result(
+        ctrl,
+        p0,
+        rows_t,
+        out_pose,
+        out_u,
+        bounds.size,
+        f"robot loop at {rate:g} Hz, exact arcs, noise {noise}",
+        {"rate": rate, "noise": noise, "seed": seed, "runs": loop.runs, "delay": loop.delay},
     )
