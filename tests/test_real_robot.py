@@ -186,3 +186,40 @@ def test_simulate_loop_rejects_bad_input() -> None:
         TBGRobotController(5.0, 0.75, filter_gain=0.0)
     with pytest.raises(TBGInputError, match="retrigger"):
         TBGRobotController(5.0, 0.75, retrigger=(0.0, 0.1))
+
+
+def test_cli_simulate_with_noise(capsys: pytest.CaptureFixture[str]) -> None:
+    from tbgcontrol.cli import main
+
+    base = ["simulate", "--start", "-1", "1", "0", "--tf", "5", "--beta", "0.75"]
+    noisy = [*base, "--rate", "50", "--noise", "0.001", "0.0087", "--seed", "3"]
+    assert main(noisy) == 0
+    rows = capsys.readouterr().out.strip().splitlines()
+    assert rows[0] == "t,x,y,theta,v,omega"
+    last = [float(c) for c in rows[-1].split(",")]
+    assert last[0] == pytest.approx(5.0)
+    assert math.hypot(last[1], last[2]) < 5e-3 and abs(last[3]) < 0.05
+    assert main(noisy) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == rows[-1]  # seeded
+    for bad in (
+        [*base, "--noise", "0.001", "0.01"],  # no --rate
+        [*base, "--rate", "50", "--noise", "-1", "0.01"],
+        [*base, "--rate", "50", "--seed", "2"],
+        [*base, "--rate", "50", "--noise", "0.001", "0.01", "--sampled-law", "naive"],
+    ):
+        assert main(bad) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("tbg: error:") and err.count("\n") == 1
+
+
+def test_command_is_saturated_too() -> None:
+    free = TBGRobotController(1.0, 0.75)
+    free.start(0.0, (1.0, 1.0, 0.0))
+    capped = TBGRobotController(1.0, 0.75, limits=Limits(v_max=0.1))
+    with pytest.warns(LimitWarning):
+        capped.start(0.0, (1.0, 1.0, 0.0))
+    v, w = free.command(0.5, (1.0, 1.0, 0.0))
+    capped.clock, capped.tf = free.clock, free.tf  # the same run, as if the stretch were off
+    sv, sw = capped.command(0.5, (1.0, 1.0, 0.0))
+    assert abs(sv) == pytest.approx(0.1) and abs(v) > 0.1
+    assert sv / v == pytest.approx(sw / w)

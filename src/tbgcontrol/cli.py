@@ -9,14 +9,17 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
 from ._io import check_writable
-from ._validate import finite_float, positive_float
+from ._validate import finite_float, nonnegative_float, positive_float
 from .controllers import CONTROLLERS, Controller, TBGController, make_controller
 from .errors import TBGInputError
+
+if TYPE_CHECKING:
+    from .simulation import SimulationResult
 
 EXIT_USAGE = 2
 
@@ -64,6 +67,15 @@ def _setup_simulate(p: argparse.ArgumentParser) -> None:
         choices=("exact", "naive"),
         help="with --rate: exact (default for tbg) or naive (hold law (19))",
     )
+    p.add_argument(
+        "--noise",
+        nargs=2,
+        type=float,
+        metavar=("SIGMA_XY", "SIGMA_THETA"),
+        help="with --rate: Gaussian pose-measurement noise [m, rad]; the tbg law then filters "
+        "and finishes on dead reckoning (docs/robot-loop.md). Rows are the true pose",
+    )
+    p.add_argument("--seed", type=int, help="seed of the --noise draws")
     p.add_argument("--out", help="trajectory file: .csv (default: CSV on stdout) or .json")
     p.add_argument("--plot", help="figure file: .png, .svg or .pdf")
 
@@ -115,9 +127,12 @@ def _run_simulate(args: argparse.Namespace) -> int:
         positive_float(args.rate, "--rate")
     elif args.sampled_law is not None:
         raise TBGInputError("--sampled-law needs --rate")
-    run = simulate(
-        ctrl, start, t_end=t_end, dt=args.dt, rate=args.rate, sampled_law=args.sampled_law
-    )
+    if args.noise is not None or args.seed is not None:
+        run = _simulate_noisy(args, ctrl, start, t_end)
+    else:
+        run = simulate(
+            ctrl, start, t_end=t_end, dt=args.dt, rate=args.rate, sampled_law=args.sampled_law
+        )
     if out is None:
         sys.stdout.write(run.to_csv())
     elif out.suffix.lower() == ".json":
@@ -127,6 +142,28 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if plot is not None:
         run.plot(plot)
     return 0
+
+
+def _simulate_noisy(
+    args: argparse.Namespace, ctrl: Controller, start: list[float], t_end: float
+) -> SimulationResult:
+    from .robot_loop import TBGRobotController
+    from .simulation import simulate_loop
+
+    if args.noise is None:
+        raise TBGInputError("--seed needs --noise")
+    if args.rate is None:
+        raise TBGInputError("--noise needs --rate (measurements are taken at the samples)")
+    if args.controller != "tbg" or args.sampled_law == "naive":
+        raise TBGInputError("--noise runs the tbg controller's sampled-data law only")
+    sigma = (
+        nonnegative_float(args.noise[0], "--noise SIGMA_XY"),
+        nonnegative_float(args.noise[1], "--noise SIGMA_THETA"),
+    )
+    tb = ctrl.timebase
+    assert tb is not None
+    loop = TBGRobotController(tb.tf, tb.beta, ctrl.goal, noise=sigma)
+    return simulate_loop(loop, start, args.rate, t_end, dt=args.dt, noise=sigma, seed=args.seed)
 
 
 # -- reproduce -------------------------------------------------------------------------

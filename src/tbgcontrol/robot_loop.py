@@ -206,7 +206,10 @@ class TBGRobotController:
 
     # -- law (19) ------------------------------------------------------------------------
     def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
-        """``(v [m/s], omega [rad/s])`` of law (19) at time ``t`` (s) for world ``pose``."""
+        """``(v [m/s], omega [rad/s])`` of law (19) at time ``t`` (s) for world ``pose``.
+
+        With ``limits``, scaled into them like :meth:`sample_command` (curvature kept).
+        """
         tau = self.elapsed(t)
         x, y, th = self._local(pose)
         if tau <= 0.0 or tau >= self.tf:
@@ -225,6 +228,8 @@ class TBGRobotController:
         fl = self.b1_floor
         if abs(b1) < fl:
             b1 = fl if b1 > B1_TIE_TOL else -fl
+        if self.limits is not None:
+            return self._saturate(r * g / b1, g * (alpha - 2.0 * q / b1))
         return r * g / b1, g * (alpha - 2.0 * q / b1)
 
     def wheel_speeds(self, t: float, pose: ArrayLike) -> tuple[float, float]:
