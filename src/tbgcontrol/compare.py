@@ -311,6 +311,9 @@ def summary_markdown(summary: list[dict[str, Any]], fair: str | None) -> str:
         "",
         "Each cell: median / worst over the starts (worst = largest; `inf`: not reached "
         "within the horizon).",
+        "TBG arrival: the time after which the pose error stays within 1e-8 r0 and 1e-7 rad "
+        "(the core accuracy); as `r = r0 xi`, that is slightly before tf, so a small negative "
+        "value is on time. Its worst is the largest in magnitude.",
     ]
     if fair:
         lines.append(
