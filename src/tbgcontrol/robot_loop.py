@@ -183,10 +183,14 @@ class TBGRobotController:
                 )
                 self.delay = feasible - want
                 want = feasible
-        if want != self.tf:
-            self.clock = FastClock(want, self.beta)
-            self.tf = want
-        self.t0 = float(t0)
+        self._begin(float(t0), x, y, th, want)
+
+    def _begin(self, t0: float, x: float, y: float, th: float, tf: float) -> None:
+        """Start the clock at ``t0`` for a run of ``tf`` s from goal-frame ``(x, y, th)``."""
+        if tf != self.tf:
+            self.clock = FastClock(tf, self.beta)
+            self.tf = tf
+        self.t0 = t0
         self.r0 = math.hypot(x, y)
         self.alpha0 = wrap(th - 2.0 * math.atan2(y, x)) if self.r0 > 0 else wrap(th)
         self._est = None
@@ -212,25 +216,10 @@ class TBGRobotController:
         """
         tau = self.elapsed(t)
         x, y, th = self._local(pose)
-        if tau <= 0.0 or tau >= self.tf:
-            return 0.0, 0.0
-        g = self.clock.gain(tau)
-        r = math.hypot(x, y)
-        if r > 0.0:
-            ux, uy = x / r, y / r
-            alpha = wrap(th - 2.0 * math.atan2(y, x))
-        else:
-            ux = uy = 0.0
-            alpha = wrap(th)
-        c, s = math.cos(th), math.sin(th)
-        b1 = ux * c + uy * s
-        q = uy * c - ux * s
-        fl = self.b1_floor
-        if abs(b1) < fl:
-            b1 = fl if b1 > B1_TIE_TOL else -fl
+        v, w = self._law_local(tau, x, y, th)
         if self.limits is not None:
-            return self._saturate(r * g / b1, g * (alpha - 2.0 * q / b1))
-        return r * g / b1, g * (alpha - 2.0 * q / b1)
+            return self._saturate(v, w)
+        return v, w
 
     def wheel_speeds(self, t: float, pose: ArrayLike) -> tuple[float, float]:
         """``(right, left)`` wheel angular speeds (rad/s) for :meth:`command`."""
@@ -280,10 +269,8 @@ class TBGRobotController:
             if feasible > 0.0:
                 want = feasible
         n = max(2, math.ceil(want / h * (1.0 - 1e-12)))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", LimitWarning)
-            self.start(t, pose, tf=n * h)
         self.delay = 0.0
+        self._begin(t, *self._local(pose), n * h)
 
     def _pushed(self, pose: ArrayLike) -> bool:
         assert self.retrigger is not None
@@ -436,6 +423,7 @@ class TBGRobotController:
         return v * math.cos(th), v * math.sin(th), w, v
 
     def _law_local(self, tau: float, x: float, y: float, th: float) -> tuple[float, float]:
+        """Law (19) in the goal frame, ``tau`` s into the run ((0, 0) outside it)."""
         if tau <= 0.0 or tau >= self.tf:
             return 0.0, 0.0
         g = self.clock.gain(tau)

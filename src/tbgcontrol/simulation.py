@@ -38,6 +38,8 @@ from .timebase import TimeBaseGenerator
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from .robot_loop import TBGRobotController
+
 CSV_COLUMNS = ("t", "x", "y", "theta", "v", "omega")
 #: Offset below s = 0 where the s-integration starts (xi' = 0 exactly at s = 0).
 _S_START = -1e-15
@@ -553,7 +555,7 @@ def _push_spec(p: ArrayLike | None) -> tuple[float, float, float, float] | None:
 
 
 def simulate_loop(
-    loop: Any,
+    loop: TBGRobotController,
     start: ArrayLike,
     rate: float,
     t_end: float | None = None,
