@@ -13,7 +13,7 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -49,6 +49,9 @@ class Atlas:
     min_abs_b1: FloatArray
     cusps: FloatArray
     turn: FloatArray
+    _log_tables: dict[str, FloatArray] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
 
     @property
     def clear(self) -> np.ndarray:
@@ -62,11 +65,14 @@ class Atlas:
         past the last column the table is extrapolated from its own side. Interpolating the
         logarithm follows the ``1/|b1|`` growth of the speeds near the singular set; the
         look-up agrees with :func:`~tbgcontrol.planning.unit_peaks` within 1% for
-        ``|b1| = |cos(psi0)| >= LOOKUP_MIN_B1`` (see ``docs/atlas``).
+        ``|b1| = |cos(psi0)| >= LOOKUP_MIN_B1`` (see ``docs/robot-loop.md``).
         """
         if field not in FIELDS:
             raise TBGInputError(f"unknown atlas field {field!r}; one of {', '.join(FIELDS)}")
-        table = np.log(np.maximum(np.asarray(getattr(self, field), dtype=np.float64), 1e-300))
+        table = self._log_tables.get(field)
+        if table is None:  # once per field: a look-up is a hot path in plan()
+            table = np.log(np.maximum(np.asarray(getattr(self, field), dtype=np.float64), 1e-300))
+            self._log_tables[field] = table
         psi = np.asarray(psi0, dtype=np.float64)
         alp = np.asarray(alpha0, dtype=np.float64)
         n_psi, n_alpha = table.shape

@@ -66,6 +66,21 @@ def reduced_start(pose: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, 
     return r0, phi0, psi0, alpha0
 
 
+def tbg_profile(s: FloatArray, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The TBG as a function of ``s = ln xi`` at ``tf = 1 s``: ``(|xi'|, xi'/xi, d ln|xi'|/ds)``.
+
+    ``|xi'| = B e^{beta s} (1 - e^s)^beta`` with ``B = Gamma(1-beta)^2 / Gamma(2-2beta)``;
+    for another ``tf`` divide the first two by ``tf``.
+    """
+    big_b = math.exp(2.0 * gammaln(1.0 - beta) - gammaln(2.0 - 2.0 * beta))
+    e = np.exp(s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bell = big_b * e**beta * (1.0 - e) ** beta
+        gain = -big_b * e ** (beta - 1.0) * (1.0 - e) ** beta
+        shape = beta - beta * e / (1.0 - e)
+    return bell, gain, shape
+
+
 @dataclass
 class ReducedRuns:
     """Dimensionless per-run results of :func:`integrate_reduced` (arrays of shape (N,)).
@@ -178,7 +193,6 @@ def _integrate_chunk(psi0: FloatArray, a0: FloatArray, beta: float) -> ReducedRu
     cs = np.where(np.cos(psi0) > B1_TIE_TOL, 1.0, -1.0)
     u = np.sin(psi0)
     s = s_grid()
-    big_b = math.exp(2.0 * gammaln(1.0 - beta) - gammaln(2.0 - 2.0 * beta))
 
     n = s.size
     us = np.empty((n, u.size))
@@ -214,11 +228,9 @@ def _integrate_chunk(psi0: FloatArray, a0: FloatArray, beta: float) -> ReducedRu
     es = e1[:, None]
     c = cs * np.sqrt(np.maximum(1.0 - us * us, 0.0))
     abs_c = np.abs(c)
+    # functions of s alone, computed once on the grid and broadcast over the runs
+    bell, g_tf, shape = (f[:, None] for f in tbg_profile(s, beta))  # |xi'| tf, xi'/xi tf
     with np.errstate(divide="ignore", invalid="ignore"):
-        # functions of s alone, computed once on the grid and broadcast over the runs
-        bell = (big_b * e1**beta * (1.0 - e1) ** beta)[:, None]  # = |xi'| tf
-        g_tf = (-big_b * e1 ** (beta - 1.0) * (1.0 - e1) ** beta)[:, None]  # xi'/xi tf
-        shape = (beta - beta * e1 / (1.0 - e1))[:, None]
         inv_c = 1.0 / c
         tan_psi = us * inv_c
         vhat = -bell * inv_c

@@ -20,11 +20,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
-from scipy.special import gammaln
 
 from ._validate import FloatArray, open_unit, positive_float, single_pose
+from .batch import reduced_start, tbg_profile
 from .controllers.tbg import B1_TIE_TOL
-from .coordinates import to_goal_frame, wrap_angle
+from .coordinates import to_goal_frame
 from .errors import TBGInputError
 from .robot import DifferentialDrive
 
@@ -181,18 +181,11 @@ def unit_peaks(
     tf). From an exactly singular start (``b1 = 0``) the speeds are infinite for
     ``beta < 1/2`` and the accelerations for ``beta < 3/4``.
     """
-    q = to_goal_frame(single_pose(start, "start"), single_pose(goal, "goal"))
+    r0, _, psi0, a0 = _reduced(single_pose(start, "start"), single_pose(goal, "goal"))
     beta = open_unit(beta, "beta")
-    r0 = math.hypot(float(q[0]), float(q[1]))
-    phi0 = math.atan2(float(q[1]), float(q[0]))
-    psi0 = float(wrap_angle(q[2] - phi0))
-    a0 = float(wrap_angle(q[2] - 2.0 * phi0)) if r0 > 0.0 else float(wrap_angle(q[2]))
-    big_b = math.exp(2.0 * gammaln(1.0 - beta) - gammaln(2.0 - 2.0 * beta))
     s = s_samples()
     e = np.exp(s)
-    bell = big_b * e**beta * (1.0 - e) ** beta  # |xi'| at tf = 1
-    g = -big_b * e ** (beta - 1.0) * (1.0 - e) ** beta  # xi'/xi at tf = 1
-    shape = beta - beta * e / (1.0 - e)  # d ln(bell)/ds
+    bell, g, shape = tbg_profile(s, beta)  # |xi'|, xi'/xi at tf = 1, d ln(bell)/ds
     if r0 == 0.0:  # turn on the spot: omega = alpha0 xi'
         v = np.zeros_like(s)
         dv = np.zeros_like(s)
@@ -281,7 +274,7 @@ def plan(
         Differential-drive geometry, m.
     atlas : Atlas, optional
         A chart from :func:`~tbgcontrol.atlas.compute_atlas` at this ``beta``: the peaks
-        become a table look-up (about 0.5 ms instead of 20 ms) wherever it is good to
+        become a table look-up (about 0.1 ms instead of 20 ms) wherever it is good to
         1%: limits on ``v``, ``omega`` and ``dv/dt`` only, from a start with
         ``|b1| >= LOOKUP_MIN_B1``. Elsewhere the run is integrated as without it;
         :attr:`Plan.method` tells which.
@@ -349,6 +342,12 @@ def plan(
     return Plan(tf=tf, binding=binding, bounds=bounds, peaks=unit.at(tf), beta=beta, method=method)
 
 
+def _reduced(start: FloatArray, goal: FloatArray) -> tuple[float, float, float, float]:
+    """``(r0, phi0, psi0, alpha0)`` of one start, as floats (see :func:`reduced_start`)."""
+    r0, phi0, psi0, a0 = reduced_start(to_goal_frame(start, goal))
+    return float(r0), float(phi0), float(psi0), float(a0)
+
+
 def _atlas_peaks(
     atlas: Atlas, start: FloatArray, goal: FloatArray, beta: float, limits: set[str]
 ) -> Peaks | None:
@@ -359,14 +358,8 @@ def _atlas_peaks(
         raise TBGInputError(f"the atlas is for beta = {atlas.beta}, not beta = {beta}")
     if not limits <= {"v_max", "omega_max", "a_max"}:
         return None
-    q = to_goal_frame(start, goal)
-    r0 = math.hypot(float(q[0]), float(q[1]))
-    if r0 == 0.0:
+    r0, _, psi0, a0 = _reduced(start, goal)
+    if r0 == 0.0 or abs(math.cos(psi0)) < LOOKUP_MIN_B1:
         return None
-    phi0 = math.atan2(float(q[1]), float(q[0]))
-    psi0 = float(wrap_angle(q[2] - phi0))
-    if abs(math.cos(psi0)) < LOOKUP_MIN_B1:
-        return None
-    a0 = float(wrap_angle(q[2] - 2.0 * phi0))
     v, w, a = (float(atlas.lookup(f, psi0, a0)) for f in ("peak_v", "peak_omega", "peak_accel"))
     return Peaks(v=r0 * v, omega=w, accel=r0 * a, alpha=math.nan, wheel=math.nan)
