@@ -104,8 +104,8 @@ def control_one_run(start: np.ndarray, tf: float, beta: float) -> tuple[float, n
 
 def batch_rows() -> list[tuple[str, str, str, str, float]]:
     """Batch throughput and atlas time, each against its yardstick."""
-    from tbgcontrol.atlas import compute_atlas
-    from tbgcontrol.batch import simulate_batch
+    from tbgcontrol.analysis.atlas import compute_atlas
+    from tbgcontrol.analysis.batch import simulate_batch
 
     rows = []
     rng = np.random.default_rng(0)
@@ -166,7 +166,7 @@ def batch_rows() -> list[tuple[str, str, str, str, float]]:
 
 def loop_rows() -> list[tuple[str, str, str, str, float]]:
     """Robot-loop command() latency, and the sampled-data error table."""
-    from tbgcontrol.robot_loop import TBGRobotController
+    from tbgcontrol import TBGRobotController
 
     loop = TBGRobotController(5.0, 0.75)
     pose = (2.0, 1.5, -0.5)
@@ -197,8 +197,8 @@ def loop_rows() -> list[tuple[str, str, str, str, float]]:
 
 def plan_rows() -> list[tuple[str, str, str, str, float]]:
     """plan(): reduced-coordinate peaks against a full simulation; atlas look-up against both."""
-    from tbgcontrol.atlas import compute_atlas
-    from tbgcontrol.planning import plan
+    from tbgcontrol.analysis.atlas import compute_atlas
+    from tbgcontrol.robot.planning import plan
 
     start, beta = (3.0, 4.0, 2.0), 0.75
     ctrl = TBGController(TimeBaseGenerator(1.0, beta))

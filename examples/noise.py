@@ -17,10 +17,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from tbgcontrol import wrap_angle
-from tbgcontrol.plotting import save_figure
-from tbgcontrol.robot_loop import TBGRobotController
+from tbgcontrol import TBGRobotController, wrap_angle
 from tbgcontrol.simulation import simulate_loop
+from tbgcontrol.viz.plotting import save_figure
 
 SIGMA = (1e-3, math.radians(0.5))
 START, TF, RATE = (-1.0, 1.0, 0.0), 5.0, 50.0

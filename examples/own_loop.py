@@ -18,9 +18,8 @@ import math
 import random
 import warnings
 
-from tbgcontrol import DifferentialDrive
-from tbgcontrol.planning import Limits
-from tbgcontrol.robot_loop import LimitWarning, TBGRobotController, arc
+from tbgcontrol import DifferentialDrive, Limits, LimitWarning, TBGRobotController
+from tbgcontrol.plant import arc
 
 
 def drive(

@@ -20,7 +20,7 @@ from tbgcontrol import (
     unicycle_rates,
     wrap_angle,
 )
-from tbgcontrol.compare import standard_starts
+from tbgcontrol.analysis.startsets import standard_starts
 
 from .conftest import goals, starts
 

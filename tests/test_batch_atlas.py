@@ -12,10 +12,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from tbgcontrol import TBGController, TimeBaseGenerator, simulate, to_goal_frame, wrap_angle
-from tbgcontrol.analysis import run_metrics
-from tbgcontrol.atlas import compute_atlas, write_atlas
-from tbgcontrol.batch import integrate_reduced, reduced_start, simulate_batch
+from tbgcontrol.analysis.atlas import compute_atlas
+from tbgcontrol.analysis.batch import integrate_reduced, simulate_batch
+from tbgcontrol.analysis.metrics import run_metrics
 from tbgcontrol.cli import main
+from tbgcontrol.geometry import reduced_start
+from tbgcontrol.viz.atlas import write_atlas
 
 from .conftest import angles, finite, goals, starts
 

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 
 from tbgcontrol import CanudasController, TBGInputError, from_goal_frame, simulate, unicycle_rates
+from tbgcontrol.analysis.startsets import circle_starts
 from tbgcontrol.controllers.canudas import _bfun, circle_coordinates, circle_sign
-from tbgcontrol.reproduce import circle_starts
 
 from .conftest import goals, starts
 

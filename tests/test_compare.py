@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tbgcontrol.analysis import settle_time, sign_changes
+from tbgcontrol.analysis.compare import compare
+from tbgcontrol.analysis.metrics import settle_time, sign_changes
+from tbgcontrol.analysis.startsets import load_starts, paper_starts, standard_starts
 from tbgcontrol.cli import main
-from tbgcontrol.compare import compare, load_starts, paper_starts, standard_starts
 
 
 def test_start_sets(tmp_path: Path) -> None:

@@ -18,7 +18,7 @@ from tbgcontrol import (
     unicycle_rates,
     wrap_angle,
 )
-from tbgcontrol.coordinates import relative_heading
+from tbgcontrol.geometry import relative_heading
 
 from .conftest import angles, finite, goals, starts
 

@@ -9,7 +9,7 @@ import pytest
 
 from tbgcontrol import DifferentialDrive, TBGController, TBGInputError, TimeBaseGenerator, simulate
 from tbgcontrol.cli import main
-from tbgcontrol.planning import plan
+from tbgcontrol.robot.planning import plan
 
 
 def _measured(start, goal, beta, tf, robot=None):  # type: ignore[no-untyped-def]
@@ -82,7 +82,7 @@ def test_cli_plan(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_unit_peaks_match_a_measured_run_on_random_starts() -> None:
-    from tbgcontrol.planning import unit_peaks
+    from tbgcontrol.robot.planning import unit_peaks
 
     rng = np.random.default_rng(7)
     robot = DifferentialDrive(0.05, 0.3)
@@ -101,7 +101,7 @@ def test_unit_peaks_match_a_measured_run_on_random_starts() -> None:
 
 
 def test_singular_start_peaks() -> None:
-    from tbgcontrol.planning import unit_peaks
+    from tbgcontrol.robot.planning import unit_peaks
 
     start = (0.0, 1.0, 0.0)  # heading perpendicular to the line to the goal: b1 = 0
     assert math.isinf(unit_peaks(start, (0, 0, 0), 0.4).v)
@@ -117,8 +117,8 @@ def test_singular_start_peaks() -> None:
 
 
 def test_plan_from_the_atlas_agrees_with_a_simulation(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from tbgcontrol.atlas import LOOKUP_MIN_B1, compute_atlas, load_npz, save_npz
-    from tbgcontrol.batch import reduced_start
+    from tbgcontrol.analysis.atlas import LOOKUP_MIN_B1, compute_atlas, load_npz, save_npz
+    from tbgcontrol.geometry import reduced_start
 
     beta = 0.75
     save_npz(compute_atlas(beta, 256), tmp_path / "atlas.npz")

@@ -8,9 +8,15 @@ import warnings
 import numpy as np
 import pytest
 
-from tbgcontrol import DifferentialDrive, TBGInputError, wrap_angle
-from tbgcontrol.planning import Limits, plan
-from tbgcontrol.robot_loop import LimitWarning, TBGRobotController
+from tbgcontrol import (
+    DifferentialDrive,
+    Limits,
+    LimitWarning,
+    TBGInputError,
+    TBGRobotController,
+    plan,
+    wrap_angle,
+)
 from tbgcontrol.simulation import simulate_loop
 
 SIGMA_XY = 1e-3  # m

@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from tbgcontrol.cli import main
-from tbgcontrol.reproduce import Check, reproduce
+from tbgcontrol.paper.reproduce import Check, reproduce
 
 
 def test_reproduce_fast_writes_everything_and_passes(tmp_path: Path) -> None:

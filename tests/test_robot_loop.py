@@ -13,13 +13,14 @@ from tbgcontrol import (
     DifferentialDrive,
     TBGController,
     TBGInputError,
+    TBGRobotController,
     TimeBaseGenerator,
     from_goal_frame,
     simulate,
     wrap_angle,
 )
 from tbgcontrol.clock import FastClock
-from tbgcontrol.robot_loop import TBGRobotController, arc
+from tbgcontrol.plant import arc
 
 from .conftest import betas, finite, goals, starts, tfs
 

@@ -16,7 +16,7 @@ from tbgcontrol import (
     simulate,
     wrap_angle,
 )
-from tbgcontrol.simulation import output_times
+from tbgcontrol.simulation.result import _output_times as output_times
 
 from .conftest import betas, goals, starts, tfs
 

@@ -2,8 +2,16 @@
 
 The Time Base Generator law of Tsuji, Morasso and Kaneko (ICRA 1995) drives a unicycle
 from any pose to a goal pose in exactly ``tf`` seconds with a bell-shaped speed profile.
+
+Layers, imports running downward only (see docs/architecture.md):
+``timebase``, ``clock``, ``geometry``, ``law``, ``plant`` (the mathematics) ->
+``controllers`` -> ``robot`` (the loop controller, limits, planning) -> ``simulation`` ->
+``analysis`` (batch, atlas, metrics, compare) -> ``paper``, ``viz``, ``cli``.
 """
 
+from .analysis.atlas import Atlas, compute_atlas, load_npz
+from .analysis.batch import BatchResult, simulate_batch
+from .clock import FastClock
 from .controllers import (
     CONTROLLERS,
     AicardiController,
@@ -14,33 +22,46 @@ from .controllers import (
     TBGController,
     make_controller,
 )
-from .coordinates import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
 from .errors import TBGInputError
-from .robot import DifferentialDrive, nonholonomic_residual, unicycle_rates
+from .geometry import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
+from .plant import DifferentialDrive, nonholonomic_residual, unicycle_rates
+from .robot import Limits, LimitWarning, Peaks, Plan, TBGRobotController, plan
 from .simulation import SimulationResult, simulate
 from .timebase import TimeBaseGenerator
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "CONTROLLERS",
     "AicardiController",
+    "Atlas",
+    "BatchResult",
     "CanudasController",
     "Controller",
     "DifferentialDrive",
+    "FastClock",
+    "LimitWarning",
+    "Limits",
+    "Peaks",
+    "Plan",
     "PolarController",
     "PolarState",
     "SamsonController",
     "SimulationResult",
     "TBGController",
     "TBGInputError",
+    "TBGRobotController",
     "TimeBaseGenerator",
     "__version__",
+    "compute_atlas",
     "from_goal_frame",
+    "load_npz",
     "make_controller",
     "nonholonomic_residual",
+    "plan",
     "polar_state",
     "simulate",
+    "simulate_batch",
     "to_goal_frame",
     "unicycle_rates",
     "wrap_angle",

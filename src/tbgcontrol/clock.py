@@ -15,10 +15,9 @@ import math
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
-from scipy.special import gammaln
 
 from ._validate import open_unit, positive_float
-from .timebase import inverse_ibeta_symmetric
+from .timebase import XI_ASYMPTOTIC, beta_constant, inverse_ibeta_symmetric
 
 _INTERVALS = 32
 _DEGREE = 8
@@ -40,7 +39,7 @@ class FastClock:
         self.beta = open_unit(beta, "beta")
         a = 1.0 - self.beta
         self._a = a
-        big_b = math.exp(2.0 * gammaln(a) - gammaln(2.0 * a))
+        big_b = beta_constant(self.beta)
         self.gamma = big_b / self.tf
         self._ab = a * big_b
         self._inv_a = 1.0 / a
@@ -90,6 +89,6 @@ class FastClock:
         if t >= self.tf:
             return -math.inf
         xi, om = self.pair(t)
-        if xi < 1e-200:
+        if xi < XI_ASYMPTOTIC:  # timebase.asymptotic_gain, in floats
             return -1.0 / (self._a * (self.tf - t))
         return float(-self.gamma * xi ** (self.beta - 1.0) * om**self.beta)

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -23,12 +22,48 @@ from scipy.integrate import solve_ivp
 from scipy.special import betainc, betaincinv, gammaln
 
 from ._validate import FloatArray, open_unit, positive_float
-
-if TYPE_CHECKING:
-    from .clock import FastClock
+from .errors import TBGInputError
 
 #: Below this xi the asymptotic gain -1/((1-beta)(tf-t)) is exact to double precision.
-_XI_ASYMPTOTIC = 1e-200
+XI_ASYMPTOTIC = 1e-200
+
+
+def beta_constant(beta: float) -> float:
+    """``B = Gamma(1-beta)^2 / Gamma(2-2beta) = B(a, a)`` with ``a = 1 - beta`` (dimensionless).
+
+    ``gamma = B / tf`` (eq. 6). Computed in logs, so that ``beta`` close to 1 does not overflow.
+    """
+    a = 1.0 - beta
+    return math.exp(2.0 * gammaln(a) - gammaln(2.0 * a))
+
+
+def asymptotic_gain(beta: float, time_to_go: ArrayLike) -> FloatArray:
+    """``xi'/xi ~ -1 / ((1 - beta) (tf - t))`` in 1/s, exact once ``xi < 1e-200``.
+
+    Parameters
+    ----------
+    beta : float
+        TBG power parameter.
+    time_to_go : array_like
+        ``tf - t`` in s (> 0).
+    """
+    with np.errstate(divide="ignore"):
+        return np.asarray(-1.0 / ((1.0 - beta) * np.asarray(time_to_go, dtype=np.float64)))
+
+
+def profile(s: ArrayLike, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The TBG as a function of ``s = ln xi`` at ``tf = 1 s``: ``(|xi'|, xi'/xi, d ln|xi'|/ds)``.
+
+    ``|xi'| = B e^{beta s} (1 - e^s)^beta`` with ``B`` = :func:`beta_constant`; for another
+    ``tf`` divide the first two by ``tf`` (1/s); the third is dimensionless.
+    """
+    big_b = beta_constant(beta)
+    e = np.exp(np.asarray(s, dtype=np.float64))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bell = big_b * e**beta * (1.0 - e) ** beta
+        gain = -big_b * e ** (beta - 1.0) * (1.0 - e) ** beta
+        shape = beta - beta * e / (1.0 - e)
+    return bell, gain, shape
 
 
 def inverse_ibeta_symmetric(a: float, u: ArrayLike) -> FloatArray:
@@ -40,7 +75,7 @@ def inverse_ibeta_symmetric(a: float, u: ArrayLike) -> FloatArray:
     """
     uu = np.asarray(u, dtype=np.float64)
     x = np.asarray(betaincinv(a, a, uu), dtype=np.float64)
-    log_b = 2.0 * gammaln(a) - gammaln(2.0 * a)
+    log_b = math.log(beta_constant(1.0 - a))
     for _ in range(1):  # Newton is quadratic: one step takes 1e-8 to rounding
         inside = (x > 0.0) & (x < 1.0)
         xs = np.where(inside, x, 0.5)
@@ -84,26 +119,13 @@ class TimeBaseGenerator:
     tf: float
     beta: float
     gamma: float = field(init=False, repr=False)
-    _clock: FastClock | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "tf", positive_float(self.tf, "tf"))
         object.__setattr__(self, "beta", open_unit(self.beta, "beta"))
-        a = 1.0 - self.beta
-        # Gamma(a)^2 / Gamma(2a) = B(a, a); in logs so that beta close to 1 does not overflow.
-        g = math.exp(2.0 * gammaln(a) - gammaln(2.0 * a)) / self.tf
-        object.__setattr__(self, "gamma", g)
+        object.__setattr__(self, "gamma", beta_constant(self.beta) / self.tf)
 
     # -- the closed form ---------------------------------------------------------------
-    @property
-    def clock(self) -> FastClock:
-        """A :class:`~tbgcontrol.clock.FastClock` of this TBG (built on first use)."""
-        if self._clock is None:
-            from .clock import FastClock
-
-            object.__setattr__(self, "_clock", FastClock(self.tf, self.beta))
-        assert self._clock is not None
-        return self._clock
 
     @property
     def a(self) -> float:
@@ -124,9 +146,8 @@ class TimeBaseGenerator:
             Arrays of the shape of ``t``.
         """
         tt = np.asarray(t, dtype=np.float64)
-        if tt.ndim == 0:  # one time: the tabulated clock, ~1e-14 relative, 50x faster
-            xi0, om0 = self.clock.pair(float(tt))
-            return np.asarray(xi0), np.asarray(om0)
+        if np.any(np.isnan(tt)):
+            raise TBGInputError(f"t must not be NaN, got {t!r}")
         a = self.a
         u = np.clip(tt / self.tf, 0.0, 1.0)
         early = u <= 0.5
@@ -184,10 +205,10 @@ class TimeBaseGenerator:
         """
         tt = np.asarray(t, dtype=np.float64)
         xi, om = self.xi_pair(tt)
-        small = xi < _XI_ASYMPTOTIC
+        small = xi < XI_ASYMPTOTIC
         with np.errstate(divide="ignore", invalid="ignore"):
             g = -self.gamma * np.where(small, 1.0, xi) ** (self.beta - 1.0) * om**self.beta
-            asym = -1.0 / (self.a * (self.tf - tt))
+            asym = asymptotic_gain(self.beta, self.tf - tt)
         g = np.where(small, asym, g)
         return np.where(tt >= self.tf, -np.inf, np.where(tt <= 0.0, 0.0, g))
 
@@ -206,6 +227,12 @@ class TimeBaseGenerator:
         om = -np.expm1(ss)
         t = np.where(x >= 0.5, betainc(a, a, om), 1.0 - betainc(a, a, x))
         return np.asarray(self.tf * t, dtype=np.float64)
+
+    def log_xi(self, t: ArrayLike) -> FloatArray:
+        """``ln xi(t)``, accurate near ``t = 0`` (via ``log1p(-(1 - xi))``); ``-inf`` at ``tf``."""
+        xi, om = self.xi_pair(t)
+        with np.errstate(divide="ignore"):
+            return np.asarray(np.where(xi > 0.5, np.log1p(-om), np.log(xi)), dtype=np.float64)
 
     @property
     def peak_rate(self) -> float:

@@ -1,13 +1,23 @@
 """The interface every controller shares, and the name -> class registry.
 
-A controller is a callable ``(v, omega) = controller(t, pose)`` for world-frame poses.
-Subclasses implement :meth:`Controller.law` in the goal frame (goal at the origin,
-heading 0); the base class does the frame change, the checks and the return types.
-A new law is a new module with a new subclass decorated by :func:`register`.
+One protocol for every law, used by the simulator and by a robot's loop alike:
+
+* ``start(t0, pose0)``: begin a run at time ``t0`` (s) from world pose ``pose0``;
+* ``controller(t, pose) -> (v, omega)``: the law for one pose (two floats) or an array of
+  poses ``(..., 3)`` (two arrays), world frame;
+* ``command(t, pose) -> (v, omega)``: the law for one pose, plain floats;
+* ``sample_command(t, pose, period) -> (v, omega)``: the command to hold for ``period`` s in a
+  sampled loop (a zero-order hold). By default the law is held as it is; the TBG law's
+  exact sampled-data version is :class:`~tbgcontrol.robot.loop.TBGRobotController`.
+
+Subclasses implement :meth:`Controller.law` in the goal frame (goal at the origin, heading
+0); the base class does the frame change, the checks and the return types. A new law is a
+new module with a new subclass decorated by :func:`register`.
 """
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar, TypeVar
 
@@ -15,8 +25,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validate import FloatArray, poses, single_pose
-from ..coordinates import to_goal_frame
 from ..errors import TBGInputError
+from ..geometry import to_goal_frame
 from ..timebase import TimeBaseGenerator
 
 CONTROLLERS: dict[str, type[Controller]] = {}
@@ -62,12 +72,35 @@ class Controller(ABC):
         """The law's parameters (gains, tf, ...) as plain values, for result files."""
         return {}
 
-    def reset(self, t0: float, pose0: ArrayLike) -> None:  # noqa: B027 - optional hook
+    def start(self, t0: float, pose0: ArrayLike) -> None:  # noqa: B027 - optional hook
         """Start a run at time ``t0`` (s) from world pose ``pose0``; stateless laws ignore it.
 
         :func:`~tbgcontrol.simulate` calls it before integrating. Laws that choose
         something once per run (a driving direction, a clock origin) do it here.
         """
+
+    def reset(self, t0: float, pose0: ArrayLike) -> None:
+        """Alias of :meth:`start` (kept for code written against earlier versions)."""
+        self.start(t0, pose0)
+
+    def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
+        """``(v [m/s], omega [rad/s])`` for one world pose at time ``t`` (s), plain floats."""
+        v, w = self(t, pose)
+        return float(v), float(w)
+
+    def sample_command(self, t: float, pose: ArrayLike, period: float) -> tuple[float, float]:
+        """The command to hold for ``period`` s from sample time ``t`` (s): the law, held.
+
+        Laws with an exact sampled-data version override it.
+        """
+        if not (period > 0.0 and math.isfinite(period)):
+            raise TBGInputError(f"period must be finite and > 0, got {period!r}")
+        return self.command(t, pose)
+
+    def finished(self, t: float) -> bool:
+        """Whether a prescribed-time run is over at ``t`` (s); asymptotic laws never finish."""
+        tb = self.timebase
+        return tb is not None and t >= tb.tf
 
     def scaled(self, c: float) -> Controller:
         """The same law run ``c`` times faster: ``pose_c(t) = pose(c t)``, speeds times ``c``.

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validate import FloatArray, positive_float
-from ..coordinates import wrap_angle
+from ..geometry import wrap_angle
 from .base import Controller, register
 
 

@@ -8,8 +8,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validate import FloatArray, finite_float
-from ..coordinates import wrap_angle
 from ..errors import TBGInputError
+from ..geometry import wrap_angle
 from .base import Controller, register
 
 REVERSE_MODES = ("never", "auto")
@@ -80,7 +80,7 @@ class PolarController(Controller):
         out.direction = self.direction
         return out
 
-    def reset(self, t0: float, pose0: ArrayLike) -> None:
+    def start(self, t0: float, pose0: ArrayLike) -> None:
         """Choose the driving direction for a run starting at ``pose0`` (world frame)."""
         self.direction = 1.0
         if self.reverse == "auto":

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validate import FloatArray, positive_float
-from ..coordinates import wrap_angle
+from ..geometry import wrap_angle
 from .base import Controller, register
 
 
@@ -53,7 +53,7 @@ class SamsonController(Controller):
         self.nu = positive_float(nu, "nu")
         self._turns = 0.0
 
-    def reset(self, t0: float, pose0: ArrayLike) -> None:
+    def start(self, t0: float, pose0: ArrayLike) -> None:
         """Remove the whole turns of the start heading (goal frame) for this run."""
         th0 = float(self._goal_frame_pose(pose0)[2])
         self._turns = float(th0 - wrap_angle(th0))

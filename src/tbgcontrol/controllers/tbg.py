@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
-import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validate import FloatArray, positive_float
-from ..coordinates import wrap_angle
+from ..clock import FastClock
+from ..errors import TBGInputError
+from ..law import B1_FLOOR, law19, law19_scalar
 from ..timebase import TimeBaseGenerator
 from .base import Controller, register
-
-#: ``|b1|`` at or below this is an exact tie on the singular set (resolved forward).
-B1_TIE_TOL = 1e-12
 
 
 @register
@@ -25,8 +24,8 @@ class TBGController(Controller):
 
     Parameters
     ----------
-    tbg : TimeBaseGenerator
-        Time base; its ``tf`` (s) is the arrival time.
+    tbg : TimeBaseGenerator, optional
+        Time base; its ``tf`` (s) is the arrival time. Or give ``tf`` and ``beta``.
     goal : array_like, shape (3,)
         Goal pose (m, m, rad), world frame.
     b1_floor : float
@@ -34,6 +33,16 @@ class TBGController(Controller):
         climb out of ``|b1| < b1_floor`` ends with ``r / (r0 xi)`` off 1 by about
         ``b1_floor**2 / 2`` (5e-9 at the default), and the command at a singular pose is
         bounded by ``r |xi'/xi| / b1_floor``.
+    tf, beta : float, optional
+        Instead of ``tbg``: ``TimeBaseGenerator(tf, beta)`` (so ``make_controller("tbg",
+        tf=2.0, beta=0.75, goal=...)`` works).
+
+    Examples
+    --------
+    >>> ctrl = TBGController(tf=2.0, beta=0.75, goal=(1.0, 2.0, 0.5))
+    >>> v, omega = ctrl(0.3, (4.0, -1.0, 2.0))
+    >>> isinstance(v, float)
+    True
 
     Notes
     -----
@@ -64,15 +73,27 @@ class TBGController(Controller):
 
     def __init__(
         self,
-        tbg: TimeBaseGenerator,
+        tbg: TimeBaseGenerator | None = None,
         goal: ArrayLike = (0.0, 0.0, 0.0),
-        b1_floor: float = 1e-4,
+        b1_floor: float = B1_FLOOR,
+        *,
+        tf: float | None = None,
+        beta: float | None = None,
     ) -> None:
         super().__init__(goal)
+        if tbg is None:
+            if tf is None or beta is None:
+                raise TBGInputError("TBGController needs tbg=TimeBaseGenerator(...) or tf and beta")
+            tbg = TimeBaseGenerator(tf, beta)
+        elif tf is not None or beta is not None:
+            raise TBGInputError("give either tbg or tf and beta, not both")
         if not isinstance(tbg, TimeBaseGenerator):
             raise TypeError(f"tbg must be a TimeBaseGenerator, got {tbg!r}")
         self.tbg = tbg
         self.b1_floor = positive_float(b1_floor, "b1_floor")
+        self._clock = FastClock(tbg.tf, tbg.beta)
+        g = self.goal
+        self._g = (float(g[0]), float(g[1]), float(g[2]), math.cos(g[2]), math.sin(g[2]))
 
     @classmethod
     def from_params(
@@ -96,19 +117,34 @@ class TBGController(Controller):
         )
 
     def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
-        x, y, th = pose[..., 0], pose[..., 1], pose[..., 2]
-        g = self.tbg.gain(t)
-        active = np.isfinite(g)
-        g = np.where(active, g, 0.0)
-        r = np.hypot(x, y)
-        safe = np.where(r > 0.0, r, 1.0)
-        ux, uy = x / safe, y / safe
-        c, s = np.cos(th), np.sin(th)
-        b1 = ux * c + uy * s
-        q = uy * c - ux * s  # r b2 / 2
-        floor = self.b1_floor
-        b1e = np.where(np.abs(b1) >= floor, b1, np.where(b1 > B1_TIE_TOL, floor, -floor))
-        alpha = wrap_angle(th - 2.0 * np.arctan2(y, x))
-        v = r * g / b1e
-        omega = g * (alpha - 2.0 * q / b1e)
-        return v, omega
+        return law19(self.tbg.gain(t), pose, self.b1_floor)
+
+    def __call__(self, t: ArrayLike, pose: ArrayLike) -> tuple[Any, Any]:
+        """Command ``(v [m/s], omega [rad/s])`` at time ``t`` (s) for world ``pose``.
+
+        One pose (a sequence of three numbers) takes a plain-float path (the fast clock and
+        :func:`~tbgcontrol.law.law19_scalar`, a few microseconds); arrays go through
+        :func:`~tbgcontrol.law.law19`.
+        """
+        if isinstance(t, (int, float)) and isinstance(pose, (tuple, list)) and len(pose) == 3:
+            return self.command(float(t), pose)
+        return super().__call__(t, pose)
+
+    def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
+        """Law (19) for one world pose in plain floats (the fast path of ``__call__``)."""
+        try:
+            px, py, pth = pose  # type: ignore[misc]
+            x, y, th = float(px), float(py), float(pth)
+            tt = float(t)
+        except (TypeError, ValueError):
+            raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+            raise TBGInputError(f"pose must be finite, got {(x, y, th)!r}")
+        if not math.isfinite(tt):
+            raise TBGInputError(f"t must be finite, got {t!r}")
+        gain = self._clock.gain(tt)
+        if not math.isfinite(gain) or gain == 0.0:
+            return 0.0, 0.0
+        gx, gy, gth, c, s = self._g
+        dx, dy = x - gx, y - gy
+        return law19_scalar(gain, c * dx + s * dy, -s * dx + c * dy, th - gth, self.b1_floor)

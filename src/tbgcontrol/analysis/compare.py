@@ -9,28 +9,20 @@ the same speed, and the arrival times are compared at that speed.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-import matplotlib.pyplot as plt
 import numpy as np
 
-from ._io import atomic_write_text
-from ._validate import FloatArray, poses, positive_float
-from .analysis import run_metrics
-from .controllers import Controller, TBGController, make_controller
-from .errors import TBGInputError
-from .plotting import save_figure
-from .reproduce import SQ50, circle_starts
-from .simulation import simulate
-from .timebase import TimeBaseGenerator
+from .._validate import FloatArray, poses, positive_float
+from ..controllers import Controller, TBGController, make_controller
+from ..simulation import simulate
+from ..timebase import TimeBaseGenerator
+from .metrics import run_metrics
 
 BASELINES = ("canudas", "aicardi", "polar", "samson")
 METRICS = (
@@ -48,60 +40,6 @@ METRICS = (
     "int_omega2",
 )
 N_SAMPLES = 8000
-
-
-def standard_starts(radius: float = 10.0) -> FloatArray:
-    """64 starts: 8 positions at 45 deg on a circle of ``radius`` (m) x 8 headings at 45 deg.
-
-    Positions on the axes are exact (``x`` or ``y`` = 0), so the exactly singular starts
-    (``b1 = 0`` for the TBG law) are included.
-    """
-    out = []
-    for i in range(8):
-        phi = i * math.pi / 4
-        x, y = radius * math.cos(phi), radius * math.sin(phi)
-        x, y = (0.0 if abs(x) < 1e-12 else x), (0.0 if abs(y) < 1e-12 else y)
-        out += [(x, y, j * math.pi / 4) for j in range(8)]
-    return np.array(out)
-
-
-def paper_starts() -> FloatArray:
-    """The starts of the paper's Figs 7-11 (Fig. 11's start is one of Fig. 8's)."""
-    rows = [
-        (-10.0, 0.0, 0.0),
-        *circle_starts(math.pi / 2),
-        *circle_starts(0.0),
-        (SQ50, SQ50, math.pi / 2),
-    ]
-    out: list[tuple[float, float, float]] = []
-    for r in rows:  # Fig. 9 repeats Fig. 7's start, Fig. 11 one of Fig. 8's (up to rounding)
-        if not any(np.allclose(r, o, rtol=0.0, atol=1e-12) for o in out):
-            out.append(r)
-    return np.array(out)
-
-
-def load_starts(spec: str) -> FloatArray:
-    """``"standard"``, ``"paper"``, or a CSV file with columns ``x,y,theta``."""
-    if spec == "standard":
-        return standard_starts()
-    if spec == "paper":
-        return paper_starts()
-    path = Path(spec)
-    if not path.is_file():
-        raise TBGInputError(f"--set {spec!r} is neither 'standard', 'paper' nor a CSV file")
-    with path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        if reader.fieldnames is None or not {"x", "y", "theta"} <= set(reader.fieldnames):
-            raise TBGInputError(f"{spec}: the CSV needs columns x,y,theta, got {reader.fieldnames}")
-        rows = []
-        for k, row in enumerate(reader, start=2):
-            try:
-                rows.append([float(row["x"]), float(row["y"]), float(row["theta"])])
-            except (TypeError, ValueError):
-                raise TBGInputError(f"{spec}, line {k}: not a number in {row}") from None
-    if not rows:
-        raise TBGInputError(f"{spec}: no starts")
-    return poses(np.array(rows), f"{spec} starts")
 
 
 @dataclass(frozen=True)
@@ -276,15 +214,6 @@ def progress_bar(done: int, total: int, stream: Any = None) -> None:
     stream.flush()
 
 
-def _csv_text(rows: list[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-    return buf.getvalue()
-
-
 def summary_markdown(summary: list[dict[str, Any]], fair: str | None) -> str:
     """The per-controller summary as a Markdown table (median / worst)."""
     cols = [
@@ -322,65 +251,3 @@ def summary_markdown(summary: list[dict[str, Any]], fair: str | None) -> str:
             "column of runs.csv."
         )
     return "\n".join(lines) + "\n"
-
-
-def write_outputs(cmp: Comparison, out: Path, fair: str | None) -> None:
-    """Write runs.csv, summary.csv, summary.md and the figures into folder ``out``."""
-    atomic_write_text(out / "runs.csv", _csv_text(cmp.rows))
-    summ = cmp.summary()
-    atomic_write_text(out / "summary.csv", _csv_text(summ))
-    atomic_write_text(out / "summary.md", summary_markdown(summ, fair))
-    names = cmp.controllers
-    n = len(names)
-    fig, axes = plt.subplots(1, n, figsize=(3.2 * n, 3.6), layout="constrained", squeeze=False)
-    for ax, c in zip(axes[0], names, strict=True):
-        for tr in (t for t in cmp.traces if t["controller"] == c):
-            ax.plot(tr["x"], tr["y"], lw=0.7, color="C0", alpha=0.7)
-        ax.plot(0, 0, "kx", ms=8, mew=2)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(c)
-        ax.set_xlabel("x [m]")
-        ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("y [m]")
-    save_figure(fig, out / "paths.png", dpi=110)
-    plt.close(fig)
-    fig, axes = plt.subplots(
-        n, 1, figsize=(7, 1.9 * n), layout="constrained", sharex=True, squeeze=False
-    )
-    for ax, c in zip(axes[:, 0], names, strict=True):
-        for tr in (t for t in cmp.traces if t["controller"] == c):
-            ax.plot(tr["t"], tr["v"], lw=0.6, color="C1", alpha=0.6)
-        ax.set_ylabel(f"{c}\nv [m/s]")
-        ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("t [s]")
-    save_figure(fig, out / "speeds.png", dpi=110)
-    plt.close(fig)
-    keys = [
-        ("t_1pct", "time to 1% [s]"),
-        ("path_ratio", "path / distance"),
-        ("peak_v", "peak |v| [m/s]"),
-        ("cusps", "cusps"),
-    ]
-    fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.2), layout="constrained")
-    for ax, (k, label) in zip(axes, keys, strict=True):
-        med = [row[f"{k}_median"] for row in summ]
-        worst = [row[f"{k}_worst"] for row in summ]
-        shown = [i for i, w in enumerate(worst) if math.isfinite(w)]
-        ax.bar(names, [m if math.isfinite(m) else 0.0 for m in med], color="C0", label="median")
-        ax.scatter(
-            [names[i] for i in shown],
-            [worst[i] for i in shown],
-            color="C3",
-            marker="v",
-            zorder=3,
-            label="worst",
-        )
-        for i, m in enumerate(med):
-            if not math.isfinite(m):
-                ax.text(i, 0, "never", ha="center", va="bottom", fontsize=7, rotation=90)
-        ax.set_title(label, fontsize=9)
-        ax.tick_params(axis="x", rotation=45, labelsize=8)
-        ax.grid(alpha=0.3, axis="y")
-    axes[0].legend(fontsize=8)
-    save_figure(fig, out / "metrics.png", dpi=110)
-    plt.close(fig)

@@ -21,40 +21,25 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import Any
 
 from numpy.typing import ArrayLike
 
-from ._validate import finite_float, nonnegative_float, positive_float, single_pose
-from .clock import FastClock
-from .controllers.tbg import B1_TIE_TOL
-from .coordinates import PI_TIE_TOL
-from .errors import TBGInputError
-from .planning import Limits
-from .robot import DifferentialDrive
+from .._validate import FloatArray, finite_float, nonnegative_float, positive_float
+from ..clock import FastClock
+from ..controllers.base import Controller, register
+from ..errors import TBGInputError
+from ..geometry import wrap
+from ..law import B1_FLOOR, law19, law19_scalar
+from ..plant import DifferentialDrive, arc
+from ..timebase import TimeBaseGenerator
+from .limits import Limits, LimitWarning
 
-TWO_PI = 2.0 * math.pi
-
-
-class LimitWarning(UserWarning):
-    """A requested ``tf`` violated the limits and was stretched."""
+__all__ = ["LimitWarning", "TBGRobotController"]
 
 
-def wrap(a: float) -> float:
-    """Scalar :func:`~tbgcontrol.coordinates.wrap_angle`: into ``[-pi, pi)``, ties to ``-pi``."""
-    w = (a + math.pi) % TWO_PI - math.pi
-    return w - TWO_PI if w >= math.pi - PI_TIE_TOL else w
-
-
-def arc(x: float, y: float, th: float, v: float, w: float, dt: float) -> tuple[float, float, float]:
-    """Exact unicycle motion for constant ``v`` (m/s), ``w`` (rad/s) over ``dt`` (s)."""
-    big = w * dt
-    half = 0.5 * big
-    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
-    d = v * dt * sinc
-    return x + d * math.cos(th + half), y + d * math.sin(th + half), th + big
-
-
-class TBGRobotController:
+@register
+class TBGRobotController(Controller):
     """Law (19) for a control loop: ``start``, then ``command`` each tick, plain floats.
 
     Parameters
@@ -90,6 +75,10 @@ class TBGRobotController:
         either from the goal starts a new run (its ``tf`` from :func:`~tbgcontrol.planning.plan`
         with ``limits``, else the original ``tf``).
 
+    Notes
+    -----
+    The pose is that of the axle centre (the unicycle's point), world frame.
+
     Examples
     --------
     >>> ctl = TBGRobotController(tf=2.0, beta=0.75)
@@ -99,13 +88,16 @@ class TBGRobotController:
     'float'
     """
 
+    name = "tbg-robot"
+    reference = "Tsuji, Morasso, Kaneko, ICRA 1995, law (19), exact sampled-data form"
+
     def __init__(
         self,
         tf: float,
         beta: float,
         goal: ArrayLike = (0.0, 0.0, 0.0),
         robot: DifferentialDrive | None = None,
-        b1_floor: float = 1e-4,
+        b1_floor: float = B1_FLOOR,
         limits: Limits | None = None,
         noise: tuple[float, float] | None = None,
         filter_gain: float = 0.2,
@@ -140,9 +132,10 @@ class TBGRobotController:
         self._est: tuple[float, float, float] | None = None
         self._last: tuple[float, float, float] | None = None  # (t, v, omega) held
         self._terminal = False
-        g = single_pose(goal, "goal")
-        self.goal = (float(g[0]), float(g[1]), float(g[2]))
-        self._c, self._s = math.cos(self.goal[2]), math.sin(self.goal[2])
+        super().__init__(goal)
+        g = self.goal
+        self._goal = (float(g[0]), float(g[1]), float(g[2]))
+        self._c, self._s = math.cos(self._goal[2]), math.sin(self._goal[2])
         self.robot = robot
         self.b1_floor = positive_float(b1_floor, "b1_floor")
         self.t0: float | None = None
@@ -158,8 +151,23 @@ class TBGRobotController:
             raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None
         if (x - x) + (y - y) + (th - th) != 0.0:  # one test for NaN or inf in any
             raise TBGInputError(f"pose must be finite, got {(x, y, th)!r}")
-        dx, dy = x - self.goal[0], y - self.goal[1]
-        return self._c * dx + self._s * dy, -self._s * dx + self._c * dy, th - self.goal[2]
+        dx, dy = x - self._goal[0], y - self._goal[1]
+        return self._c * dx + self._s * dy, -self._s * dx + self._c * dy, th - self._goal[2]
+
+    # -- the Controller protocol ---------------------------------------------------------
+    @property
+    def timebase(self) -> TimeBaseGenerator:
+        """The time base of the current run (its ``tf`` may have been stretched)."""
+        return TimeBaseGenerator(self.tf, self.beta)
+
+    @property
+    def params(self) -> dict[str, Any]:
+        return {"tf": self.tf, "beta": self.beta}
+
+    def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Law (19), vectorised, ``t`` in s since :meth:`start` (0 before it)."""
+        t0 = 0.0 if self.t0 is None else self.t0
+        return law19(self.timebase.gain(t - t0), pose, self.b1_floor)
 
     def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None:
         """Start a run at time ``t0`` (s) from ``pose0``: fixes the clock, ``r0`` and ``alpha0``.
@@ -173,7 +181,7 @@ class TBGRobotController:
         want = self.tf_nominal if tf is None else positive_float(tf, "tf")
         self.delay = 0.0
         if self.limits is not None and (math.hypot(x, y) > 0.0 or wrap(th) != 0.0):
-            feasible = self.limits.shortest_tf(pose0, self.goal, self.beta, self.robot)
+            feasible = self.limits.shortest_tf(pose0, self._goal, self.beta, self.robot)
             if feasible > want:
                 warnings.warn(
                     f"tf = {want:g} s violates the limits; stretched to {feasible:g} s "
@@ -265,7 +273,7 @@ class TBGRobotController:
         """
         want = self.tf_nominal
         if self.limits is not None:
-            feasible = self.limits.shortest_tf(pose, self.goal, self.beta, self.robot)
+            feasible = self.limits.shortest_tf(pose, self._goal, self.beta, self.robot)
             if feasible > 0.0:
                 want = feasible
         n = max(2, math.ceil(want / h * (1.0 - 1e-12)))
@@ -426,17 +434,7 @@ class TBGRobotController:
         """Law (19) in the goal frame, ``tau`` s into the run ((0, 0) outside it)."""
         if tau <= 0.0 or tau >= self.tf:
             return 0.0, 0.0
-        g = self.clock.gain(tau)
-        r = math.hypot(x, y)
-        if r == 0.0:
-            return 0.0, g * wrap(th)
-        ux, uy = x / r, y / r
-        c, s = math.cos(th), math.sin(th)
-        b1 = ux * c + uy * s
-        q = uy * c - ux * s
-        if abs(b1) < self.b1_floor:
-            b1 = self.b1_floor if b1 > B1_TIE_TOL else -self.b1_floor
-        return r * g / b1, g * (wrap(th - 2.0 * math.atan2(y, x)) - 2.0 * q / b1)
+        return law19_scalar(self.clock.gain(tau), x, y, th, self.b1_floor)
 
 
 def _add(

@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import FloatArray
-from .coordinates import wrap_angle
-from .simulation import SimulationResult
+from .._validate import FloatArray
+from ..geometry import wrap_angle
+from ..simulation import SimulationResult
 
 HEADING_TOL = math.radians(1.0)
 #: A run "arrives" once its pose error stays within these (the core accuracy targets).

@@ -19,17 +19,19 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
 
-from ._validate import FloatArray, open_unit, positive_float, single_pose
-from .batch import reduced_start, tbg_profile
-from .controllers.tbg import B1_TIE_TOL
-from .coordinates import to_goal_frame
-from .errors import TBGInputError
-from .robot import DifferentialDrive
+from .._validate import FloatArray, open_unit, positive_float, single_pose
+from ..errors import TBGInputError
+from ..geometry import B1_TIE_TOL, reduced_start, to_goal_frame
+from ..law import integrate_path, psi_of, reduced_rates
+from ..plant import DifferentialDrive
+from ..timebase import profile
 
 if TYPE_CHECKING:
-    from .atlas import Atlas
+    from ..analysis.atlas import Atlas
+
+#: Smallest ``|b1|`` at the start for which an atlas look-up of the peaks is within 1%.
+LOOKUP_MIN_B1 = 0.1
 
 
 @dataclass(frozen=True)
@@ -97,49 +99,6 @@ class Plan:
         }
 
 
-@dataclass(frozen=True)
-class Limits:
-    """Limits of a robot; ``None`` is no limit.
-
-    Attributes
-    ----------
-    v_max : float, optional
-        Largest ``|v|``, m/s.
-    omega_max : float, optional
-        Largest ``|omega|``, rad/s.
-    a_max : float, optional
-        Largest ``|dv/dt|``, m/s^2.
-    alpha_max : float, optional
-        Largest ``|d omega/dt|``, rad/s^2.
-    wheel_speed_max : float, optional
-        Largest wheel angular speed, rad/s.
-    """
-
-    v_max: float | None = None
-    omega_max: float | None = None
-    a_max: float | None = None
-    alpha_max: float | None = None
-    wheel_speed_max: float | None = None
-
-    def __post_init__(self) -> None:
-        for name, value in asdict(self).items():
-            if value is not None:
-                object.__setattr__(self, name, positive_float(value, name))
-
-    def shortest_tf(
-        self, start: ArrayLike, goal: ArrayLike, beta: float, robot: DifferentialDrive | None = None
-    ) -> float:
-        """Shortest feasible ``tf`` (s) from ``start`` to ``goal`` (see :func:`plan`)."""
-        kw: dict[str, Any] = {k: v for k, v in asdict(self).items() if v is not None}
-        if robot is not None:
-            kw.update(wheel_radius=robot.wheel_radius, track=robot.track)
-        elif "wheel_speed_max" in kw:
-            raise TBGInputError("wheel_speed_max needs a DifferentialDrive")
-        if not kw:
-            return 0.0
-        return plan(start, goal, beta, **kw).tf
-
-
 def _peak(values: FloatArray) -> float:
     k = int(np.argmax(values))
     if 0 < k < values.size - 1:
@@ -158,11 +117,20 @@ def s_samples() -> FloatArray:
     then linear to ``s = -40`` (``xi = 4e-18``), where accelerations may peak for ``beta``
     near 1/2.
     """
-    w = np.linspace(0.0, 1.0, 16001)[1:]
+    return _S_SAMPLES
+
+
+def _s_samples() -> FloatArray:
+    w = np.linspace(0.0, 1.0, 4001)[1:]
     s = np.concatenate(
-        [-np.logspace(-16.0, -6.0, 1001), -10.0 * w**2, np.linspace(-10.0, -40.0, 3001)[1:]]
+        [-np.logspace(-16.0, -6.0, 121), -10.0 * w**2, np.linspace(-10.0, -40.0, 301)[1:]]
     )
-    return np.asarray(np.unique(s)[::-1], dtype=np.float64)
+    out: FloatArray = np.unique(s)[::-1].copy()
+    out.setflags(write=False)
+    return out
+
+
+_S_SAMPLES = _s_samples()
 
 
 def unit_peaks(
@@ -170,11 +138,10 @@ def unit_peaks(
 ) -> Peaks:
     """Peaks of the run of law (19) from ``start`` to ``goal`` with ``tf = 1 s``.
 
-    The run is integrated in the reduced coordinates of :mod:`tbgcontrol.batch` (the path
-    depends on ``(psi0, alpha0)`` alone), with DOP853 at ``rtol = 1e-12``; speeds and
-    accelerations are closed-form functions of ``s = ln xi`` and ``psi`` on that path,
-    sampled on :func:`s_samples` and refined by a parabola. About 20 ms, against 0.3 s for a
-    full :func:`~tbgcontrol.simulation.simulate` run, and closer to the true peaks (no finite
+    The run is integrated in the reduced coordinates of :mod:`tbgcontrol.law`
+    (:func:`~tbgcontrol.law.integrate_path`: the path depends on ``(psi0, alpha0)`` alone);
+    speeds and accelerations are the closed forms of :func:`~tbgcontrol.law.reduced_rates`
+    sampled on :func:`s_samples` and refined by a parabola (about 1 ms, no finite
     differences in time).
 
     Accelerations are infinite for ``beta < 1/2`` (the TBG's ``xi''`` is unbounded at 0 and
@@ -184,40 +151,18 @@ def unit_peaks(
     r0, _, psi0, a0 = _reduced(single_pose(start, "start"), single_pose(goal, "goal"))
     beta = open_unit(beta, "beta")
     s = s_samples()
-    e = np.exp(s)
-    bell, g, shape = tbg_profile(s, beta)  # |xi'|, xi'/xi at tf = 1, d ln(bell)/ds
     if r0 == 0.0:  # turn on the spot: omega = alpha0 xi'
+        bell, g, shape = profile(s, beta)  # |xi'|, xi'/xi at tf = 1, d ln(bell)/ds
         v = np.zeros_like(s)
         dv = np.zeros_like(s)
         w = -a0 * bell
         dw = g * w * shape
     else:
-        cs = 1.0 if math.cos(psi0) > B1_TIE_TOL else -1.0  # the documented tie: forward
-        k = a0 * cs
-
-        def rhs(s_: float, y: FloatArray) -> list[float]:
-            u_ = float(y[0])
-            return [u_ + k * math.exp(s_) * math.sqrt(max(1.0 - u_ * u_, 0.0))]
-
-        sol = solve_ivp(
-            rhs,
-            (0.0, s[-1]),
-            [math.sin(psi0)],
-            method="DOP853",
-            rtol=1e-12,
-            atol=1e-30,
-            dense_output=True,
-        )
-        u = np.clip(sol.sol(s)[0], -1.0, 1.0)
-        c = cs * np.sqrt(1.0 - u * u)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tan = u / c
-            ems = np.exp(-s)
-            v = -r0 * bell / c
-            w = -bell * (a0 + 2.0 * tan * ems)
-            turn = a0 * e + tan  # d psi/ds
-            dv = g * v * (shape + tan * turn)
-            dw = g * (shape * w - 2.0 * bell * ems * ((1.0 + tan * tan) * turn - tan))
+        path = integrate_path(psi0, a0)
+        u = path.u_at(s)
+        c = np.cos(psi_of(u, path.c_sign))
+        vh, w, dvh, dw = reduced_rates(s, u, c, a0, beta)
+        v, dv = r0 * vh, r0 * dvh
     # From b1 = 0 exactly, b1 ~ sqrt(2 |s|) at first: speeds ~ |s|^(beta - 1/2) and
     # accelerations ~ |s|^(2 beta - 3/2), unbounded below beta = 1/2 and 3/4.
     on_singular = r0 > 0.0 and abs(math.cos(psi0)) <= B1_TIE_TOL
@@ -352,8 +297,6 @@ def _atlas_peaks(
     atlas: Atlas, start: FloatArray, goal: FloatArray, beta: float, limits: set[str]
 ) -> Peaks | None:
     """Peaks at ``tf = 1`` from the atlas, or None where the look-up is not good to 1%."""
-    from .atlas import LOOKUP_MIN_B1
-
     if abs(atlas.beta - beta) > 1e-12:
         raise TBGInputError(f"the atlas is for beta = {atlas.beta}, not beta = {beta}")
     if not limits <= {"v_max", "omega_max", "a_max"}:

@@ -13,10 +13,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 from PIL import Image
 
-from ._io import atomic_write
-from .errors import TBGInputError
+from ..errors import TBGInputError
+from ..io import atomic_write
+from ..simulation import SimulationResult
 from .plotting import draw_robot, mark_goal, path_extent
-from .simulation import SimulationResult
 
 
 def animate_runs(

@@ -1,7 +1,8 @@
-"""Robot models: the unicycle of eqs. (1)-(2) and a two-wheel differential drive."""
+"""The plant: the unicycle of eqs. (1)-(2), the exact arc of a held command, differential drive."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,3 +87,16 @@ class DifferentialDrive:
 
 def _scalar_or_array(a: FloatArray) -> FloatArray:
     return float(a) if np.ndim(a) == 0 else a  # type: ignore[return-value]
+
+
+def arc(x: float, y: float, th: float, v: float, w: float, dt: float) -> tuple[float, float, float]:
+    """Exact unicycle motion for a command ``v`` (m/s), ``w`` (rad/s) held for ``dt`` (s).
+
+    Plain floats (the robot loop's hot path): the chord of the circular arc, ``v dt
+    sinc(w dt / 2)``, along the mean heading ``th + w dt / 2``. Returns ``(x, y, theta)``.
+    """
+    big = w * dt
+    half = 0.5 * big
+    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
+    d = v * dt * sinc
+    return x + d * math.cos(th + half), y + d * math.sin(th + half), th + big

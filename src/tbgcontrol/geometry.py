@@ -1,11 +1,14 @@
 """Coordinates of the paper (eqs. 7-18): goal frame, ``r``, ``theta_d``, ``alpha``, ``b1``, ``b2``.
 
 Every function takes one pose ``(x, y, theta)`` (shape ``(3,)``) or an array of poses
-(shape ``(..., 3)``); lengths in m, angles in rad.
+(shape ``(..., 3)``); lengths in m, angles in rad. The two tie rules of law (19) live here:
+``alpha = +-pi`` is taken as ``-pi`` (:func:`wrap_angle`), and ``b1 = 0`` (up to
+:data:`B1_TIE_TOL`) counts as negative, i.e. the robot drives forward (:func:`b1_sign`).
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -13,10 +16,12 @@ from numpy.typing import ArrayLike
 
 from ._validate import FloatArray, poses
 
-TWO_PI = 2.0 * np.pi
+TWO_PI = 2.0 * math.pi
 #: Angles within this of +pi are taken as -pi, so that the tie-break at the
 #: discontinuity alpha = +-pi does not depend on the last bit of a rounding.
 PI_TIE_TOL = 1e-12
+#: ``|b1|`` at or below this is an exact tie on the singular set (resolved forward).
+B1_TIE_TOL = 1e-12
 
 
 def wrap_angle(angle: ArrayLike) -> FloatArray:
@@ -35,6 +40,24 @@ def wrap_angle(angle: ArrayLike) -> FloatArray:
     a = np.asarray(angle, dtype=np.float64)
     w = np.mod(a + np.pi, TWO_PI) - np.pi
     return np.where(w >= np.pi - PI_TIE_TOL, w - TWO_PI, w)
+
+
+def wrap(angle: float) -> float:
+    """Scalar :func:`wrap_angle` for one float (rad): into ``[-pi, pi)``, ties to ``-pi``.
+
+    The robot loop's hot path uses it; it is cross-tested against :func:`wrap_angle`.
+    """
+    w = (angle + math.pi) % TWO_PI - math.pi
+    return w - TWO_PI if w >= math.pi - PI_TIE_TOL else w
+
+
+def b1_sign(b1: ArrayLike) -> FloatArray:
+    """The branch of law (19) for ``b1``: ``+1`` or ``-1``; an exact tie (``|b1| <= 1e-12``) is -1.
+
+    ``v`` has the sign of ``-b1`` throughout a run (``v = r xi'/(b1 xi)``, ``xi' < 0``), so a
+    start on the singular set ``b1 = 0`` drives forward.
+    """
+    return np.where(np.asarray(b1, dtype=np.float64) > B1_TIE_TOL, 1.0, -1.0)
 
 
 def to_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
@@ -119,6 +142,21 @@ def polar_state(pose: ArrayLike) -> PolarState:
     b1 = ux * c + uy * s
     b2 = 2.0 * (uy * c - ux * s) / safe
     return PolarState(r, theta_d, alpha, b1, b2)
+
+
+def reduced_start(pose: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(r0 [m], phi0 [rad], psi0 [rad], alpha0 [rad])`` of goal-frame poses ``(..., 3)``.
+
+    ``phi0 = atan2(y, x)``, ``psi0 = wrap(theta - phi0)`` (so ``b1 = cos psi0``) and
+    ``alpha0 = wrap(theta - 2 phi0)`` (``wrap(theta)`` at the goal position).
+    """
+    p = poses(pose)
+    x, y, th = p[..., 0], p[..., 1], p[..., 2]
+    r0 = np.hypot(x, y)
+    phi0 = np.arctan2(y, x)
+    psi0 = wrap_angle(th - phi0)
+    alpha0 = np.where(r0 > 0.0, wrap_angle(th - 2.0 * phi0), wrap_angle(th))
+    return r0, phi0, psi0, alpha0
 
 
 def relative_heading(pose: ArrayLike) -> FloatArray:

@@ -16,23 +16,19 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.colors import LogNorm
-from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
-from ._io import atomic_write, atomic_write_text
-from ._validate import FloatArray, open_unit
+from .._validate import FloatArray, open_unit
+from ..errors import TBGInputError
+from ..geometry import wrap_angle
+from ..io import atomic_write
+from ..robot.planning import LOOKUP_MIN_B1
 from .batch import integrate_reduced
-from .coordinates import wrap_angle
-from .errors import TBGInputError
-from .plotting import save_figure
 
 FIELDS = ("peak_v", "peak_omega", "peak_accel", "path_length", "min_abs_b1", "cusps")
 
-#: Smallest ``|b1|`` at the start for which :meth:`Atlas.lookup` of the peaks is within 1%.
-LOOKUP_MIN_B1 = 0.1
+__all__ = ["FIELDS", "LOOKUP_MIN_B1", "Atlas", "compute_atlas", "load_npz", "save_npz"]
 
 
 @dataclass
@@ -168,59 +164,6 @@ def load_npz(path: str | Path) -> Atlas:
     )
 
 
-def plot_atlas(atlas: Atlas) -> Figure:
-    """Heatmaps of every field with the singular set drawn."""
-    titles = {
-        "peak_v": "peak |v|  [r0/tf]",
-        "peak_omega": "peak |omega|  [1/tf]",
-        "peak_accel": "peak |dv/dt|  [r0/tf^2]",
-        "path_length": "path length  [r0]",
-        "min_abs_b1": "min |b1| along the run",
-        "turn": "heading turn theta_f - theta0  [rad]",
-    }
-    fig, axes = plt.subplots(2, 3, figsize=(14, 8.5), layout="constrained")
-    ext = (-math.pi, math.pi, -math.pi, math.pi)
-    for ax, key in zip(axes.ravel(), titles, strict=True):
-        data = np.asarray(getattr(atlas, key), dtype=np.float64).T  # rows: alpha0
-        finite = data[np.isfinite(data)]
-        if (
-            key in ("peak_v", "peak_omega", "peak_accel", "path_length")
-            and finite.size
-            and np.all(finite > 0)
-        ):
-            lo, hi = float(np.min(finite)), float(np.percentile(finite, 99.5))
-            im = ax.imshow(
-                data,
-                origin="lower",
-                extent=ext,
-                aspect="auto",
-                cmap="viridis",
-                norm=LogNorm(vmin=lo, vmax=max(hi, lo * 1.0001)),
-            )
-        else:
-            im = ax.imshow(
-                data,
-                origin="lower",
-                extent=ext,
-                aspect="auto",
-                cmap="twilight" if key == "turn" else "viridis",
-            )
-        fig.colorbar(im, ax=ax, shrink=0.85)
-        for x in (-math.pi / 2, math.pi / 2):
-            ax.axvline(x, color="w", lw=1.2, ls="--")
-        for y in (-math.pi, math.pi - 1e-9):
-            ax.axhline(y, color="r", lw=2.0)
-        ax.set_title(titles[key], fontsize=10)
-        ax.set_xlabel("psi0 = theta0 - phi0 [rad]")
-        ax.set_ylabel("alpha0 [rad]")
-    fig.suptitle(
-        f"Atlas of law (19), beta = {atlas.beta:g}: white dashed b1 = 0 "
-        "(psi0 = +-pi/2), red alpha0 = +-pi",
-        fontsize=11,
-    )
-    return fig
-
-
 def summary_markdown(atlas: Atlas) -> str:
     """What the atlas shows, measured."""
     a = atlas
@@ -259,11 +202,17 @@ def summary_markdown(atlas: Atlas) -> str:
         f"**Peak acceleration**: {acc}.",
         f"- **Path length** from {np.nanmin(a.path_length):.4g} r0 (straight) to "
         f"{np.nanmax(a.path_length):.4g} r0.",
-        f"- **The singular set b1 = 0 is never reached after t = 0**: {n_touch} of "
-        f"{a.cusps.size} runs touch it (cusps). Along every run |b1| stays above "
-        f"{np.nanmin(a.min_abs_b1[regular]):.3g} for the regular starts (psi0 != +-pi/2); the "
-        "lines psi0 = +-pi/2 themselves start at b1 = 0 and leave it at once (d psi/ds = tan psi "
-        "+ alpha0 e^s pushes psi away from +-pi/2): the singular set repels.",
+        (
+            f"- **The singular set b1 = 0 is never reached after t = 0**: none of the "
+            f"{a.cusps.size} runs touches it (cusps). "
+            if n_touch == 0
+            else f"- **The singular set b1 = 0 is reached after t = 0 by {n_touch} of the "
+            f"{a.cusps.size} runs** (cusps: v changes sign there). "
+        )
+        + f"Along the runs from regular starts (psi0 != +-pi/2) |b1| stays above "
+        f"{np.nanmin(a.min_abs_b1[regular]):.3g}; the lines psi0 = +-pi/2 start at b1 = 0 "
+        "(d psi/ds = tan psi + alpha0 e^s pushes psi away from +-pi/2 when the singular set "
+        "repels).",
         f"- **Across alpha0 = +-pi** the law is discontinuous: the total heading turn "
         f"theta_f - theta0 jumps by a median {np.median(jump):.4f} rad (2 pi = 6.2832) "
         "between alpha0 = -pi and alpha0 = pi - step: the two sides turn opposite ways round. "
@@ -272,13 +221,3 @@ def summary_markdown(atlas: Atlas) -> str:
         "Arrays in `atlas.npz` are indexed `[i_psi0, j_alpha0]`.",
     ]
     return "\n".join(lines) + "\n"
-
-
-def write_atlas(atlas: Atlas, out: Path) -> None:
-    """Write ``atlas.npz``, ``atlas.png``, ``atlas.svg`` and ``atlas.md`` into ``out``."""
-    save_npz(atlas, out / "atlas.npz")
-    fig = plot_atlas(atlas)
-    save_figure(fig, out / "atlas.png", dpi=110)
-    save_figure(fig, out / "atlas.svg")
-    plt.close(fig)
-    atomic_write_text(out / "atlas.md", summary_markdown(atlas))

@@ -18,16 +18,16 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy.optimize import minimize_scalar
 
-from ._io import atomic_write_text
-from .analysis import settle_time, sign_changes
-from .controllers import CanudasController, TBGController
-from .errors import TBGInputError
-from .plotting import draw_robot, mark_goal, save_figure
-from .simulation import SimulationResult, simulate
-from .timebase import TimeBaseGenerator
+from ..analysis.metrics import settle_time, sign_changes
+from ..analysis.startsets import SQ50, circle_starts
+from ..controllers import CanudasController, TBGController
+from ..errors import TBGInputError
+from ..io import atomic_write_text, write_csv
+from ..simulation import SimulationResult, simulate
+from ..timebase import TimeBaseGenerator
+from ..viz.plotting import draw_robot, mark_goal, save_figure
 
 EPS = 1e-9
-SQ50 = math.sqrt(50.0)
 STYLES = ("-", "--", "-.", ":")
 
 
@@ -226,24 +226,6 @@ def figure7(fast: bool = False) -> FigureResult:
 
 
 # -- Figs 8 and 9: curved trajectories -------------------------------------------------
-def circle_starts(theta0: float) -> list[tuple[float, float, float]]:
-    """The 8 starts of Figs 8-9: 45 deg steps on the 10 m circle, the singular two nudged."""
-    out = []
-    for k in range(8):
-        phi = k * math.pi / 4
-        x, y = 10 * math.cos(phi), 10 * math.sin(phi)
-        if k % 4 == 0 and theta0 == math.pi / 2:  # on the x axis: b1 = 0
-            x, y = (10.0, 1e-5) if k == 0 else (-10.0, -1e-5)
-        if k % 4 == 2 and theta0 == 0.0:  # on the y axis: b1 = 0
-            x, y = (1e-5, 10.0) if k == 2 else (-1e-5, -10.0)
-        if abs(x) < 1e-12:
-            x = 0.0
-        if abs(y) < 1e-12:
-            y = 0.0
-        out.append((x, y, theta0))
-    return out
-
-
 def _figure_circle(name: str, theta0: float, fast: bool) -> FigureResult:
     tbg = TimeBaseGenerator(1.0, 0.75)
     ctrl = TBGController(tbg)
@@ -378,7 +360,7 @@ def figure11(fast: bool = False) -> FigureResult:
 
 
 def _canudas_alpha_dev(ctrl: CanudasController, run: SimulationResult) -> float:
-    from .controllers.canudas import circle_coordinates
+    from ..controllers.canudas import circle_coordinates
 
     alpha = circle_coordinates(run.goal_frame())[2]
     return float(np.max(np.abs(alpha - alpha[0] * np.exp(-ctrl.k * run.t))))
@@ -444,12 +426,6 @@ FIGURES: dict[str, Callable[[bool], FigureResult]] = {
     "fig9": figure9,
     "fig11": figure11,
 }
-
-
-def write_csv(path: Path, columns: list[str], rows: np.ndarray) -> None:
-    """A CSV with a header row, written atomically."""
-    lines = [",".join(columns)] + [",".join(repr(float(c)) for c in row) for row in rows]
-    atomic_write_text(path, "\n".join(lines) + "\n")
 
 
 def checks_markdown(checks: list[Check]) -> str:
@@ -518,3 +494,25 @@ def reproduce(
     )
     atomic_write_text(folder / "checks.md", checks_markdown(checks))
     return checks
+
+
+def figure_runs(number: int) -> tuple[list[SimulationResult], str]:
+    """The runs of the paper's Fig. ``number`` (7, 8, 9 or 11) for an animation, and a title."""
+
+    if number == 7:
+        runs = [
+            simulate(TBGController(TimeBaseGenerator(tf, 0.75)), (-10.0, 0.0, 0.0), t_end=3.0)
+            for tf in (1.0, 2.0, 3.0)
+        ]
+        return runs, "Fig. 7: straight runs, tf = 1, 2, 3 s"
+    if number == 11:
+        start = (SQ50, SQ50, math.pi / 2)
+        runs = [
+            simulate(TBGController(TimeBaseGenerator(1.0, 0.75)), start, t_end=3.0),
+            simulate(CanudasController(), start, t_end=3.0),
+        ]
+        return runs, "Fig. 11: TBG (C0) vs Canudas de Wit-Sordalen (C1)"
+    theta0 = math.pi / 2 if number == 8 else 0.0
+    ctrl = TBGController(TimeBaseGenerator(1.0, 0.75))
+    runs = [simulate(ctrl, s, dt=2e-3) for s in circle_starts(theta0)]
+    return runs, f"Fig. {number}: TBG from the 10 m circle, tf = 1 s"

@@ -5,20 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only: no display on robots, servers or CI
-
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
-from ._io import atomic_write
+from ..io import atomic_write
 
 if TYPE_CHECKING:
-    from .simulation import SimulationResult
+    from ..simulation import SimulationResult
 
 
 def robot_outline(x: float, y: float, theta: float, size: float) -> dict[str, Any]:

@@ -33,12 +33,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.special import gammaln
 
-from ._validate import FloatArray, open_unit, poses, positive_float, single_pose
-from .controllers.tbg import B1_TIE_TOL
-from .coordinates import from_goal_frame, to_goal_frame, wrap_angle
-from .errors import TBGInputError
+from .._validate import FloatArray, open_unit, poses, positive_float, single_pose
+from ..errors import TBGInputError
+from ..geometry import B1_TIE_TOL, from_goal_frame, reduced_start, to_goal_frame
+from ..law import reduced_rate, reduced_rates
+from ..timebase import beta_constant
 
 #: Grid: ``N_NEAR`` RK4 steps on s in [-6, 0] (s = -6 w^2), ``N_FAR`` steps on [-40, -6].
 N_NEAR = 120
@@ -53,32 +53,6 @@ def s_grid(n_near: int = N_NEAR, n_far: int = N_FAR) -> FloatArray:
     near = S_NEAR * w**2
     far = np.linspace(S_NEAR, S_END, n_far + 1)[1:]
     return np.concatenate([near, far])
-
-
-def reduced_start(pose: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """``(r0 [m], phi0 [rad], psi0 [rad], alpha0 [rad])`` of goal-frame poses ``(..., 3)``."""
-    p = poses(pose)
-    x, y, th = p[..., 0], p[..., 1], p[..., 2]
-    r0 = np.hypot(x, y)
-    phi0 = np.arctan2(y, x)
-    psi0 = wrap_angle(th - phi0)
-    alpha0 = np.where(r0 > 0.0, wrap_angle(th - 2.0 * phi0), wrap_angle(th))
-    return r0, phi0, psi0, alpha0
-
-
-def tbg_profile(s: FloatArray, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The TBG as a function of ``s = ln xi`` at ``tf = 1 s``: ``(|xi'|, xi'/xi, d ln|xi'|/ds)``.
-
-    ``|xi'| = B e^{beta s} (1 - e^s)^beta`` with ``B = Gamma(1-beta)^2 / Gamma(2-2beta)``;
-    for another ``tf`` divide the first two by ``tf``.
-    """
-    big_b = math.exp(2.0 * gammaln(1.0 - beta) - gammaln(2.0 - 2.0 * beta))
-    e = np.exp(s)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bell = big_b * e**beta * (1.0 - e) ** beta
-        gain = -big_b * e ** (beta - 1.0) * (1.0 - e) ** beta
-        shape = beta - beta * e / (1.0 - e)
-    return bell, gain, shape
 
 
 @dataclass
@@ -203,10 +177,7 @@ def _integrate_chunk(psi0: FloatArray, a0: FloatArray, beta: float) -> ReducedRu
     coef = a0 * cs  # du/ds = u + alpha0 e^s cs sqrt(1 - u^2)
 
     def rate(e: float, uk: FloatArray) -> FloatArray:
-        root = np.sqrt(np.maximum(1.0 - uk * uk, 0.0))
-        root *= coef * e
-        root += uk
-        return root
+        return reduced_rate(uk, coef * e)
 
     for k in range(n - 1):
         h = s[k + 1] - s[k]
@@ -228,14 +199,7 @@ def _integrate_chunk(psi0: FloatArray, a0: FloatArray, beta: float) -> ReducedRu
     es = e1[:, None]
     c = cs * np.sqrt(np.maximum(1.0 - us * us, 0.0))
     abs_c = np.abs(c)
-    # functions of s alone, computed once on the grid and broadcast over the runs
-    bell, g_tf, shape = (f[:, None] for f in tbg_profile(s, beta))  # |xi'| tf, xi'/xi tf
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv_c = 1.0 / c
-        tan_psi = us * inv_c
-        vhat = -bell * inv_c
-        what = -bell * (a0 + 2.0 * tan_psi / es)  # tan(psi) e^{-s} stays bounded
-        ahat = g_tf * vhat * (shape + tan_psi * (a0 * es + tan_psi))
+    vhat, what, ahat, _ = reduced_rates(s[:, None], us, c, a0, beta)
     vhat[0] = 0.0  # xi' = 0 at t = 0: v(0) = 0 and omega(0) = 0, also for a singular start
     what[0] = 0.0
     # dv/dt at t = 0 is 0/0 on the grid: its limit is 0 for beta > 1/2, infinite for beta < 1/2
@@ -345,7 +309,7 @@ def simulate_batch(
     r_f = r0 * xi_end
     qf = np.stack([r_f * np.cos(phi_f), r_f * np.sin(phi_f), q[:, 2] + turn], axis=-1)
     final = from_goal_frame(qf, g)
-    bell_peak = math.exp(2.0 * gammaln(1.0 - beta) - gammaln(2.0 - 2.0 * beta)) * 4.0**-beta
+    bell_peak = beta_constant(beta) * 4.0**-beta
     peak_omega = np.where(at_goal, np.abs(a0) * bell_peak / tf, red.peak_omega / tf)
     return BatchResult(
         start=p,

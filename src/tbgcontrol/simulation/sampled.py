@@ -1,0 +1,102 @@
+"""The plant under a zero-order hold: commands held over each sample along exact arcs.
+
+The plant runs in the goal frame (so that the pose error keeps its precision near the goal);
+each sample measures the world pose (optionally with noise), asks the controller for the
+command to hold, adds a velocity disturbance, and moves the robot along the exact arc of
+:func:`~tbgcontrol.plant.arc`. A push displaces the robot once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validate import FloatArray
+from ..errors import TBGInputError
+from ..geometry import from_goal_frame, to_goal_frame
+
+Command = Callable[[float, FloatArray], tuple[float, float]]
+Disturbance = tuple[float, float] | Callable[[float], tuple[float, float]]
+
+
+def sample_bounds(t_end: float, h: float, tf: float | None) -> FloatArray:
+    """Sample instants k h up to t_end, with t_end (and tf, where a run ends) added."""
+    n = math.floor(t_end / h * (1.0 + 1e-12))
+    marks = [k * h for k in range(n + 1)] + [t_end]
+    if tf is not None and tf < t_end:
+        marks.append(tf)
+    bounds: FloatArray = np.unique(np.array(marks, dtype=float))
+    keep = np.concatenate([[True], np.diff(bounds) > 1e-12 * h])
+    out: FloatArray = bounds[keep]
+    return out
+
+
+def zero_order_hold(
+    goal: FloatArray,
+    p0: FloatArray,
+    bounds: FloatArray,
+    rows_t: FloatArray,
+    command: Command,
+    measure: Callable[[FloatArray], FloatArray] | None = None,
+    disturbance: Callable[[float], tuple[float, float]] | None = None,
+    push: tuple[float, float, float, float] | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Hold ``command(t_k, measured world pose)`` over each sample, exact arcs between.
+
+    The plant runs in the goal frame; ``disturbance(t_k)`` (m/s, rad/s) is added to the
+    held command; ``push = (t, dx, dy, dtheta)`` displaces the world pose at the first sample at
+    or after ``t``. Returns goal-frame poses and the held commands at ``rows_t``.
+    """
+    from ..robot.loop import arc
+
+    q = to_goal_frame(p0, goal)
+    x, y, th = float(q[0]), float(q[1]), float(q[2])
+    out_pose = np.empty((rows_t.size, 3))
+    out_u = np.empty((rows_t.size, 2))
+    pushed = push is None
+    h_min = float(np.min(np.diff(bounds))) if bounds.size > 1 else 1.0
+    j = 0
+    for k in range(bounds.size):
+        t_k = float(bounds[k])
+        t_next = float(bounds[k + 1]) if k + 1 < bounds.size else math.inf
+        if not pushed and push is not None and t_k >= push[0] - 1e-12:
+            world = from_goal_frame(np.array([x, y, th]), goal) + np.asarray(push[1:])
+            x, y, th = (float(c) for c in to_goal_frame(world, goal))
+            pushed = True
+        world = from_goal_frame(np.array([x, y, th]), goal)
+        v, w = command(t_k, measure(world) if measure is not None else world)
+        dv, dw = (0.0, 0.0) if disturbance is None else disturbance(t_k)
+        va, wa = v + dv, w + dw
+        while j < rows_t.size and rows_t[j] < t_next - 1e-12 * h_min:
+            out_pose[j] = arc(x, y, th, va, wa, float(rows_t[j]) - t_k)
+            out_u[j] = (v, w)
+            j += 1
+        if math.isfinite(t_next):
+            x, y, th = arc(x, y, th, va, wa, t_next - t_k)
+    return out_pose, out_u
+
+
+def disturbance_fn(
+    d: tuple[float, float] | Callable[[float], tuple[float, float]] | None,
+) -> Callable[[float], tuple[float, float]] | None:
+    if d is None or callable(d):
+        return d
+    try:
+        dv, dw = (float(c) for c in d)
+    except (TypeError, ValueError):
+        raise TBGInputError(f"disturbance must be (dv, domega) or a function, got {d!r}") from None
+    if not (math.isfinite(dv) and math.isfinite(dw)):
+        raise TBGInputError(f"disturbance must be finite, got {d!r}")
+    return lambda t: (dv, dw)
+
+
+def push_spec(p: ArrayLike | None) -> tuple[float, float, float, float] | None:
+    if p is None:
+        return None
+    a = np.asarray(p, dtype=float)
+    if a.shape != (4,) or not np.all(np.isfinite(a)):
+        raise TBGInputError(f"push must be four finite numbers (t, dx, dy, dtheta), got {p!r}")
+    return float(a[0]), float(a[1]), float(a[2]), float(a[3])
