@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given
 
 from tbgcontrol import (
+    CONTROLLERS,
     TBGController,
     TBGInputError,
     TimeBaseGenerator,
@@ -156,4 +157,31 @@ def test_registry_builds_the_tbg_law() -> None:
     ctrl = make_controller("tbg", tbg=TBG, goal=(1, 2, 3))
     assert isinstance(ctrl, TBGController)
     assert make_controller(ctrl) is ctrl
-    assert "tbg" in repr(ctrl).lower() or "TBGController" in repr(ctrl)
+    text = repr(ctrl)
+    assert text.startswith("TBGController(goal=(1.0, 2.0, 3.0), ")
+    assert f"tf={TBG.tf!r}" in text and f"beta={TBG.beta!r}" in text
+
+
+def test_registry_builds_the_tbg_law_from_tf_and_beta() -> None:
+    """make_controller("tbg", tf=..., beta=...) works like every other name (no special case)."""
+    ctrl = make_controller("tbg", tf=2.0, beta=0.75, goal=(1, 2, 0.5))
+    assert isinstance(ctrl, TBGController)
+    assert (ctrl.tbg.tf, ctrl.tbg.beta) == (2.0, 0.75)
+    with pytest.raises(TBGInputError, match="tf and beta"):
+        make_controller("tbg", tf=2.0)
+    with pytest.raises(TBGInputError, match="not both"):
+        make_controller("tbg", tbg=TBG, tf=2.0, beta=0.5)
+
+
+def test_every_registered_name_builds_and_follows_the_protocol() -> None:
+    """Every law in the registry: start, one-pose call, command, sample_command, finished."""
+    for name in CONTROLLERS:
+        kw = {"tf": 2.0, "beta": 0.75} if name in ("tbg", "tbg-robot") else {}
+        ctrl = make_controller(name, goal=(1.0, 2.0, 0.5), **kw)
+        ctrl.start(0.0, (4.0, -1.0, 2.0))
+        v, w = ctrl.command(0.3, (4.0, -1.0, 2.0))
+        assert isinstance(v, float) and isinstance(w, float)
+        assert math.isfinite(v) and math.isfinite(w)
+        hv, hw = ctrl.sample_command(0.3, (4.0, -1.0, 2.0), 0.02)
+        assert math.isfinite(hv) and math.isfinite(hw)
+        assert ctrl.finished(10.0) == (ctrl.timebase is not None)

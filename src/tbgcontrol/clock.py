@@ -15,9 +15,10 @@ import math
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
+from numpy.typing import ArrayLike
 
-from ._validate import open_unit, positive_float
-from .timebase import XI_ASYMPTOTIC, beta_constant, inverse_ibeta_symmetric
+from ._validate import FloatArray, open_unit, positive_float
+from .timebase import XI_ASYMPTOTIC, beta_constant, gain_from_pair, inverse_ibeta_symmetric
 
 _INTERVALS = 32
 _DEGREE = 8
@@ -53,6 +54,39 @@ class FastClock:
             rho = w / z
             table.append(tuple(float(c) for c in cheb.cheb2poly(cheb.chebfit(nodes, rho, _DEGREE))))
         self._table = table
+        self._coef = np.array(table)  # (intervals, degree + 1), for pair_array
+
+    def pair_array(self, t: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """:meth:`pair` for an array of times (s): the same table, evaluated with numpy."""
+        tt = np.asarray(t, dtype=np.float64)
+        u = tt / self.tf
+        early = u <= 0.5
+        arg = np.clip(np.where(early, u, (self.tf - tt) / self.tf), 0.0, 0.5)
+        z = (self._ab * arg) ** self._inv_a
+        i = np.clip((z / self._h).astype(np.int64), 0, _INTERVALS - 1)
+        x = 2.0 * (z - self._h * i) / self._h - 1.0
+        c = self._coef[i]
+        rho = c[..., _DEGREE]
+        for k in range(_DEGREE - 1, -1, -1):
+            rho = rho * x + c[..., k]
+        w = z * rho
+        xi = np.where(early, 1.0 - w, w)
+        om = np.where(early, w, 1.0 - w)
+        xi = np.where(u <= 0.0, 1.0, np.where(u >= 1.0, 0.0, xi))
+        om = np.where(u <= 0.0, 0.0, np.where(u >= 1.0, 1.0, om))
+        return xi, om
+
+    def gain_array(self, t: ArrayLike) -> FloatArray:
+        """:meth:`gain` for an array of times (s) (:func:`~tbgcontrol.timebase.gain_from_pair`)."""
+        tt = np.asarray(t, dtype=np.float64)
+        xi, om = self.pair_array(tt)
+        return gain_from_pair(tt, xi, om, self.tf, self.beta)
+
+    def log_xi(self, t: ArrayLike) -> FloatArray:
+        """``ln xi(t)`` for an array of times (s), accurate near 0 and ``tf``; ``-inf`` at tf."""
+        xi, om = self.pair_array(t)
+        with np.errstate(divide="ignore"):
+            return np.asarray(np.where(xi > 0.5, np.log1p(-om), np.log(xi)), dtype=np.float64)
 
     def _w(self, u: float) -> float:
         """``W(u) = 1 - xi(u tf)`` for ``u`` in ``[0, 1/2]``."""
@@ -63,11 +97,9 @@ class FastClock:
         if i >= _INTERVALS:
             i = _INTERVALS - 1
         x = 2.0 * (z - self._h * i) / self._h - 1.0
-        c = self._table[i]
-        rho = c[8]
-        for k in (7, 6, 5, 4, 3, 2, 1, 0):
-            rho = rho * x + c[k]
-        return float(z * rho)
+        c0, c1, c2, c3, c4, c5, c6, c7, c8 = self._table[i]  # degree 8, Horner unrolled
+        rho = (((((((c8 * x + c7) * x + c6) * x + c5) * x + c4) * x + c3) * x + c2) * x + c1) * x
+        return float(z * (rho + c0))
 
     def pair(self, t: float) -> tuple[float, float]:
         """``(xi(t), 1 - xi(t))`` at time ``t`` (s), each to full relative precision."""

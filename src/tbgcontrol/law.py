@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.integrate import RK45
 
 from ._validate import FloatArray
 from .geometry import B1_TIE_TOL, wrap, wrap_angle
@@ -186,48 +187,51 @@ def _s_of_w(w: float) -> float:
 class ReducedPath:
     """One run of the reduced ODE (:func:`integrate_path`): ``z = u e^-s`` at nodes in ``w``.
 
-    Evaluate with :meth:`u_at`; below ``s = S_FAR`` the tail is in closed form,
-    ``z = z_far + k (s - S_FAR)`` (``sqrt(1 - u^2) = 1`` to double precision there).
+    Evaluate with :meth:`u_at` (the Dormand-Prince continuous extension, 4th order, between
+    the nodes); below ``s = S_FAR`` the tail is in closed form, ``z = z_far + k (s - S_FAR)``
+    (``sqrt(1 - u^2) = 1`` to double precision there).
     """
 
-    w: tuple[float, ...]
-    s: tuple[float, ...]
-    z: tuple[float, ...]
-    dz: tuple[float, ...]  # dz/dw at the nodes
+    w: FloatArray  # nodes, shape (n + 1,)
+    z: FloatArray  # z at the nodes
+    dense: FloatArray  # (n, 4): z(w_i + theta h_i) = z_i + dense_i . (theta, theta^2, ...)
     k: float
     c_sign: float
     touched: int
     nfev: int
 
+    @property
+    def s(self) -> FloatArray:
+        """``s = ln xi`` at the nodes."""
+        w = self.w
+        return np.where(w <= 1.0, -S_NEAR * w * w, -S_NEAR * (2.0 * w - 1.0))
+
     def u_at(self, s: ArrayLike) -> FloatArray:
-        """``u = sin psi`` at ``s = ln xi`` (array), by cubic Hermite interpolation in ``w``."""
+        """``u = sin psi`` at ``s = ln xi`` (array of values <= 0)."""
         ss = np.asarray(s, dtype=np.float64)
-        w = np.where(
-            ss >= -S_NEAR, np.sqrt(np.maximum(-ss, 0.0) / S_NEAR), 0.5 * (1.0 - ss / S_NEAR)
-        )
+        with np.errstate(invalid="ignore"):
+            w = np.where(
+                ss >= -S_NEAR, np.sqrt(np.maximum(-ss, 0.0) / S_NEAR), 0.5 * (1.0 - ss / S_NEAR)
+            )
         w = np.minimum(w, _W_FAR)
-        nodes = np.asarray(self.w)
-        z = np.asarray(self.z)
-        dz = np.asarray(self.dz)
+        nodes = self.w
         i = np.clip(np.searchsorted(nodes, w, side="right") - 1, 0, nodes.size - 2)
-        h = nodes[i + 1] - nodes[i]
-        t = (w - nodes[i]) / h
-        t2, t3 = t * t, t * t * t
-        zi = (
-            (2 * t3 - 3 * t2 + 1) * z[i]
-            + (t3 - 2 * t2 + t) * h * dz[i]
-            + (-2 * t3 + 3 * t2) * z[i + 1]
-            + (t3 - t2) * h * dz[i + 1]
-        )
+        th = (w - nodes[i]) / (nodes[i + 1] - nodes[i])
+        d = self.dense[i]
+        zi = self.z[i] + th * (d[..., 0] + th * (d[..., 1] + th * (d[..., 2] + th * d[..., 3])))
         tail = ss < S_FAR
         with np.errstate(invalid="ignore", under="ignore", over="ignore"):
-            zi = np.where(tail, z[-1] + self.k * (np.maximum(ss, -1e300) - S_FAR), zi)
+            zi = np.where(tail, self.z[-1] + self.k * (np.maximum(ss, -1e300) - S_FAR), zi)
             u = np.where(np.isneginf(ss), 0.0, zi * np.exp(ss))  # u -> 0 at tf
         return np.asarray(np.clip(u, -1.0, 1.0), dtype=np.float64)
 
 
+#: The Dormand-Prince 5(4) pair and its continuous extension (scipy's RK45 tables).
+_DP_P = np.asarray(RK45.P, dtype=np.float64)
+
+
 def integrate_path(
-    psi0: float, alpha0: float, rtol: float = 1e-12, h_max: float = 0.01
+    psi0: float, alpha0: float, rtol: float = 1e-12, h_max: float = 0.04
 ) -> ReducedPath:
     """Integrate the reduced ODE of one run from ``psi0``, ``alpha0`` (rad), in plain floats.
 
@@ -255,22 +259,23 @@ def integrate_path(
     k = alpha0 * c_sign
     sqrt, exp = math.sqrt, math.exp
 
-    def rate(w: float, z: float) -> float:  # dz/dw
+    two_s = -2.0 * S_NEAR
+
+    def rate(w: float, z: float) -> float:  # dz/dw = ds/dw k sqrt(1 - u^2), u = z e^s
         if w <= 1.0:
-            s = -S_NEAR * w * w
-            ds = -2.0 * S_NEAR * w
-        else:
-            s = -S_NEAR * (2.0 * w - 1.0)
-            ds = -2.0 * S_NEAR
-        u = z * exp(s)
-        return ds * k * sqrt(max(1.0 - u * u, 0.0))
+            u = z * exp(-S_NEAR * w * w)
+            d = 1.0 - u * u
+            return two_s * w * k * sqrt(d) if d > 0.0 else 0.0
+        u = z * exp(-S_NEAR * (2.0 * w - 1.0))
+        d = 1.0 - u * u
+        return two_s * k * sqrt(d) if d > 0.0 else 0.0
 
     z = math.sin(psi0)
     nfev = 1
     ws = [0.0]
     zs = [z]
     f = rate(0.0, z)
-    dzs = [f]
+    stages: list[tuple[float, ...]] = []
     touched = 0
     w = 0.0
     h = 1e-6
@@ -327,13 +332,13 @@ def integrate_path(
             f = rate(w, z)
         ws.append(w)
         zs.append(z)
-        dzs.append(f)
+        stages.append((h * k1, 0.0, h * k3, h * k4, h * k5, h * k6, h * f1))
         h *= min(5.0, 0.9 * (tol / err) ** 0.2) if err > 0.0 else 5.0
+    dense = np.asarray(stages, dtype=np.float64).reshape(-1, 7) @ _DP_P
     return ReducedPath(
-        w=tuple(ws),
-        s=tuple(_s_of_w(w) for w in ws),
-        z=tuple(zs),
-        dz=tuple(dzs),
+        w=np.asarray(ws),
+        z=np.asarray(zs),
+        dense=dense,
         k=k,
         c_sign=c_sign,
         touched=touched,

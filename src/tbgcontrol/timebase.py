@@ -51,6 +51,24 @@ def asymptotic_gain(beta: float, time_to_go: ArrayLike) -> FloatArray:
         return np.asarray(-1.0 / ((1.0 - beta) * np.asarray(time_to_go, dtype=np.float64)))
 
 
+def gain_from_pair(
+    t: FloatArray, xi: FloatArray, om: FloatArray, tf: float, beta: float
+) -> FloatArray:
+    """The gain ``xi'/xi = -gamma xi^(beta-1) (1-xi)^beta`` (1/s) from ``xi`` and ``1 - xi``.
+
+    Without 0/0: ``-1/((1 - beta)(tf - t))`` once ``xi < 1e-200``; 0 for ``t <= 0`` and
+    ``-inf`` for ``t >= tf``. The one definition behind :meth:`TimeBaseGenerator.gain` and
+    :meth:`tbgcontrol.clock.FastClock.gain_array`.
+    """
+    gamma = beta_constant(beta) / tf
+    small = xi < XI_ASYMPTOTIC
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = -gamma * np.where(small, 1.0, xi) ** (beta - 1.0) * om**beta
+        asym = asymptotic_gain(beta, tf - t)
+    g = np.where(small, asym, g)
+    return np.asarray(np.where(t >= tf, -np.inf, np.where(t <= 0.0, 0.0, g)), dtype=np.float64)
+
+
 def profile(s: ArrayLike, beta: float) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The TBG as a function of ``s = ln xi`` at ``tf = 1 s``: ``(|xi'|, xi'/xi, d ln|xi'|/ds)``.
 
@@ -205,12 +223,7 @@ class TimeBaseGenerator:
         """
         tt = np.asarray(t, dtype=np.float64)
         xi, om = self.xi_pair(tt)
-        small = xi < XI_ASYMPTOTIC
-        with np.errstate(divide="ignore", invalid="ignore"):
-            g = -self.gamma * np.where(small, 1.0, xi) ** (self.beta - 1.0) * om**self.beta
-            asym = asymptotic_gain(self.beta, self.tf - tt)
-        g = np.where(small, asym, g)
-        return np.where(tt >= self.tf, -np.inf, np.where(tt <= 0.0, 0.0, g))
+        return gain_from_pair(tt, xi, om, self.tf, self.beta)
 
     def time_at(self, xi: ArrayLike) -> FloatArray:
         """Inverse of :meth:`xi`: the time in s at which the TBG reaches ``xi`` in [0, 1]."""

@@ -116,8 +116,13 @@ class TBGController(Controller):
             TimeBaseGenerator(self.tbg.tf / c, self.tbg.beta), self.goal, self.b1_floor
         )
 
+    @property
+    def clock(self) -> FastClock:
+        """The tabulated clock of :attr:`tbg` (``xi`` to about 1e-14 relative)."""
+        return self._clock
+
     def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
-        return law19(self.tbg.gain(t), pose, self.b1_floor)
+        return law19(self._clock.gain_array(t), pose, self.b1_floor)
 
     def __call__(self, t: ArrayLike, pose: ArrayLike) -> tuple[Any, Any]:
         """Command ``(v [m/s], omega [rad/s])`` at time ``t`` (s) for world ``pose``.
@@ -133,15 +138,15 @@ class TBGController(Controller):
     def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
         """Law (19) for one world pose in plain floats (the fast path of ``__call__``)."""
         try:
-            px, py, pth = pose  # type: ignore[misc]
-            x, y, th = float(px), float(py), float(pth)
+            px, py, pth = pose  # type: ignore[misc,str-unpack]
+            x, y, th = float(px), float(py), float(pth)  # type: ignore[arg-type]
             tt = float(t)
         except (TypeError, ValueError):
             raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+        if (x - x) + (y - y) + (th - th) + (tt - tt) != 0.0:  # one test for NaN or inf in any
+            if not math.isfinite(tt):
+                raise TBGInputError(f"t must be finite, got {t!r}")
             raise TBGInputError(f"pose must be finite, got {(x, y, th)!r}")
-        if not math.isfinite(tt):
-            raise TBGInputError(f"t must be finite, got {t!r}")
         gain = self._clock.gain(tt)
         if not math.isfinite(gain) or gain == 0.0:
             return 0.0, 0.0

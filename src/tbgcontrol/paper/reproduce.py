@@ -47,6 +47,9 @@ class Check:
         The bound it is held to.
     relation : str
         ``"<="`` (value must not exceed tolerance) or ``">"`` (must exceed it).
+    kind : str
+        ``"check"`` (a measurement that could fail) or ``"fact"`` (holds by construction,
+        e.g. a value the closed form clamps: reported, never counted as a passed check).
     """
 
     figure: str
@@ -54,6 +57,7 @@ class Check:
     value: float
     tolerance: float
     relation: str = "<="
+    kind: str = "check"
 
     @property
     def passed(self) -> bool:
@@ -83,6 +87,42 @@ class FigureResult:
     checks: list[Check] = field(default_factory=list)
 
 
+def _cartesian_checks(
+    name: str, lab: str, ctrl: TBGController, run: SimulationResult
+) -> list[Check]:
+    """The run against an independent integration of the Cartesian closed loop (DOP853 in s).
+
+    The figures use the reduced form of law (19), in which ``r = r0 xi`` holds by
+    construction; these checks integrate ``d pose/ds`` of law (19) in x, y, theta instead.
+    """
+    tf = ctrl.tbg.tf
+    times = run.t[run.t <= tf]
+    exact = TBGController(ctrl.tbg, ctrl.goal, b1_floor=1e-12)  # law (19) without its floor
+    cart = simulate(exact, run.start, t_eval=times, method="cartesian")
+    q = cart.goal_frame()
+    r0 = max(math.hypot(*q[0, :2]), 1e-300)
+    at_tf = int(np.argmin(np.abs(times - tf)))
+    pos = math.hypot(q[at_tf, 0], q[at_tf, 1])
+    head = abs(math.remainder(float(q[at_tf, 2]), 2 * math.pi))
+    diff = np.abs(run.goal_frame()[: times.size] - q)
+    return [
+        Check(name, f"{lab}: Cartesian integration: position error at tf / r0", pos / r0, 1e-8),
+        Check(name, f"{lab}: Cartesian integration: heading error at tf [rad]", head, 1e-7),
+        Check(
+            name,
+            f"{lab}: reduced form vs Cartesian integration: max position difference / r0",
+            float(np.max(np.hypot(diff[:, 0], diff[:, 1]))) / r0,
+            1e-8,
+        ),
+        Check(
+            name,
+            f"{lab}: reduced form vs Cartesian integration: max heading difference [rad]",
+            float(np.max(diff[:, 2])),
+            1e-7,
+        ),
+    ]
+
+
 # -- Figs 3 and 4: the TBG -------------------------------------------------------------
 def _tbg_checks(name: str, tbg: TimeBaseGenerator, label: str) -> list[Check]:
     tf, t_eps = tbg.tf, float(tbg.time_at(1.0 - EPS))
@@ -95,15 +135,25 @@ def _tbg_checks(name: str, tbg: TimeBaseGenerator, label: str) -> list[Check]:
     t = np.linspace(0.0, tf, 2001)
     ode = tbg.xi_ode(t, EPS)
     return [
-        Check(name, f"{label}: xi(tf) = 0 (closed form)", float(tbg.xi(tf)), 0.0),
+        Check(name, f"{label}: xi(tf) = 0 (closed form)", float(tbg.xi(tf)), 0.0, kind="fact"),
         Check(
             name,
             f"{label}: xi(tf - t_eps) = 0 (ODE form from 1 - eps)",
             float(tbg.xi_ode(np.array([tf - t_eps + 1e-9 * tf]), EPS)[0]),
             1e-6,
         ),
-        Check(name, f"{label}: |xi_dot(0)|", abs(float(tbg.xi_dot(0.0))), 0.0),
-        Check(name, f"{label}: |xi_dot(tf)|", abs(float(tbg.xi_dot(tf))), 0.0),
+        Check(name, f"{label}: |xi_dot(0)|", abs(float(tbg.xi_dot(0.0))), 0.0, kind="fact"),
+        Check(name, f"{label}: |xi_dot(tf)|", abs(float(tbg.xi_dot(tf))), 0.0, kind="fact"),
+        Check(
+            name,
+            f"{label}: |xi_dot| at tf (1 - 1e-9) against the asymptote (relative)",
+            abs(
+                float(tbg.xi_dot(tf * (1 - 1e-9)))
+                / (float(tbg.xi(tf * (1 - 1e-9))) * float(tbg.gain(tf * (1 - 1e-9))))
+                - 1.0
+            ),
+            1e-9,
+        ),
         Check(
             name,
             f"{label}: min xi_dot = -gamma 4^-beta (relative error)",
@@ -207,7 +257,9 @@ def figure7(fast: bool = False) -> FigureResult:
                 f"{lab}: max |y|, |theta| (straight line)",
                 float(np.max(np.abs(run.pose[:, 1:]))),
                 0.0,
+                kind="fact",
             ),
+            *_cartesian_checks("fig7", lab, ctrl, run),
             Check(
                 "fig7",
                 f"{lab}: |x(tf)| / |x0| (arrival at tf)",
@@ -243,8 +295,9 @@ def _figure_circle(name: str, theta0: float, fast: bool) -> FigureResult:
         pos, head = run.pose_error()
         lab = f"start ({start[0]:.4g}, {start[1]:.4g}, {start[2]:.4g})"
         checks += [
-            Check(name, f"{lab}: position error at tf / r0", pos / r0, 1e-8),
-            Check(name, f"{lab}: heading error at tf [rad]", head, 1e-7),
+            Check(name, f"{lab}: position error at tf / r0", pos / r0, 1e-8, kind="fact"),
+            Check(name, f"{lab}: heading error at tf [rad]", head, 1e-7, kind="fact"),
+            *_cartesian_checks(name, lab, ctrl, run),
             Check(name, f"{lab}: forward/backward switches of v", sign_changes(run.v), 0),
         ]
         if theta0 == math.pi / 2 and abs(abs(start[0]) - SQ50) < 1e-9 and start[0] * start[1] > 0:
@@ -305,7 +358,8 @@ def figure11(fast: bool = False) -> FigureResult:
     start = (SQ50, SQ50, math.pi / 2)
     dt = 5e-3 if fast else 1e-3
     horizon = 10.0
-    tbg_run = simulate(TBGController(TimeBaseGenerator(1.0, 0.75)), start, t_end=horizon, dt=dt)
+    tbg_ctrl = TBGController(TimeBaseGenerator(1.0, 0.75))
+    tbg_run = simulate(tbg_ctrl, start, t_end=horizon, dt=dt)
     cdw = CanudasController()
     cdw_run = simulate(cdw, start, t_end=horizon, dt=dt)
     t_show = 3.0
@@ -330,8 +384,9 @@ def figure11(fast: bool = False) -> FigureResult:
     r = cdw_run.polar().r
     t1 = settle_time(cdw_run.t, r - 0.01 * r[0])
     checks = [
-        Check("fig11", "TBG: position error at tf / r0", pos / r0, 1e-8),
-        Check("fig11", "TBG: heading error at tf [rad]", head, 1e-7),
+        Check("fig11", "TBG: position error at tf / r0", pos / r0, 1e-8, kind="fact"),
+        Check("fig11", "TBG: heading error at tf [rad]", head, 1e-7, kind="fact"),
+        *_cartesian_checks("fig11", "TBG", tbg_ctrl, tbg_run),
         Check(
             "fig11",
             "CdW-S: r(tf) / r0 at tf = 1 s (reported; must be > 1%)",
@@ -433,13 +488,24 @@ def checks_markdown(checks: list[Check]) -> str:
     lines = ["| figure | claim | value | tolerance | result |", "|---|---|---|---|---|"]
     for c in checks:
         rel = "<=" if c.relation == "<=" else ">"
-        verdict = "pass" if c.passed else "**FAIL**"
+        verdict = (
+            ("fact" if c.passed else "**FAIL**")
+            if c.kind == "fact"
+            else ("pass" if c.passed else "**FAIL**")
+        )
         claim = c.claim.replace("|", "\\|")  # a bare pipe would split the cell
         lines.append(
             f"| {c.figure} | {claim} | {c.value:.3g} | {rel} {c.tolerance:.3g} | {verdict} |"
         )
-    n_ok = sum(c.passed for c in checks)
-    lines += ["", f"{n_ok} of {len(checks)} checks pass."]
+    real = [c for c in checks if c.kind == "check"]
+    facts = [c for c in checks if c.kind == "fact"]
+    n_ok = sum(c.passed for c in real)
+    n_facts = sum(c.passed for c in facts)
+    lines += [
+        "",
+        f"{n_ok} of {len(real)} checks pass; {n_facts} of {len(facts)} facts that hold by "
+        "construction (reported, not counted) hold.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -483,8 +549,8 @@ def reproduce(
         write_csv(folder / f"{n}.csv", res.columns, res.rows)
         checks += res.checks
         if progress is not None:
-            ok = sum(c.passed for c in res.checks)
-            progress(f"{n}: {ok}/{len(res.checks)} checks pass")
+            real = [c for c in res.checks if c.kind == "check"]
+            progress(f"{n}: {sum(c.passed for c in real)}/{len(real)} checks pass")
     fig5 = figure5_schematic()
     save_figure(fig5, folder / "fig5.png", dpi=130)
     save_figure(fig5, folder / "fig5.svg")

@@ -25,7 +25,7 @@ from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, reduced_start, to_goal_frame
 from ..law import integrate_path, psi_of, reduced_rates
 from ..plant import DifferentialDrive
-from ..timebase import profile
+from ..timebase import beta_constant, profile
 
 if TYPE_CHECKING:
     from ..analysis.atlas import Atlas
@@ -121,7 +121,7 @@ def s_samples() -> FloatArray:
 
 
 def _s_samples() -> FloatArray:
-    w = np.linspace(0.0, 1.0, 4001)[1:]
+    w = np.linspace(0.0, 1.0, 2001)[1:]
     s = np.concatenate(
         [-np.logspace(-16.0, -6.0, 121), -10.0 * w**2, np.linspace(-10.0, -40.0, 301)[1:]]
     )
@@ -158,7 +158,7 @@ def unit_peaks(
         w = -a0 * bell
         dw = g * w * shape
     else:
-        path = integrate_path(psi0, a0)
+        path = integrate_path(psi0, a0, rtol=1e-10, h_max=0.04)
         u = path.u_at(s)
         c = np.cos(psi_of(u, path.c_sign))
         vh, w, dvh, dw = reduced_rates(s, u, c, a0, beta)
@@ -174,9 +174,11 @@ def unit_peaks(
         wheel = math.inf if singular else _peak(np.maximum(np.abs(right), np.abs(left)))
     moves_v = bool(np.any(v != 0))
     moves_w = bool(np.any(w != 0))
+    # a turn on the spot peaks exactly at t = tf/2: |alpha0| max|xi'| = |alpha0| B 4^-beta
+    omega = abs(a0) * beta_constant(beta) * 4.0**-beta if r0 == 0.0 else _peak(np.abs(w))
     return Peaks(
         v=math.inf if singular else _peak(np.abs(v)),
-        omega=math.inf if singular else _peak(np.abs(w)),
+        omega=math.inf if singular else omega,
         accel=math.inf if inf_acc and moves_v else _peak(np.abs(dv)),
         alpha=math.inf if inf_acc and moves_w else _peak(np.abs(dw)),
         wheel=wheel,

@@ -25,9 +25,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .._validate import FloatArray
+from ..clock import FastClock
 from ..controllers.base import Controller
 from ..geometry import reduced_start
-from ..law import integrate_path, psi_of, reduced_pose
+from ..law import integrate_path, law19_scalar, psi_of, reduced_pose
 from ..plant import unicycle_rates
 from ..timebase import TimeBaseGenerator
 
@@ -76,16 +77,27 @@ def integrate_timebase(
     t_end: float,
     rtol: float,
     scale: float,
+    b1_floor: float | None = None,
 ) -> tuple[PoseFunction, dict[str, Any]]:
+    """A prescribed-time law in Cartesian goal-frame coordinates, integrated in ``s = ln xi``.
+
+    With ``b1_floor`` the law is law (19) itself, whose ``d pose/ds`` does not depend on the
+    gain (:func:`~tbgcontrol.law.law19_scalar` at gain 1); otherwise the controller's law is
+    divided by the TBG gain at ``t(s)``.
+    """
     s_last = _s_stop(tb) if t_end >= tb.tf else max(float(tb.log_xi(t_end)), _s_stop(tb))
 
     def rhs(s: float, y: FloatArray) -> FloatArray:
+        if b1_floor is not None:
+            x, yy, th = float(y[0]), float(y[1]), float(y[2])
+            v, w = law19_scalar(1.0, x, yy, th, b1_floor)
+            return np.array([v * math.cos(th), v * math.sin(th), w])
         t = float(tb.time_at_log(s))
         g = float(tb.gain(t))
         if not (math.isfinite(g) and g < 0.0):
             return np.zeros(3)
-        v, w = controller.law(np.asarray(t), y)
-        return np.asarray(unicycle_rates(y, v, w), dtype=np.float64) / g
+        vv, ww = controller.law(np.asarray(t), y)
+        return np.asarray(unicycle_rates(y, vv, ww), dtype=np.float64) / g
 
     if s_last < _S_START:
         sol = solve_ivp(
@@ -121,9 +133,14 @@ def integrate_timebase(
 
 
 def integrate_reduced_tbg(
-    tb: TimeBaseGenerator, q0: FloatArray, rtol: float
+    clock: FastClock, q0: FloatArray, rtol: float
 ) -> tuple[PoseFunction, dict[str, Any]]:
-    """Law (19) from goal-frame ``q0`` in the reduced form (see the module docstring)."""
+    """Law (19) from goal-frame ``q0`` in the reduced form (see the module docstring).
+
+    ``clock`` maps the output times to ``s = ln xi`` (:meth:`FastClock.log_xi`, 1e-14
+    relative, a table rather than ``betaincinv``).
+    """
+    tb = clock
     r0, _, psi0, a0 = (float(c) for c in reduced_start(q0))
     theta0 = float(q0[2])
     if r0 == 0.0:  # a turn on the spot: alpha = alpha0 xi, i.e. theta = theta0 + a0 (xi - 1)
@@ -135,7 +152,7 @@ def integrate_reduced_tbg(
             )
 
         return spot, {"success": True, "message": "turn on the spot (closed form)", "nfev": 0}
-    path = integrate_path(psi0, a0, rtol=min(rtol, 1e-10))
+    path = integrate_path(psi0, a0, rtol=rtol)
     psi_start = float(psi_of(math.sin(psi0), path.c_sign))  # psi0 on the branch of psi_of
 
     def pose_at(times: FloatArray) -> FloatArray:

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 from .._validate import FloatArray
 from ..errors import TBGInputError
 from ..geometry import from_goal_frame, to_goal_frame
+from ..plant import arc
 
 Command = Callable[[float, FloatArray], tuple[float, float]]
 Disturbance = tuple[float, float] | Callable[[float], tuple[float, float]]
@@ -50,8 +51,6 @@ def zero_order_hold(
     held command; ``push = (t, dx, dy, dtheta)`` displaces the world pose at the first sample at
     or after ``t``. Returns goal-frame poses and the held commands at ``rows_t``.
     """
-    from ..robot.loop import arc
-
     q = to_goal_frame(p0, goal)
     x, y, th = float(q[0]), float(q[1]), float(q[2])
     out_pose = np.empty((rows_t.size, 3))

@@ -19,12 +19,16 @@ from ..controllers.base import Controller
 from ..controllers.tbg import TBGController
 from ..errors import TBGInputError
 from ..geometry import from_goal_frame, to_goal_frame, wrap
+from ..law import law19
 from ..robot.loop import TBGRobotController
 from .continuous import integrate_reduced_tbg, integrate_time, integrate_timebase
 from .result import SimulationResult, _output_times
 from .sampled import Disturbance, disturbance_fn, push_spec, sample_bounds, zero_order_hold
 
 SAMPLED_LAWS = ("exact", "naive")
+#: ``|b1|`` floor of the reduced form's commands: none in effect (b1 = 0 only at t = 0,
+#: where xi' = 0 and the command is 0).
+_EXACT_FLOOR = 1e-300
 METHODS = ("reduced", "cartesian")
 
 
@@ -89,11 +93,16 @@ def simulate(
     t_eval : array_like, optional
         Explicit output times (s, ascending, >= 0), instead of ``dt``.
     rtol : float, optional
-        Relative tolerance of the integrator (default 1e-12); not for sampled runs.
+        Relative tolerance of the integrator; not for sampled runs. Default 1e-12 (DOP853),
+        and for the reduced form of law (19) 1e-10 per step, which keeps the path within
+        about 2e-9 rad of the exact one (``r = r0 xi`` and ``alpha = alpha0 xi`` hold
+        exactly by construction there).
     method : {"reduced", "cartesian"}, optional
         For law (19) (:class:`~tbgcontrol.TBGController`): ``"reduced"`` (default) integrates
         the reduced ODE and maps the pose in closed form; ``"cartesian"`` integrates the
-        Cartesian closed loop in ``s = ln xi`` (DOP853), an independent check.
+        Cartesian closed loop in ``s = ln xi`` (DOP853), an independent check. The reduced
+        form is law (19) exactly; the controller's ``b1_floor`` (a bound on the command a
+        robot receives at a singular pose, ``|b1| < 1e-4``) enters only the Cartesian one.
     rate : float, optional
         Sample rate of a zero-order hold, Hz: a sampled-data run.
     sampled_law : {"exact", "naive"}, optional
@@ -197,6 +206,7 @@ def simulate(
         if value is not None:
             raise TBGInputError(f"{name} needs rate (a sampled-data run)")
     tol = 1e-12 if rtol is None else positive_float(rtol, "rtol")
+    tol_reduced = 1e-10 if rtol is None else tol
     if t_eval is None:
         spacing = step if step is not None else (tb.tf if tb else t_end) / 1000.0
         times = _output_times(t_end, spacing, tb.tf if tb else None)
@@ -209,10 +219,12 @@ def simulate(
     if method == "reduced" and not is_law19:
         raise TBGInputError(f"method='reduced' is for law (19) only, not {controller.name!r}")
     if tb is not None and is_law19 and method != "cartesian":
-        pose_at, info = integrate_reduced_tbg(tb, q0, tol)
+        assert isinstance(controller, TBGController)
+        pose_at, info = integrate_reduced_tbg(controller.clock, q0, tol_reduced)
         how = "reduced ODE in s = ln xi (Dormand-Prince 5(4)), closed-form pose and time map"
     elif tb is not None:
-        pose_at, info = integrate_timebase(controller, tb, q0, t_end, tol, scale)
+        floor = controller.b1_floor if is_law19 else None  # type: ignore[attr-defined]
+        pose_at, info = integrate_timebase(controller, tb, q0, t_end, tol, scale, floor)
         how = "DOP853 in s = ln xi (TBG time), mapped to t by the closed form"
     else:
         pose_at, info = integrate_time(controller, q0, t_end, tol, scale)
@@ -221,7 +233,12 @@ def simulate(
     pose = from_goal_frame(pose_goal, controller.goal)
     if times[0] == 0.0:
         pose[0] = p0  # the exact start, not its round trip through the goal frame
-    v, w = controller.law(times, pose_goal)
+    if how.startswith("reduced"):
+        assert isinstance(controller, TBGController)
+        # the reduced form is law (19) exactly: its commands, without the robot's b1 floor
+        v, w = law19(controller.clock.gain_array(times), pose_goal, _EXACT_FLOOR)
+    else:
+        v, w = controller.law(times, pose_goal)
     return SimulationResult(
         t=times,
         pose=pose,
