@@ -132,3 +132,46 @@ def rows(quick: bool = False) -> list[dict[str, Any]]:
     )
     _ = betainc  # the yardstick's TBG is betaincinv alone
     return out
+
+
+def sampled_table(quick: bool = False) -> str:
+    """Worst and median final errors of both sampled laws at 10/20/50/100 samples per tf."""
+    rng = np.random.default_rng(2)
+    starts = []
+    while len(starts) < (30 if quick else 200):
+        r0, phi, psi = (
+            rng.uniform(0.5, 20),
+            rng.uniform(-math.pi, math.pi),
+            rng.uniform(-math.pi, math.pi),
+        )
+        if abs(math.cos(psi)) >= 0.05:
+            starts.append((r0 * math.cos(phi), r0 * math.sin(phi), phi + psi))
+    lines = [
+        "| law | samples per tf | worst pos / r0 | median pos / r0 | worst heading [rad] | "
+        "median heading [rad] |",
+        "|---|---|---|---|---|---|",
+    ]
+    tf, beta = 5.0, 0.75
+    ctrl = TBGController(tf=tf, beta=beta)
+    for law in ("exact", "naive"):
+        for per in (10, 20, 50, 100):
+            pos, head = [], []
+            for s in starts:
+                run = simulate(ctrl, s, rate=per / tf, sampled_law=law)
+                p, h = run.pose_error()
+                pos.append(p / math.hypot(s[0], s[1]))
+                head.append(h)
+            lines.append(
+                f"| {law} | {per} | {max(pos):.1e} | {statistics.median(pos):.1e} | "
+                f"{max(head):.1e} | {statistics.median(head):.1e} |"
+            )
+    return "\n".join(lines)
+
+
+def tables(quick: bool = False) -> list[str]:
+    """Further sections of docs/benchmarks.md."""
+    return [
+        "## Sampled-data TBG law against holding law (19)\n\n"
+        f"{30 if quick else 200} random starts, |b1| >= 0.05, tf = 5 s, beta = 0.75.\n\n"
+        + sampled_table(quick)
+    ]

@@ -17,8 +17,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from tbgcontrol import TBGRobotController, wrap_angle
-from tbgcontrol.simulation import simulate_loop
+from tbgcontrol import TBGRobotController, simulate, wrap_angle
 from tbgcontrol.viz.plotting import save_figure
 
 SIGMA = (1e-3, math.radians(0.5))
@@ -26,15 +25,15 @@ START, TF, RATE = (-1.0, 1.0, 0.0), 5.0, 50.0
 
 
 def main(out: Path, seeds: int = 200) -> None:
-    clean = simulate_loop(TBGRobotController(TF, 0.75), START, RATE)
-    raw = simulate_loop(TBGRobotController(TF, 0.75), START, RATE, noise=SIGMA, seed=0)
-    robust = simulate_loop(
-        TBGRobotController(TF, 0.75, noise=SIGMA), START, RATE, noise=SIGMA, seed=0
+    clean = simulate(TBGRobotController(TF, 0.75), START, rate=RATE)
+    raw = simulate(TBGRobotController(TF, 0.75), START, rate=RATE, noise=SIGMA, seed=0)
+    robust = simulate(
+        TBGRobotController(TF, 0.75, noise=SIGMA), START, rate=RATE, noise=SIGMA, seed=0
     )
     pos, head = [], []
     for seed in range(seeds):
-        run = simulate_loop(
-            TBGRobotController(TF, 0.75, noise=SIGMA), START, RATE, noise=SIGMA, seed=seed
+        run = simulate(
+            TBGRobotController(TF, 0.75, noise=SIGMA), START, rate=RATE, noise=SIGMA, seed=seed
         )
         p = run.pose_goal[-1]
         pos.append(math.hypot(p[0], p[1]) / SIGMA[0])
