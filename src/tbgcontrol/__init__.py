@@ -9,25 +9,81 @@ Layers, imports running downward only (see docs/architecture.md):
 ``analysis`` (batch, atlas, metrics, compare) -> ``paper``, ``viz``, ``cli``.
 """
 
-from .analysis.atlas import Atlas, compute_atlas, load_npz
-from .analysis.batch import BatchResult, simulate_batch
-from .clock import FastClock
-from .controllers import (
-    CONTROLLERS,
-    AicardiController,
-    CanudasController,
-    Controller,
-    PolarController,
-    SamsonController,
-    TBGController,
-    make_controller,
-)
-from .errors import TBGInputError
-from .geometry import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
-from .plant import DifferentialDrive, nonholonomic_residual, unicycle_rates
-from .robot import Limits, LimitWarning, Peaks, Plan, TBGRobotController, plan
-from .simulation import SimulationResult, simulate
-from .timebase import TimeBaseGenerator
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .analysis.atlas import Atlas, compute_atlas, load_npz
+    from .analysis.batch import BatchResult, simulate_batch
+    from .clock import FastClock
+    from .controllers import (
+        CONTROLLERS,
+        AicardiController,
+        CanudasController,
+        Controller,
+        PolarController,
+        SamsonController,
+        TBGController,
+        make_controller,
+    )
+    from .errors import TBGInputError
+    from .geometry import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
+    from .plant import DifferentialDrive, nonholonomic_residual, unicycle_rates
+    from .robot import Limits, LimitWarning, Peaks, Plan, TBGRobotController, plan
+    from .simulation import SimulationResult, simulate
+    from .timebase import TimeBaseGenerator
+
+#: Where each public name lives; loaded on first use (PEP 562), so that ``import tbgcontrol``
+#: and the ``tbg`` command line start fast and import only what they use.
+_EXPORTS = {
+    "AicardiController": "tbgcontrol.controllers",
+    "Atlas": "tbgcontrol.analysis.atlas",
+    "BatchResult": "tbgcontrol.analysis.batch",
+    "CONTROLLERS": "tbgcontrol.controllers",
+    "CanudasController": "tbgcontrol.controllers",
+    "Controller": "tbgcontrol.controllers",
+    "DifferentialDrive": "tbgcontrol.plant",
+    "FastClock": "tbgcontrol.clock",
+    "LimitWarning": "tbgcontrol.robot",
+    "Limits": "tbgcontrol.robot",
+    "Peaks": "tbgcontrol.robot",
+    "Plan": "tbgcontrol.robot",
+    "PolarController": "tbgcontrol.controllers",
+    "PolarState": "tbgcontrol.geometry",
+    "SamsonController": "tbgcontrol.controllers",
+    "SimulationResult": "tbgcontrol.simulation",
+    "TBGController": "tbgcontrol.controllers",
+    "TBGInputError": "tbgcontrol.errors",
+    "TBGRobotController": "tbgcontrol.robot",
+    "TimeBaseGenerator": "tbgcontrol.timebase",
+    "compute_atlas": "tbgcontrol.analysis.atlas",
+    "from_goal_frame": "tbgcontrol.geometry",
+    "load_npz": "tbgcontrol.analysis.atlas",
+    "make_controller": "tbgcontrol.controllers",
+    "nonholonomic_residual": "tbgcontrol.plant",
+    "plan": "tbgcontrol.robot",
+    "polar_state": "tbgcontrol.geometry",
+    "simulate": "tbgcontrol.simulation",
+    "simulate_batch": "tbgcontrol.analysis.batch",
+    "to_goal_frame": "tbgcontrol.geometry",
+    "unicycle_rates": "tbgcontrol.plant",
+    "wrap_angle": "tbgcontrol.geometry",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'tbgcontrol' has no attribute {name!r}")
+    if name in ("CONTROLLERS", "make_controller", "Controller"):
+        importlib.import_module("tbgcontrol.robot")  # registers "tbg-robot" too
+    value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])
+
 
 __version__ = "0.2.0"
 

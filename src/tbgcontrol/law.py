@@ -33,7 +33,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import RK45
 
 from ._validate import FloatArray
 from .geometry import B1_TIE_TOL, wrap, wrap_angle
@@ -226,8 +225,17 @@ class ReducedPath:
         return np.asarray(np.clip(u, -1.0, 1.0), dtype=np.float64)
 
 
-#: The Dormand-Prince 5(4) pair and its continuous extension (scipy's RK45 tables).
-_DP_P = np.asarray(RK45.P, dtype=np.float64)
+def _dp_dense() -> FloatArray:
+    """The Dormand-Prince 5(4) continuous extension (scipy's RK45 table), loaded once."""
+    global _DP_P
+    if _DP_P is None:
+        from scipy.integrate import RK45  # lazily: `import tbgcontrol` stays light
+
+        _DP_P = np.asarray(RK45.P, dtype=np.float64)
+    return _DP_P
+
+
+_DP_P: FloatArray | None = None
 
 
 def integrate_path(
@@ -334,7 +342,7 @@ def integrate_path(
         zs.append(z)
         stages.append((h * k1, 0.0, h * k3, h * k4, h * k5, h * k6, h * f1))
         h *= min(5.0, 0.9 * (tol / err) ** 0.2) if err > 0.0 else 5.0
-    dense = np.asarray(stages, dtype=np.float64).reshape(-1, 7) @ _DP_P
+    dense = np.asarray(stages, dtype=np.float64).reshape(-1, 7) @ _dp_dense()
     return ReducedPath(
         w=np.asarray(ws),
         z=np.asarray(zs),

@@ -18,8 +18,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
-from scipy.special import betainc, betaincinv, gammaln
 
 from ._validate import FloatArray, open_unit, positive_float
 from .errors import TBGInputError
@@ -34,7 +32,7 @@ def beta_constant(beta: float) -> float:
     ``gamma = B / tf`` (eq. 6). Computed in logs, so that ``beta`` close to 1 does not overflow.
     """
     a = 1.0 - beta
-    return math.exp(2.0 * gammaln(a) - gammaln(2.0 * a))
+    return math.exp(2.0 * math.lgamma(a) - math.lgamma(2.0 * a))
 
 
 def asymptotic_gain(beta: float, time_to_go: ArrayLike) -> FloatArray:
@@ -91,6 +89,8 @@ def inverse_ibeta_symmetric(a: float, u: ArrayLike) -> FloatArray:
     ``u = 1/2``, e.g. ``a = 0.3559, u = 0.5 - 1e-16``); two Newton steps on the forward
     :func:`scipy.special.betainc` bring it back to rounding level.
     """
+    from scipy.special import betainc, betaincinv  # lazily: `import tbgcontrol` stays light
+
     uu = np.asarray(u, dtype=np.float64)
     x = np.asarray(betaincinv(a, a, uu), dtype=np.float64)
     log_b = math.log(beta_constant(1.0 - a))
@@ -227,6 +227,8 @@ class TimeBaseGenerator:
 
     def time_at(self, xi: ArrayLike) -> FloatArray:
         """Inverse of :meth:`xi`: the time in s at which the TBG reaches ``xi`` in [0, 1]."""
+        from scipy.special import betainc
+
         x = np.clip(np.asarray(xi, dtype=np.float64), 0.0, 1.0)
         a = self.a
         t = np.where(x >= 0.5, betainc(a, a, 1.0 - x), 1.0 - betainc(a, a, x))
@@ -234,6 +236,8 @@ class TimeBaseGenerator:
 
     def time_at_log(self, s: ArrayLike) -> FloatArray:
         """Time in s at which ``ln xi = s`` (``s <= 0``), accurate near ``t = 0`` too."""
+        from scipy.special import betainc
+
         ss = np.minimum(np.asarray(s, dtype=np.float64), 0.0)
         a = self.a
         x = np.exp(ss)
@@ -272,6 +276,8 @@ class TimeBaseGenerator:
         ndarray
             ``xi`` at ``t``.
         """
+        from scipy.integrate import solve_ivp
+
         eps = open_unit(eps, "eps")
         tt = np.asarray(t, dtype=np.float64)
         flat = tt.ravel()

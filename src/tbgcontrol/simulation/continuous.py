@@ -22,7 +22,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .._validate import FloatArray
 from ..clock import FastClock
@@ -44,6 +43,8 @@ PoseFunction = Callable[[FloatArray], FloatArray]
 def integrate_time(
     controller: Controller, p0: FloatArray, t_end: float, rtol: float, scale: float
 ) -> tuple[PoseFunction, dict[str, Any]]:
+    from scipy.integrate import solve_ivp
+
     def rhs(t: float, y: FloatArray) -> FloatArray:
         v, w = controller.law(np.asarray(t), y)
         return np.array([v * math.cos(y[2]), v * math.sin(y[2]), w])
@@ -85,6 +86,8 @@ def integrate_timebase(
     gain (:func:`~tbgcontrol.law.law19_scalar` at gain 1); otherwise the controller's law is
     divided by the TBG gain at ``t(s)``.
     """
+    from scipy.integrate import solve_ivp
+
     s_last = _s_stop(tb) if t_end >= tb.tf else max(float(tb.log_xi(t_end)), _s_stop(tb))
 
     def rhs(s: float, y: FloatArray) -> FloatArray:
