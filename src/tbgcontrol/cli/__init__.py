@@ -1,24 +1,44 @@
 """The ``tbg`` command line: one small module per subcommand, each a thin shell over the library.
 
-Bad input of any kind ends with one line on stderr and exit status 2, never a traceback.
+Exit status: 0 done; 1 a failed check (``reproduce``) or an internal error (one line on
+stderr; ``--debug`` shows the traceback); 2 refused: bad input, a budget exceeded, an output
+that cannot be written (one line on stderr naming the flag, never a traceback); 130
+interrupted by Ctrl-C (one line, no output written).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
+import re
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+import traceback
+import warnings
+from collections.abc import Iterator, Sequence
 from types import ModuleType
 from typing import Any
 
 import numpy as np
 
 from ..errors import TBGInputError
-from ._common import EXIT_USAGE, Parser
+from ._common import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_USAGE,
+    Parser,
+    add_common_options,
+)
 
 #: The subcommand modules of this package, in ``tbg --help`` order.
 SUBCOMMANDS = ("simulate", "reproduce", "animate", "compare", "batch", "atlas", "plan")
+
+#: Per subcommand: Python parameter name -> the flag that sets it (for library messages).
+_FLAGS: dict[str, dict[str, str]] = {}
 
 
 def _module(name: str) -> ModuleType:
@@ -27,25 +47,119 @@ def _module(name: str) -> ModuleType:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``tbg`` argument parser with all its subcommands."""
-    parser = Parser(prog="tbg", description=__doc__)
+    parser = Parser(prog="tbg", description=__doc__, formatter_class=_Formatter)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name in SUBCOMMANDS:
         mod = _module(name)
-        mod.add_arguments(sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP))
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
+        mod.add_arguments(p)
+        add_common_options(p)
+        flags = {a.dest: max(a.option_strings, key=len) for a in p._actions if a.option_strings}
+        flags.update(getattr(mod, "PARAM_FLAGS", {}))
+        _FLAGS[mod.NAME] = flags
     return parser
 
 
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the module docstring's line breaks (the exit-status table)."""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``tbg``; returns the exit status."""
+    """Entry point of ``tbg``; returns the exit status (see the module docstring)."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args_list
+    command: str | None = None
+    with _interrupts(), _one_line_warnings():
+        try:
+            args = build_parser().parse_args(args_list)
+            command = args.command
+            _check_finite_args(args)
+            return int(_module(command).run(args))
+        except TBGInputError as exc:
+            _say(f"tbg: error: {_flagify(str(exc), command)}")
+            return EXIT_USAGE
+        except KeyboardInterrupt:
+            _say("tbg: interrupted; nothing written")
+            return EXIT_INTERRUPTED
+        except SystemExit as exc:  # --help, --version
+            return (
+                EXIT_OK if exc.code is None else int(exc.code) if isinstance(exc.code, int) else 2
+            )
+        except BrokenPipeError:  # `tbg simulate ... | head`
+            _silence_stdout()
+            return EXIT_OK
+        except MemoryError:
+            if debug:
+                traceback.print_exc()
+            _say("tbg: error: out of memory; ask for less (see --max-memory in --help)")
+            return EXIT_FAILED
+        except Exception as exc:
+            if debug:
+                traceback.print_exc()
+            what = f"{type(exc).__name__}: {exc}".replace("\n", " ")[:300]
+            _say(f"tbg: internal error ({what}); run again with --debug for the traceback")
+            return EXIT_FAILED
+
+
+def _say(line: str) -> None:
+    print(line, file=sys.stderr)
+    sys.stderr.flush()
+
+
+def _silence_stdout() -> None:
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+
+
+def _flagify(message: str, command: str | None) -> str:
+    """Name flags, not Python parameters: ``v_max must be > 0`` -> ``--v-max must be > 0``.
+
+    Names with an underscore are replaced wherever they stand as a word; plain names
+    (``tf``, ``beta``) only as the subject the message starts with.
+    """
+    flags = _FLAGS.get(command or "", {})
+    for name in sorted(flags, key=len, reverse=True):
+        flag = flags[name]
+        if "_" in name:
+            message = re.sub(rf"(?<![-\w]){re.escape(name)}(?!\w)", flag, message)
+        elif re.match(rf"{re.escape(name)}(?![-\w])", message):
+            message = flag + message[len(name) :]
+    return message
+
+
+@contextlib.contextmanager
+def _interrupts() -> Iterator[None]:
+    """SIGINT -> KeyboardInterrupt here; forked pool workers that inherit it exit silently."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    main_pid = os.getpid()
+
+    def on_sigint(_sig: int, _frame: Any) -> None:
+        if os.getpid() != main_pid:
+            os._exit(EXIT_INTERRUPTED)
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGINT, on_sigint)
     try:
-        args = build_parser().parse_args(argv)
-        _check_finite_args(args)
-        return int(_module(args.command).run(args))
-    except TBGInputError as exc:
-        print(f"tbg: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except BrokenPipeError:
-        return 0
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
+def _one_line_warnings() -> Iterator[None]:
+    """Every warning (the library's, numpy's) as one line ``tbg: warning: ...`` on stderr."""
+
+    def show(message: Warning | str, *_: Any, **__: Any) -> None:
+        text = str(message).replace("\n", " ")
+        print(f"tbg: warning: {text}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.showwarning = show
+        yield
 
 
 def _check_finite_args(args: argparse.Namespace) -> None:

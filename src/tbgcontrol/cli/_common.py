@@ -1,25 +1,61 @@
-"""Shared machinery of the ``tbg`` subcommands: the parser class, pose flags, output checks.
+"""Shared machinery of the ``tbg`` subcommands: errors, budgets, output checks, progress.
 
 A subcommand is a module of this package with ``NAME``, ``HELP``, ``add_arguments(parser)``
-and ``run(args) -> int``, listed in :data:`tbgcontrol.cli.SUBCOMMANDS`. Errors are raised as
-:class:`~tbgcontrol.TBGInputError` naming the flag the user typed; :func:`tbgcontrol.cli.main`
-prints them as one line on stderr and exits 2.
+and ``run(args) -> int``, listed in :data:`tbgcontrol.cli.SUBCOMMANDS` (optionally
+``PARAM_FLAGS``, a dict from library parameter names to the flags that set them, used to
+reword library messages). Every subcommand gets ``--quiet``, ``--force`` and ``--debug``
+from :func:`tbgcontrol.cli.build_parser`.
+
+The contract, and how a subcommand keeps it (in this order, in ``run``):
+
+1. **Check the flags**, naming them: ``positive(args, "tf")``, ``workers(args)``,
+   ``not_with(args, "--figure", "--tf")``, ... Raise :class:`~tbgcontrol.TBGInputError`
+   with a message that starts with the flag (``"--tf must be > 0, got -1"``); ``main``
+   prints it as one line, ``tbg: error: ...``, and exits 2.
+2. **Check every output** before any work: ``output_file(args, "--out", (".csv",),
+   inputs=[args.starts])`` (suffix, not a folder, the folder takes new files, not an input,
+   an existing file only with ``--force``), ``output_folder(args)`` (not a file, takes new
+   files; an existing folder is reused: the command's own files in it are replaced, other
+   files are left alone). Read inputs with :func:`tbgcontrol.io.read_csv` (BOM, gzip, CRLF,
+   blank lines; a folder or a missing file is one line naming the flag).
+3. **Check the budget** from the arguments alone: add ``add_budget_options(p)`` in
+   ``add_arguments`` and call ``check_budget(args, "--dt 1e-07", rows=..., memory=...,
+   seconds=...)``; it refuses, naming the flags that set the size and the budget flag to
+   raise, what would exceed ``--max-rows`` (1e7), ``--max-memory`` (2 GiB),
+   ``--max-time`` (30 min) or ``--max-frames`` (3000).
+4. **Work with a progress bar**: ``with progress(args, total, "runs") as bar:
+   library_call(..., progress=bar)``: a tqdm bar on stderr when it is a terminal (not with
+   ``--quiet``), else ``None``. Library functions take ``progress(done, total)``
+   (:mod:`tbgcontrol._progress`) and never import tqdm. Process pools pass
+   ``initializer=tbgcontrol._progress.worker_initializer``.
+5. **Write through** :class:`tbgcontrol.io.Outputs`: ``with Outputs() as staged:
+   run.to_csv(staged.file(out))``: everything is renamed into place together at the end;
+   an error or Ctrl-C (exit 130, one line) leaves no output behind.
+
+Exit status: 0 done; 1 ``reproduce`` check failed, or an internal error (one line pointing
+to ``--debug``); 2 refused (one line naming the flag); 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
-from .._validate import positive_float
+from .._progress import Progress
+from .._validate import finite_float, positive_float
 from ..controllers import CONTROLLERS, Controller, TBGController, make_controller
 from ..errors import TBGInputError
-from ..io import check_writable
+from ..io import check_output_file, check_output_folder
 
+EXIT_OK = 0
+EXIT_FAILED = 1
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
 
 
 class Parser(argparse.ArgumentParser):
@@ -29,10 +65,78 @@ class Parser(argparse.ArgumentParser):
         raise TBGInputError(f"{self.prog}: {message}")
 
 
+def add_common_options(p: argparse.ArgumentParser) -> None:
+    """``--quiet``, ``--force``, ``--debug``: added to every subcommand by ``build_parser``
+    (each only if the subcommand has not defined it itself)."""
+    have = p._option_string_actions
+    g = p.add_argument_group("common options")
+    if "--quiet" not in have:
+        g.add_argument("--quiet", action="store_true", help="no progress bar, no notes on stderr")
+    if "--force" not in have:
+        g.add_argument(
+            "--force",
+            action="store_true",
+            help="replace output files that exist (an input is never replaced)",
+        )
+    if "--debug" not in have:
+        g.add_argument(
+            "--debug", action="store_true", help="show the traceback of an internal error"
+        )
+
+
+# -- flags ------------------------------------------------------------------------------------
+def flag_of(dest: str) -> str:
+    """The flag of an argparse ``dest``: ``"t_end"`` -> ``"--t-end"``."""
+    return "--" + dest.replace("_", "-")
+
+
+def given(args: argparse.Namespace, flag: str) -> bool:
+    """Whether ``flag`` (``"--t-end"``) was given (its value is not ``None``)."""
+    return getattr(args, flag.lstrip("-").replace("-", "_"), None) is not None
+
+
+def positive(args: argparse.Namespace, dest: str) -> float | None:
+    """``args.<dest>`` checked finite and > 0, named by its flag; ``None`` stays ``None``."""
+    value = getattr(args, dest)
+    return None if value is None else positive_float(value, flag_of(dest))
+
+
+def positive_int(value: Any, flag: str) -> int:
+    """``value`` as an int >= 1; ``"1e6"`` is accepted where it is a whole number."""
+    try:
+        f = float(value)
+    except (TypeError, ValueError):
+        raise TBGInputError(f"{flag} must be a whole number >= 1, got {value!r}") from None
+    if not (math.isfinite(f) and f >= 1.0 and f == math.floor(f)):
+        raise TBGInputError(f"{flag} must be a whole number >= 1, got {value!r}")
+    return int(f)
+
+
+def workers(args: argparse.Namespace) -> int:
+    """``--workers``: a whole number >= 1, the same rule for every subcommand."""
+    return positive_int(args.workers, "--workers")
+
+
+def not_with(args: argparse.Namespace, reason: str, *flags: str) -> None:
+    """Refuse each of ``flags`` that was given: it does not apply with ``reason``."""
+    for f in flags:
+        if given(args, f):
+            raise TBGInputError(f"{f} does not apply with {reason}; leave it out")
+
+
 def pose_arg(parser: argparse.ArgumentParser, flag: str, required: bool, help: str) -> None:
     parser.add_argument(
         flag, nargs=3, type=float, metavar=("X", "Y", "THETA"), required=required, help=help
     )
+
+
+def pose_of(args: argparse.Namespace, flag: str) -> tuple[float, float, float] | None:
+    """The pose given by ``flag`` as three finite floats (named by the flag), or ``None``."""
+    raw = getattr(args, flag.lstrip("-").replace("-", "_"))
+    if raw is None:
+        return None
+    x, y, th = (finite_float(c, flag) for c in raw)
+    return x, y, th
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
@@ -46,24 +150,35 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-end", type=float, dest="t_end", help="last output time [s] (default tf)")
 
 
+#: A warning when a straight run would peak above this many times distance / tf: the
+#: factor ``B(1-beta, 1-beta) 4^-beta`` grows like ``2 / (1 - beta)`` (100 at beta ~ 0.995).
+PEAK_FACTOR_WARN = 100.0
+
+
 def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
     """The controller and the run's last time (s) named by ``--controller`` and its options."""
-    goal = tuple(args.goal) if args.goal is not None else (0.0, 0.0, 0.0)
+    goal = pose_of(args, "--goal") or (0.0, 0.0, 0.0)
     if args.controller not in CONTROLLERS:
         known = ", ".join(sorted(CONTROLLERS))
         raise TBGInputError(f"--controller {args.controller!r} is unknown; choose one of: {known}")
     if args.controller == "tbg":
         if args.tf is None or args.beta is None:
             raise TBGInputError("--controller tbg needs --tf and --beta")
-        ctrl: Controller = TBGController(tf=args.tf, beta=args.beta, goal=goal)
-        t_end = args.tf if args.t_end is None else args.t_end
-    else:
-        if args.tf is not None or args.beta is not None:
-            print(
-                f"tbg: warning: --tf/--beta apply to --controller tbg only; ignored for "
-                f"{args.controller!r}",
-                file=sys.stderr,
+        tf = positive_float(args.tf, "--tf")
+        beta = finite_float(args.beta, "--beta")
+        if not 0.0 < beta < 1.0:
+            raise TBGInputError(f"--beta must lie in the open interval (0, 1), got {beta!r}")
+        factor = math.exp(2.0 * math.lgamma(1.0 - beta) - math.lgamma(2.0 - 2.0 * beta))
+        factor *= 4.0**-beta
+        if factor > PEAK_FACTOR_WARN:
+            warn(
+                f"--beta {beta:g} is close to 1: a straight run peaks at {factor:.3g} x "
+                "distance / tf"
             )
+        ctrl: Controller = TBGController(tf=tf, beta=beta, goal=goal)
+        t_end = tf if args.t_end is None else args.t_end
+    else:
+        not_with(args, f"--controller {args.controller} (it has no tf)", "--tf", "--beta")
         if args.t_end is None:
             raise TBGInputError(f"--controller {args.controller} needs --t-end (it has no tf)")
         ctrl = make_controller(args.controller, goal=goal)
@@ -72,9 +187,194 @@ def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
 
 
 def check_out(path: str | None, suffixes: Sequence[str], flag: str) -> Path | None:
+    """Older form of :func:`output_file` (an existing file is replaced, as before)."""
     if path is None:
         return None
-    p = Path(path)
-    if p.suffix.lower() not in suffixes:
-        raise TBGInputError(f"{flag} {path!r}: the file must end in one of {', '.join(suffixes)}")
-    return check_writable(p)
+    return check_output_file(path, flag, suffixes, force=True)
+
+
+# -- budgets: estimated from the arguments, checked before any work ----------------------------
+MAX_ROWS = 10_000_000
+MAX_MEMORY_GIB = 2.0
+MAX_FRAMES = 3000
+MAX_TIME_S = 1800.0
+
+
+def add_budget_options(p: argparse.ArgumentParser, rows: bool = True, frames: bool = False) -> None:
+    """``--max-rows`` (and/or ``--max-frames``), ``--max-memory``, ``--max-time``."""
+    g = p.add_argument_group("budgets (estimated from the arguments and checked before any work)")
+    if rows:
+        g.add_argument(
+            "--max-rows",
+            dest="max_rows",
+            default=str(MAX_ROWS),
+            metavar="N",
+            help="refuse more output rows, samples or grid points than N (default 1e7)",
+        )
+    if frames:
+        g.add_argument(
+            "--max-frames",
+            dest="max_frames",
+            default=str(MAX_FRAMES),
+            metavar="N",
+            help=f"refuse an animation of more frames than N (default {MAX_FRAMES})",
+        )
+    g.add_argument(
+        "--max-memory",
+        dest="max_memory",
+        type=float,
+        default=MAX_MEMORY_GIB,
+        metavar="GIB",
+        help=f"refuse a job estimated to need more than GIB GiB of memory ({MAX_MEMORY_GIB:g})",
+    )
+    g.add_argument(
+        "--max-time",
+        dest="max_time",
+        type=float,
+        default=MAX_TIME_S,
+        metavar="S",
+        help=f"refuse a job estimated to take more than S seconds ({MAX_TIME_S:g})",
+    )
+
+
+def human_seconds(s: float) -> str:
+    """``95`` -> ``"2 min"``: a duration for a message."""
+    if s < 90:
+        return f"{s:.0f} s"
+    if s < 5400:
+        return f"{s / 60:.0f} min"
+    if s < 172800:
+        return f"{s / 3600:.1f} h"
+    return f"{s / 86400:.3g} days"
+
+
+def check_budget(
+    args: argparse.Namespace,
+    cause: str,
+    *,
+    rows: float = 0.0,
+    frames: float = 0.0,
+    memory: float = 0.0,
+    seconds: float = 0.0,
+    unit: str = "rows",
+) -> None:
+    """Refuse a job whose estimated ``rows``, ``frames``, ``memory`` (bytes) or ``seconds``
+    exceeds its budget, naming ``cause`` (the flags and values that set the size, e.g.
+    ``"--dt 1e-07"``) and the budget flag. Budget flags absent from ``args`` are not checked.
+    """
+    checks: list[tuple[str, float, str]] = [
+        ("max_rows", rows, f"{rows:.3g} {unit}"),
+        ("max_frames", frames, f"{frames:.3g} frames"),
+        ("max_memory", memory / 2**30, f"about {memory / 2**30:.3g} GiB of memory"),
+        ("max_time", seconds, f"about {human_seconds(seconds)}"),
+    ]
+    for dest, need, said in checks:
+        if not hasattr(args, dest) or not need > 0.0:
+            continue
+        flag = flag_of(dest)
+        raw = getattr(args, dest)
+        if dest in ("max_rows", "max_frames"):
+            budget: float = positive_int(raw, flag)
+            shown = f"{budget:.3g}"
+        else:
+            budget = positive_float(raw, flag)
+            shown = f"{budget:g}"
+        if need > budget:
+            raise TBGInputError(
+                f"{cause} asks for {said}, over the budget {flag} {shown}; "
+                f"ask for less or raise {flag}"
+            )
+
+
+# -- outputs ----------------------------------------------------------------------------------
+def output_file(
+    args: argparse.Namespace,
+    flag: str,
+    suffixes: Sequence[str],
+    inputs: Sequence[str | Path | None] = (),
+) -> Path | None:
+    """The file named by ``flag`` (``None`` if not given), checked before any work (see
+    :func:`tbgcontrol.io.check_output_file`); replaced if it exists only with ``--force``."""
+    raw = getattr(args, flag.lstrip("-").replace("-", "_"))
+    if raw is None:
+        return None
+    ins = [i for i in inputs if i is not None]
+    return check_output_file(raw, flag, suffixes, bool(getattr(args, "force", False)), ins)
+
+
+def output_folder(
+    args: argparse.Namespace,
+    flag: str = "--out",
+    inputs: Sequence[str | Path | None] = (),
+    names: Sequence[str] = (),
+) -> Path:
+    """The folder named by ``flag``, checked before any work (see
+    :func:`tbgcontrol.io.check_output_folder`)."""
+    raw = getattr(args, flag.lstrip("-").replace("-", "_"))
+    ins = [i for i in inputs if i is not None]
+    return check_output_folder(raw, flag, ins, names)
+
+
+def check_distinct(*outs: tuple[str, Path | None]) -> None:
+    """Two outputs of one command must not be the same file."""
+    seen: dict[Path, str] = {}
+    for flag, p in outs:
+        if p is None:
+            continue
+        key = p.resolve()
+        if key in seen:
+            raise TBGInputError(f"{flag} and {seen[key]} name the same file {str(p)!r}")
+        seen[key] = flag
+
+
+# -- progress and notes on stderr ---------------------------------------------------------------
+def wants_bar(args: argparse.Namespace) -> bool:
+    """A progress bar is drawn when stderr is a terminal and ``--quiet`` is not given."""
+    return not getattr(args, "quiet", False) and sys.stderr.isatty()
+
+
+@contextlib.contextmanager
+def progress(
+    args: argparse.Namespace, total: int, unit: str, desc: str = ""
+) -> Iterator[Progress | None]:
+    """A ``progress(done, total)`` callback drawing a tqdm bar on stderr, or ``None``.
+
+    ``None`` (nothing drawn, nothing imported) when stderr is not a terminal or with
+    ``--quiet``. The bar shows up only for jobs that last more than half a second.
+    """
+    if not wants_bar(args):
+        yield None
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=total,
+        unit=unit,
+        desc=desc or None,
+        file=sys.stderr,
+        delay=0.5,
+        dynamic_ncols=True,
+        leave=True,
+    )
+
+    def update(done: int, n: int) -> None:
+        if n != bar.total:
+            bar.total = n
+        if done > bar.n:
+            bar.update(done - bar.n)
+
+    try:
+        yield update
+    finally:
+        bar.close()
+
+
+def note(args: argparse.Namespace, message: str) -> None:
+    """One informational line on stderr (not with ``--quiet``)."""
+    if not getattr(args, "quiet", False):
+        print(f"tbg: {message}", file=sys.stderr)
+
+
+def warn(message: str) -> None:
+    """One warning line on stderr, ``tbg: warning: ...`` (also with ``--quiet``)."""
+    print(f"tbg: warning: {message}", file=sys.stderr)
