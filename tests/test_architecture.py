@@ -14,7 +14,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "tbgcontrol"
 
 #: Layers, bottom first. A module may import only from its own layer or the ones below.
 LAYERS = [
-    {"errors", "_validate", "io"},
+    {"errors", "_validate", "io", "_progress"},
     {"timebase", "clock", "geometry", "law", "plant"},
     {"controllers"},
     {"robot"},
