@@ -47,8 +47,13 @@ class Peaks:
 
     def at(self, tf: float) -> Peaks:
         """The peaks of the same path run in ``tf`` s instead of 1 s."""
+        # (x / tf) / tf, not x / tf**2: tf**2 under- or overflows for tf = 1e-300 or 1e200
         return Peaks(
-            self.v / tf, self.omega / tf, self.accel / tf**2, self.alpha / tf**2, self.wheel / tf
+            self.v / tf,
+            self.omega / tf,
+            self.accel / tf / tf,
+            self.alpha / tf / tf,
+            self.wheel / tf,
         )
 
 
@@ -101,12 +106,15 @@ class Plan:
 
 def _peak(values: FloatArray) -> float:
     k = int(np.argmax(values))
-    if 0 < k < values.size - 1:
-        y0, y1, y2 = values[k - 1], values[k], values[k + 1]
-        den = y0 - 2 * y1 + y2
+    top = float(values[k])
+    if 0 < k < values.size - 1 and 0.0 < top < math.inf:
+        # the parabola through the top sample and its neighbours, relative to the top (the
+        # peaks scale with r0: squares of 1e200 or 1e-300 would over- or underflow)
+        y0, y2 = float(values[k - 1]) / top, float(values[k + 1]) / top
+        den = y0 - 2.0 + y2
         if den < 0:
-            return float(max(y1, y1 - 0.125 * (y2 - y0) ** 2 / den))
-    return float(values[k])
+            return top * max(1.0, 1.0 - 0.125 * (y2 - y0) ** 2 / den)
+    return top
 
 
 def s_samples() -> FloatArray:
@@ -283,6 +291,13 @@ def plan(
     binding = max(bounds, key=lambda k: bounds[k])
     tf = bounds[binding]
     if tf <= 0.0:
+        r0, _, _, a0 = _reduced(p0, g)
+        if r0 == 0.0 and a0 != 0.0:  # a turn on the spot: v = 0 throughout
+            raise TBGInputError(
+                f"the start is at the goal position, {abs(a0):.3g} rad off its heading: a turn "
+                "on the spot (v = 0), which v_max and a_max do not bound; give omega_max, "
+                "alpha_max or wheel_speed_max"
+            )
         raise TBGInputError("the start is the goal: nothing to plan")
     return Plan(tf=tf, binding=binding, bounds=bounds, peaks=unit.at(tf), beta=beta, method=method)
 
