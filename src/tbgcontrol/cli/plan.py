@@ -4,10 +4,23 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import pose_arg
+from .._validate import open_unit
+from ..errors import TBGInputError
+from ..io import input_file
+from ._common import pose_arg, pose_of, positive
 
 NAME = "plan"
 HELP = "the shortest tf that respects speed and wheel limits"
+#: plan()'s parameter names -> the flags that set them (for its messages)
+PARAM_FLAGS = {
+    "omega_max": "--w-max",
+    "wheel_speed_max": "--wheel-max",
+    "wheel_radius": "--wheel-radius",
+    "beta": "--beta",
+    "start": "--start",
+    "goal": "--goal",
+}
+LIMIT_FLAGS = ("v_max", "w_max", "a_max", "alpha_max", "wheel_max")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -36,23 +49,34 @@ def run(args: argparse.Namespace) -> int:
 
     from ..robot.planning import plan
 
-    goal = tuple(args.goal) if args.goal is not None else (0.0, 0.0, 0.0)
+    start = pose_of(args, "--start")
+    goal = pose_of(args, "--goal") or (0.0, 0.0, 0.0)
+    open_unit(args.beta, "--beta")
+    limits = {k: positive(args, k) for k in (*LIMIT_FLAGS, "wheel_radius", "track")}
+    if not any(limits[k] is not None for k in LIMIT_FLAGS):
+        raise TBGInputError("give at least one limit: --v-max, --w-max, --a-max, --alpha-max "
+                            "or --wheel-max")  # fmt: skip
+    geometry = (limits["wheel_radius"] is not None, limits["track"] is not None)
+    if limits["wheel_max"] is not None and not all(geometry):
+        raise TBGInputError("--wheel-max needs --wheel-radius and --track")
+    if limits["wheel_max"] is None and any(geometry):
+        raise TBGInputError("--wheel-radius and --track are for --wheel-max; give it too")
     atlas = None
     if args.atlas is not None:
         from ..analysis.atlas import load_npz
 
-        atlas = load_npz(args.atlas)
+        atlas = load_npz(input_file(args.atlas, "--atlas"))
     res = plan(
-        args.start,
+        start,
         goal,
         args.beta,
-        v_max=args.v_max,
-        omega_max=args.w_max,
-        a_max=args.a_max,
-        alpha_max=args.alpha_max,
-        wheel_speed_max=args.wheel_max,
-        wheel_radius=args.wheel_radius,
-        track=args.track,
+        v_max=limits["v_max"],
+        omega_max=limits["w_max"],
+        a_max=limits["a_max"],
+        alpha_max=limits["alpha_max"],
+        wheel_speed_max=limits["wheel_max"],
+        wheel_radius=limits["wheel_radius"],
+        track=limits["track"],
         atlas=atlas,
     )
     if args.json:
@@ -60,8 +84,12 @@ def run(args: argparse.Namespace) -> int:
     else:
         d = res.as_dict()
         src = "; peaks from the atlas" if res.method == "atlas" else ""
-        print(f"tf = {res.tf:.6g} s (binding: {res.binding}{src})")
+        print(f"tf = {res.tf:.6g} s (binding: {_flag(res.binding)}{src})")
         for k in ("peak_v", "peak_omega", "peak_accel", "peak_alpha", "peak_wheel"):
             if d[k] is not None:
                 print(f"  {k} = {d[k]:.6g}")
     return 0
+
+
+def _flag(param: str) -> str:
+    return PARAM_FLAGS.get(param, "--" + param.replace("_", "-"))
