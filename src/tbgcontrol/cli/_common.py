@@ -139,6 +139,14 @@ def pose_of(args: argparse.Namespace, flag: str) -> tuple[float, float, float] |
     return x, y, th
 
 
+def start_of(args: argparse.Namespace) -> tuple[float, float, float]:
+    """``--start`` as three finite floats."""
+    pose = pose_of(args, "--start")
+    if pose is None:
+        raise TBGInputError("--start X Y THETA is required")
+    return pose
+
+
 def add_run_options(p: argparse.ArgumentParser) -> None:
     """Options shared by ``simulate`` and ``animate``."""
     pose_arg(p, "--start", True, "start pose: x [m], y [m], theta [rad]")
@@ -248,6 +256,11 @@ def human_seconds(s: float) -> str:
     return f"{s / 86400:.3g} days"
 
 
+def _count(n: float) -> str:
+    """A count for a message: ``10,000,003`` (exact to the unit), ``1e+15`` when huge."""
+    return f"{n:,.0f}" if n < 1e13 else f"{n:.3g}"
+
+
 def check_budget(
     args: argparse.Namespace,
     cause: str,
@@ -263,8 +276,8 @@ def check_budget(
     ``"--dt 1e-07"``) and the budget flag. Budget flags absent from ``args`` are not checked.
     """
     checks: list[tuple[str, float, str]] = [
-        ("max_rows", rows, f"{rows:.3g} {unit}"),
-        ("max_frames", frames, f"{frames:.3g} frames"),
+        ("max_rows", rows, f"{_count(rows)} {unit}"),
+        ("max_frames", frames, f"{_count(frames)} frames"),
         ("max_memory", memory / 2**30, f"about {memory / 2**30:.3g} GiB of memory"),
         ("max_time", seconds, f"about {human_seconds(seconds)}"),
     ]
@@ -275,7 +288,7 @@ def check_budget(
         raw = getattr(args, dest)
         if dest in ("max_rows", "max_frames"):
             budget: float = positive_int(raw, flag)
-            shown = f"{budget:.3g}"
+            shown = _count(budget)
         else:
             budget = positive_float(raw, flag)
             shown = f"{budget:g}"

@@ -7,7 +7,7 @@ import argparse
 from .._validate import open_unit
 from ..errors import TBGInputError
 from ..io import input_file
-from ._common import pose_arg, pose_of, positive
+from ._common import pose_arg, pose_of, positive, start_of
 
 NAME = "plan"
 HELP = "the shortest tf that respects speed and wheel limits"
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..robot.planning import plan
 
-    start = pose_of(args, "--start")
+    start = start_of(args)
     goal = pose_of(args, "--goal") or (0.0, 0.0, 0.0)
     open_unit(args.beta, "--beta")
     limits = {k: positive(args, k) for k in (*LIMIT_FLAGS, "wheel_radius", "track")}
