@@ -18,8 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from .._progress import worker_initializer
 from .._validate import FloatArray, poses, positive_float
 from ..controllers import Controller, TBGController, make_controller
+from ..robot.planning import unit_peaks
 from ..simulation import simulate
 from ..timebase import TimeBaseGenerator
 from .metrics import run_metrics
@@ -68,13 +70,19 @@ def _run_job(job: Job) -> tuple[dict[str, Any], dict[str, Any]]:
     scale = 1.0
     note = "as given"
     if job.peak_speed is not None:
-        peak = float(np.max(np.abs(run.v)))
+        peak = _peak_speed(ctrl, job, run.v)
         if peak > 0.0:
             scale = job.peak_speed / peak
             ctrl = ctrl.scaled(scale)
             run = simulate(ctrl, job.start, t_end=job.horizon, dt=job.horizon / n)
             note = f"{_scaling_note(job.name)} x {scale:.4g}"
     m = run_metrics(run)
+    if isinstance(ctrl, TBGController) and type(ctrl).law is TBGController.law:
+        # law (19)'s peaks from the law itself (closed forms along the reduced path), not
+        # from the output grid, whose spacing (horizon / N_SAMPLES) would move them
+        base = ctrl.timebase
+        exact = unit_peaks(job.start, ctrl.goal, base.beta).at(base.tf)
+        m.update(peak_v=exact.v, peak_omega=exact.omega, peak_accel=exact.accel)
     row: dict[str, Any] = {
         "controller": job.name,
         "x0": job.start[0],
@@ -95,6 +103,14 @@ def _run_job(job: Job) -> tuple[dict[str, Any], dict[str, Any]]:
         "v": run.v[::step],
     }
     return row, keep
+
+
+def _peak_speed(ctrl: Controller, job: Job, v: FloatArray) -> float:
+    """Peak ``|v|`` (m/s): law (19)'s from the law, another's from the samples."""
+    if isinstance(ctrl, TBGController) and type(ctrl).law is TBGController.law:
+        tb = ctrl.timebase
+        return float(unit_peaks(job.start, ctrl.goal, tb.beta).at(tb.tf).v)
+    return float(np.max(np.abs(v)))
 
 
 def _scaling_note(name: str) -> str:
@@ -184,7 +200,7 @@ def compare(
             )
     results: list[tuple[dict[str, Any], dict[str, Any]]] = []
     if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with ProcessPoolExecutor(max_workers=workers, initializer=worker_initializer) as pool:
             for k, res in enumerate(pool.map(_run_job, jobs, chunksize=4), start=1):
                 results.append(res)
                 if progress:
