@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from PIL import Image
 
+from .._progress import Progress, report
 from ..errors import TBGInputError
 from ..io import atomic_write
 from ..simulation import SimulationResult
@@ -26,6 +27,7 @@ def animate_runs(
     duration: float = 4.0,
     title: str | None = None,
     dpi: int = 80,
+    progress: Progress | None = None,
 ) -> Path:
     """Write a GIF of one or more runs sharing a time axis.
 
@@ -43,6 +45,8 @@ def animate_runs(
         Figure title.
     dpi : int
         Resolution.
+    progress : callable, optional
+        Called as ``progress(frames done, frames)`` as the frames are drawn.
 
     Returns
     -------
@@ -99,6 +103,7 @@ def animate_runs(
         fig.canvas.draw()
         rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
         frames.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64))
+        report(progress, k + 1, n_frames)
     plt.close(fig)
 
     def write(tmp: Path) -> None:
