@@ -41,6 +41,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
+import shutil
 import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -360,14 +362,19 @@ def progress(
         return
     from tqdm import tqdm
 
+    try:  # a terminal that reports no size (some ptys) gets $COLUMNS x $LINES or 80 x 24
+        size = os.get_terminal_size(sys.stderr.fileno())
+        sized = size.columns > 0 and size.lines > 0
+    except OSError:
+        sized = False
+    fallback = shutil.get_terminal_size()
+    width: dict[str, Any] = (
+        {"dynamic_ncols": True}
+        if sized
+        else {"ncols": fallback.columns, "nrows": max(fallback.lines, 2)}
+    )
     bar = tqdm(
-        total=total,
-        unit=unit,
-        desc=desc or None,
-        file=sys.stderr,
-        delay=0.5,
-        dynamic_ncols=True,
-        leave=True,
+        total=total, unit=unit, desc=desc or None, file=sys.stderr, delay=0.5, leave=True, **width
     )
 
     def update(done: int, n: int) -> None:

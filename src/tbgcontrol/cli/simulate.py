@@ -71,12 +71,12 @@ def run(args: argparse.Namespace) -> int:
     start = start_of(args)
     dt = positive(args, "dt")
     rate = positive(args, "rate")
-    if rate is None:
-        for flag in ("--sampled-law", "--noise", "--seed"):
-            if given(args, flag):
-                raise TBGInputError(f"{flag} needs --rate (a sampled-data run)")
     if args.seed is not None and args.noise is None:
         raise TBGInputError("--seed needs --noise")
+    if rate is None:
+        for flag in ("--sampled-law", "--noise"):
+            if given(args, flag):
+                raise TBGInputError(f"{flag} needs --rate (a sampled-data run)")
     ctrl, t_end = controller_from_args(args)
     out = output_file(args, "--out", (".csv", ".json"))
     plot = output_file(args, "--plot", (".png", ".svg", ".pdf"))
