@@ -79,7 +79,7 @@ def test_cli_compare(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert main(argv) == 0
     text = capsys.readouterr()
     assert "| tbg |" in text.out
-    assert "runs" in text.err  # the progress bar
+    assert text.err == ""  # no progress bar: stderr is not a terminal (issue #13)
     for name in ("runs.csv", "summary.csv", "summary.md", "paths.png", "speeds.png", "metrics.png"):
         assert (out / name).stat().st_size > 0
     with (out / "runs.csv").open() as fh:

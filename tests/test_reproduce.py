@@ -44,7 +44,12 @@ def test_check_verdicts() -> None:
 
 def test_cli_reproduce_subset(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["reproduce", "--out", str(tmp_path / "r"), "--fast", "--figure", "fig7"]) == 0
-    assert "| fig7 |" in capsys.readouterr().out
+    table = (tmp_path / "r" / "checks.md").read_text()
+    assert "| fig7 |" in table
+    n = table.count("| pass |")
+    assert capsys.readouterr().out.splitlines() == [  # a summary, not the table (issue #13)
+        f"{n} of {n} checks pass; the table: {tmp_path / 'r'}/checks.md"
+    ]
     assert main(["reproduce", "--out", str(tmp_path / "no" / "r")]) == 2
     assert main(["reproduce", "--out", str(tmp_path / "r"), "--figure", "fig99"]) == 2
 
