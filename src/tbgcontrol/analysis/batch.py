@@ -22,14 +22,24 @@ the per-run peaks in dimensionless form:
 * ``omega tf = -B e^{beta s} (1 - e^s)^beta (alpha0 + 2 tan(psi) e^{-s})``;
 * ``(dv/dt) tf^2 / r0 = (g tf) d(v tf / r0)/ds`` with ``g tf = -B e^{(beta-1) s} (1-e^s)^beta``;
 * path length ``/ r0 = int e^s / |cos(psi)| ds``.
+
+Two engines compute the same numbers (every floating-point operation in the same order; the
+tests require them to agree to 1e-13 relative, and on one machine they agree to the bit):
+
+* the compiled kernel, :mod:`tbgcontrol.analysis._kernel` (extra ``fast``: numba), threads;
+* the numpy engine below, the fallback when numba is not installed, and the cheaper one in a
+  fresh process for small calls (numba's own start-up is ~1 s, see :data:`AUTO_MIN_RUNS`).
 """
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import sys
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -38,7 +48,7 @@ from .._validate import FloatArray, open_unit, poses, positive_float, single_pos
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, from_goal_frame, reduced_start, to_goal_frame
 from ..law import reduced_rate, reduced_rates
-from ..timebase import beta_constant
+from ..timebase import beta_constant, profile
 
 #: Grid: ``N_NEAR`` RK4 steps on s in [-6, 0] (s = -6 w^2), ``N_FAR`` steps on [-40, -6].
 N_NEAR = 120
@@ -107,6 +117,40 @@ def _peak(values: FloatArray) -> FloatArray:
 #: Runs integrated together: small enough that a chunk's (grid x runs) arrays stay in cache.
 CHUNK = 2048
 
+#: ``engine="auto"`` starts numba in a process only for calls of at least this many runs: its
+#: start-up (import and typing context, ~1.2 s of CPU even with the compiled kernel cached on
+#: disk) is more than the numpy engine needs for fewer. Once numba is loaded, auto always uses
+#: the kernel.
+AUTO_MIN_RUNS = 1 << 17
+
+#: Runs per call of the compiled kernel between two ``progress`` reports.
+PROGRESS_SLICE = 1 << 16
+
+Engine = Literal["auto", "kernel", "numpy"]
+ENGINES = ("auto", "kernel", "numpy")
+
+
+def kernel_available() -> bool:
+    """True if the compiled kernel can run (numba is installed; extra ``fast``)."""
+    return "numba" in sys.modules or importlib.util.find_spec("numba") is not None
+
+
+def choose_engine(engine: str, n_runs: int) -> str:
+    """``"kernel"`` or ``"numpy"``: the engine :func:`integrate_reduced` uses for ``n_runs``."""
+    if engine not in ENGINES:
+        raise TBGInputError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine == "numpy":
+        return "numpy"
+    if engine == "kernel":
+        if not kernel_available():
+            raise TBGInputError(
+                "engine 'kernel' needs numba: pip install 'tbgcontrol[fast]' (or engine='auto')"
+            )
+        return "kernel"
+    if not kernel_available():
+        return "numpy"
+    return "kernel" if ("numba" in sys.modules or n_runs >= AUTO_MIN_RUNS) else "numpy"
+
 
 def integrate_reduced(
     psi0: ArrayLike,
@@ -114,6 +158,7 @@ def integrate_reduced(
     beta: float,
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    engine: Engine = "auto",
 ) -> ReducedRuns:
     """Integrate ``du/ds = u + alpha0 e^s cos(psi)`` for many ``(psi0, alpha0)`` at once.
 
@@ -126,19 +171,31 @@ def integrate_reduced(
     beta : float
         TBG power parameter (only the peaks depend on it).
     workers : int
-        Processes; more than one is used only for more than ``8 * CHUNK`` runs.
+        Threads of the compiled kernel; processes of the numpy engine (used there only for
+        more than ``8 * CHUNK`` runs).
     progress : callable, optional
-        Called as ``progress(done, total)`` after each chunk.
+        Called as ``progress(done, total)`` as the runs complete.
+    engine : {"auto", "kernel", "numpy"}
+        ``"kernel"``: the compiled kernel (needs numba); ``"numpy"``: the numpy engine;
+        ``"auto"``: the kernel if numba is installed and either already loaded or the call has
+        at least :data:`AUTO_MIN_RUNS` runs, else numpy. Both give the same numbers.
 
     Returns
     -------
     ReducedRuns
     """
     beta = open_unit(beta, "beta")
-    psi0 = np.asarray(psi0, dtype=np.float64).ravel()
-    a0 = np.asarray(alpha0, dtype=np.float64).ravel()
+    psi0 = np.ascontiguousarray(psi0, dtype=np.float64).ravel()
+    a0 = np.ascontiguousarray(alpha0, dtype=np.float64).ravel()
     if psi0.shape != a0.shape:
         raise TBGInputError(f"psi0 and alpha0 differ in shape: {psi0.shape} vs {a0.shape}")
+    for name, arr in (("psi0", psi0), ("alpha0", a0)):
+        if not np.all(np.isfinite(arr)):
+            raise TBGInputError(f"{name} must be finite, got {arr[~np.isfinite(arr)][0]!r}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise TBGInputError(f"workers must be an integer >= 1, got {workers!r}")
+    if choose_engine(engine, psi0.size) == "kernel":
+        return _integrate_compiled(psi0, a0, beta, workers, progress)
     bounds = [(i, min(i + CHUNK, psi0.size)) for i in range(0, psi0.size, CHUNK)] or [(0, 0)]
     jobs = [(psi0[i:j], a0[i:j], beta) for i, j in bounds]
     parts: list[ReducedRuns] = []
@@ -156,6 +213,114 @@ def integrate_reduced(
     return ReducedRuns(
         *(np.concatenate([getattr(p, f) for p in parts]) for f in ReducedRuns.__dataclass_fields__)
     )
+
+
+def grid_table(beta: float) -> FloatArray:
+    """The functions of ``s`` alone on the grid, rows as :mod:`._kernel` names them (``T_*``).
+
+    Each entry is computed exactly as :func:`_integrate_chunk` computes it.
+    """
+    from . import _kernel as K
+
+    s = s_grid()
+    n = s.size
+    tab = np.zeros((K.N_TAB, n))
+    tab[K.T_H, :-1] = s[1:] - s[:-1]
+    ex = np.exp(s)
+    tab[K.T_E0] = ex
+    tab[K.T_EM, :-1] = np.exp(0.5 * (s[1:] + s[:-1]))
+    bell, g, shape = profile(s, beta)
+    tab[K.T_NB] = -bell
+    tab[K.T_G] = g
+    tab[K.T_SH] = shape
+    tab[K.T_EMS] = np.exp(-s)
+    w = np.linspace(0.0, 1.0, N_NEAR + 1)
+    tab[K.T_WF, : N_NEAR + 1] = -2.0 * S_NEAR * w
+    tab[K.T_DE, :-1] = np.diff(-ex)
+    tab[K.T_HW, 0] = w[1] - w[0]
+    return tab
+
+
+def _kernel_inputs(
+    psi0: FloatArray, beta: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
+    """``(u0, cs, |cos psi0|, grid table, accel mode)`` for :func:`._kernel.integrate_many`."""
+    cos0 = np.cos(psi0)
+    cs = np.where(cos0 > B1_TIE_TOL, 1.0, -1.0)  # the documented tie: b1 = 0 drives forward
+    mode = 0 if beta < 0.5 else (2 if beta == 0.5 else 1)
+    return np.sin(psi0), cs, np.abs(cos0), grid_table(beta), mode
+
+
+def _reduced_from_kernel(
+    out: FloatArray, cusps: NDArrayInt, u0: FloatArray, cs: FloatArray
+) -> ReducedRuns:
+    from . import _kernel as K
+
+    u_end = out[K.O_U]
+    psi_end = np.where(cs > 0, np.arcsin(u_end), np.pi - np.arcsin(u_end))
+    psi_start = np.where(cs > 0, np.arcsin(u0), np.pi - np.arcsin(u0))
+    return ReducedRuns(
+        dpsi=psi_end - psi_start,
+        peak_v=out[K.O_V],
+        peak_omega=out[K.O_W],
+        peak_accel=out[K.O_A],
+        path_length=out[K.O_LEN],
+        min_abs_b1=out[K.O_B1],
+        cusps=cusps,
+    )
+
+
+def _integrate_compiled(
+    psi0: FloatArray,
+    a0: FloatArray,
+    beta: float,
+    workers: int,
+    progress: Callable[[int, int], None] | None,
+) -> ReducedRuns:
+    from . import _kernel as K
+
+    u0, cs, absc0, tab, mode = _kernel_inputs(psi0, beta)
+    n = psi0.size
+    out = np.empty((6, n))
+    cusps = np.zeros(n, dtype=np.int64)
+    step = PROGRESS_SLICE if progress else max(n, 1)
+    with K.threads(workers):
+        for i in range(0, n, step):
+            j = min(i + step, n)
+            K.integrate_many(
+                u0[i:j],
+                cs[i:j],
+                absc0[i:j],
+                a0[i:j],
+                tab,
+                N_NEAR,
+                mode,
+                math.sqrt(-2.0 * S_NEAR),
+                out[:, i:j],
+                cusps[i:j],
+            )
+            if progress:
+                progress(j, n)
+    return _reduced_from_kernel(out, cusps, u0, cs)
+
+
+def integrate_interpreted(psi0: ArrayLike, alpha0: ArrayLike, beta: float) -> ReducedRuns:
+    """The kernel's own source run by the Python interpreter (no numba): for a few runs.
+
+    The same functions the compiler translates; the tests hold both against the numpy engine.
+    """
+    from . import _kernel as K
+
+    beta = open_unit(beta, "beta")
+    psi = np.ascontiguousarray(psi0, dtype=np.float64).ravel()
+    a0 = np.ascontiguousarray(alpha0, dtype=np.float64).ravel()
+    u0, cs, absc0, tab, mode = _kernel_inputs(psi, beta)
+    out = np.empty((6, psi.size))
+    cusps = np.zeros(psi.size, dtype=np.int64)
+    K.python_source(K.run_chunk)(
+        0, psi.size, u0, cs, absc0, a0, tab, N_NEAR, mode, math.sqrt(-2.0 * S_NEAR), out, cusps
+    )
+    return _reduced_from_kernel(out, cusps, u0, cs)
 
 
 def _integrate_job(job: tuple[FloatArray, FloatArray, float]) -> ReducedRuns:
@@ -275,6 +440,7 @@ def simulate_batch(
     tf: float = 1.0,
     beta: float = 0.75,
     workers: int = 1,
+    engine: Engine = "auto",
 ) -> BatchResult:
     """Run law (19) from every start to ``tf``, vectorized; the final poses and per-run peaks.
 
@@ -289,7 +455,9 @@ def simulate_batch(
     beta : float
         TBG power parameter.
     workers : int
-        Processes for large batches (see :func:`integrate_reduced`).
+        Threads (compiled kernel) or processes (numpy engine), see :func:`integrate_reduced`.
+    engine : {"auto", "kernel", "numpy"}
+        See :func:`integrate_reduced`.
 
     Returns
     -------
@@ -300,7 +468,7 @@ def simulate_batch(
     tf = positive_float(tf, "tf")
     q = to_goal_frame(p, g)
     r0, phi0, psi0, a0 = reduced_start(q)
-    red = integrate_reduced(psi0, a0, beta, workers=workers)
+    red = integrate_reduced(psi0, a0, beta, workers=workers, engine=engine)
     xi_end = math.exp(S_END)
     at_goal = r0 == 0.0
     # at the goal position: a turn on the spot, theta = theta0 - alpha0 (1 - xi)
