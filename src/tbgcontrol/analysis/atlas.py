@@ -24,7 +24,7 @@ from ..errors import TBGInputError
 from ..geometry import wrap_angle
 from ..io import atomic_write
 from ..robot.planning import LOOKUP_MIN_B1
-from .batch import integrate_reduced
+from .batch import Engine, integrate_reduced
 
 FIELDS = ("peak_v", "peak_omega", "peak_accel", "path_length", "min_abs_b1", "cusps")
 
@@ -93,6 +93,7 @@ def compute_atlas(
     res: int = 256,
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    engine: Engine = "auto",
 ) -> Atlas:
     """The atlas at ``beta`` on a ``res x res`` grid of ``[-pi, pi) x [-pi, pi)``.
 
@@ -103,16 +104,20 @@ def compute_atlas(
     res : int
         Points per axis (>= 4).
     workers : int
-        Processes.
+        Threads of the compiled kernel (processes of the numpy engine).
     progress : callable, optional
         ``progress(done, total)``.
+    engine : {"auto", "kernel", "numpy"}
+        See :func:`~tbgcontrol.analysis.batch.integrate_reduced`; the same numbers either way.
     """
     beta = open_unit(beta, "beta")
     if not isinstance(res, int) or res < 4:
         raise TBGInputError(f"res must be an integer >= 4, got {res!r}")
     axis = np.linspace(-np.pi, np.pi, res, endpoint=False)
     psi, alpha = np.meshgrid(axis, axis, indexing="ij")
-    red = integrate_reduced(psi.ravel(), alpha.ravel(), beta, workers=workers, progress=progress)
+    red = integrate_reduced(
+        psi.ravel(), alpha.ravel(), beta, workers=workers, progress=progress, engine=engine
+    )
     shape = (res, res)
     # total turn of the heading: theta_f - theta0 = 2 dpsi + alpha0 (eq. in batch)
     turn = 2.0 * red.dpsi + alpha.ravel()

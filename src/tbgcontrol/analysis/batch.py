@@ -118,10 +118,11 @@ def _peak(values: FloatArray) -> FloatArray:
 CHUNK = 2048
 
 #: ``engine="auto"`` starts numba in a process only for calls of at least this many runs: its
-#: start-up (import and typing context, ~1.2 s of CPU even with the compiled kernel cached on
-#: disk) is more than the numpy engine needs for fewer. Once numba is loaded, auto always uses
-#: the kernel.
-AUTO_MIN_RUNS = 1 << 17
+#: start-up (import and typing context, 0.5-1 s of CPU even with the compiled kernel cached on
+#: disk) is about what the numpy engine needs for this many (measured: 65 536 runs take the
+#: numpy engine 1.2 s and numba's start plus the kernel 0.75 s of CPU under load). Once numba
+#: is loaded, auto always uses the kernel.
+AUTO_MIN_RUNS = 1 << 16
 
 #: Runs per call of the compiled kernel between two ``progress`` reports.
 PROGRESS_SLICE = 1 << 16

@@ -1,18 +1,25 @@
-"""The atlas figure (heatmaps of every field) and the atlas files (``tbg atlas``)."""
+"""The atlas figure (heatmaps of every field) and the atlas files (``tbg atlas``).
+
+The figure is a plain :class:`~matplotlib.figure.Figure` (no pyplot, no global state) with a
+fixed layout, so that each file format is rendered exactly once.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
 from ..analysis.atlas import Atlas, save_npz, summary_markdown
-from ..io import atomic_write_text
-from .plotting import save_figure
+from ..errors import TBGInputError
+from ..io import atomic_write, atomic_write_text
+
+#: Figure formats :func:`write_atlas` can write.
+FORMATS = ("png", "svg", "pdf")
 
 
 def plot_atlas(atlas: Atlas) -> Figure:
@@ -25,7 +32,10 @@ def plot_atlas(atlas: Atlas) -> Figure:
         "min_abs_b1": "min |b1| along the run",
         "turn": "heading turn theta_f - theta0  [rad]",
     }
-    fig, axes = plt.subplots(2, 3, figsize=(14, 8.5), layout="constrained")
+    fig = Figure(figsize=(14, 8.5))
+    axes = fig.subplots(2, 3)
+    # a fixed layout: constrained layout would be solved again for every file written
+    fig.subplots_adjust(left=0.045, right=0.985, bottom=0.065, top=0.92, wspace=0.28, hspace=0.3)
     ext = (-math.pi, math.pi, -math.pi, math.pi)
     for ax, key in zip(axes.ravel(), titles, strict=True):
         data = np.asarray(getattr(atlas, key), dtype=np.float64).T  # rows: alpha0
@@ -43,6 +53,7 @@ def plot_atlas(atlas: Atlas) -> Figure:
                 aspect="auto",
                 cmap="viridis",
                 norm=LogNorm(vmin=lo, vmax=max(hi, lo * 1.0001)),
+                interpolation="nearest",
             )
         else:
             im = ax.imshow(
@@ -51,6 +62,7 @@ def plot_atlas(atlas: Atlas) -> Figure:
                 extent=ext,
                 aspect="auto",
                 cmap="twilight" if key == "turn" else "viridis",
+                interpolation="nearest",
             )
         fig.colorbar(im, ax=ax, shrink=0.85)
         for x in (-math.pi / 2, math.pi / 2):
@@ -68,11 +80,27 @@ def plot_atlas(atlas: Atlas) -> Figure:
     return fig
 
 
-def write_atlas(atlas: Atlas, out: Path) -> None:
-    """Write ``atlas.npz``, ``atlas.png``, ``atlas.svg`` and ``atlas.md`` into ``out``."""
+def write_atlas(atlas: Atlas, out: Path, formats: Sequence[str] = ("png",)) -> None:
+    """Write ``atlas.npz``, ``atlas.md`` and the figure ``atlas.<fmt>`` for each of ``formats``.
+
+    Parameters
+    ----------
+    atlas : Atlas
+        The chart.
+    out : Path
+        Existing folder.
+    formats : sequence of str
+        Figure formats, of :data:`FORMATS` (PNG at 110 dpi); each is rendered once.
+    """
+    bad = [f for f in formats if f not in FORMATS]
+    if bad:
+        raise TBGInputError(f"figure format {bad[0]!r} unknown; one of {', '.join(FORMATS)}")
     save_npz(atlas, out / "atlas.npz")
-    fig = plot_atlas(atlas)
-    save_figure(fig, out / "atlas.png", dpi=110)
-    save_figure(fig, out / "atlas.svg")
-    plt.close(fig)
+    if formats:
+        fig = plot_atlas(atlas)
+        for fmt in dict.fromkeys(formats):
+            kw = {"dpi": 110} if fmt == "png" else {}
+            atomic_write(
+                out / f"atlas.{fmt}", lambda tmp, f=fmt, k=kw: fig.savefig(tmp, format=f, **k)
+            )
     atomic_write_text(out / "atlas.md", summary_markdown(atlas))
