@@ -158,7 +158,7 @@ def test_atlas(tmp_path: Path) -> None:
     assert atlas.peak_v[i, j] == pytest.approx(tbg.peak_rate, rel=1e-5)
     assert atlas.path_length[i, j] == pytest.approx(1.0, rel=1e-7)
     assert np.all(atlas.clear)
-    write_atlas(atlas, tmp_path)
+    write_atlas(atlas, tmp_path, ("png", "svg"))
     data = np.load(tmp_path / "atlas.npz")
     for k in (
         "psi0",
@@ -228,4 +228,11 @@ def test_cli_batch(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 def test_cli_atlas(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["atlas", "--beta", "0.6", "--res", "16", "--out", str(tmp_path / "a")]) == 0
     assert "Atlas" in capsys.readouterr().out
+    assert (tmp_path / "a" / "atlas.png").exists() and not (tmp_path / "a" / "atlas.svg").exists()
+    b = tmp_path / "b"
+    assert main(["atlas", "--beta", "0.6", "--res", "8", "--svg", "--out", str(b)]) == 0
+    assert (b / "atlas.svg").read_text().lstrip().startswith("<?xml")
+    assert main(["atlas", "--beta", "0.6", "--res", "8", "--no-figure", "--out", str(b / "c")]) == 0
+    assert sorted(p.name for p in (b / "c").iterdir()) == ["atlas.md", "atlas.npz"]
     assert main(["atlas", "--beta", "1.5", "--out", str(tmp_path / "a")]) == 2
+    assert main(["atlas", "--beta", "0.5", "--res", "2", "--out", str(tmp_path / "a")]) == 2

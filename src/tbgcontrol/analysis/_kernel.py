@@ -53,6 +53,9 @@ def _jit(parallel: bool = False) -> Any:
 
 prange = numba.prange if HAVE_NUMBA else range
 
+#: ``compiled_ran``: the compiled kernel has run in this process (numba's start-up is paid).
+state = {"compiled_ran": False}
+
 
 def python_source(fn: Callable[..., Any]) -> Callable[..., Any]:
     """``fn`` as plain Python, and so every kernel function it calls (no compilation)."""

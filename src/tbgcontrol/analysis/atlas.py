@@ -183,7 +183,12 @@ def summary_markdown(atlas: Atlas) -> str:
     jump = np.abs(a.turn[:, 0] - a.turn[:, -1])
     step = 2 * math.pi / a.alpha0.size
     near_half = np.abs(np.abs(a.psi0) - math.pi / 2) < 3 * step
-    ratio = float(np.median(a.peak_v[near_half])) / float(np.median(a.peak_v[~near_half]))
+    # (on a coarse chart every column may lie within 3 steps of psi0 = +-pi/2)
+    ratio = (
+        float(np.median(a.peak_v[near_half])) / float(np.median(a.peak_v[~near_half]))
+        if near_half.any() and not near_half.all()
+        else math.nan
+    )
     acc = (
         "infinite for beta < 1/2 (the TBG's own acceleration is unbounded at t = 0 and tf)"
         if not np.any(np.isfinite(a.peak_accel))

@@ -150,7 +150,13 @@ def choose_engine(engine: str, n_runs: int) -> str:
         return "kernel"
     if not kernel_available():
         return "numpy"
-    return "kernel" if ("numba" in sys.modules or n_runs >= AUTO_MIN_RUNS) else "numpy"
+    return "kernel" if (_kernel_loaded() or n_runs >= AUTO_MIN_RUNS) else "numpy"
+
+
+def _kernel_loaded() -> bool:
+    """True once the compiled kernel has run in this process (its start-up is paid)."""
+    k = sys.modules.get(f"{__package__}._kernel")
+    return bool(k is not None and k.state["compiled_ran"])
 
 
 def integrate_reduced(
@@ -178,8 +184,9 @@ def integrate_reduced(
         Called as ``progress(done, total)`` as the runs complete.
     engine : {"auto", "kernel", "numpy"}
         ``"kernel"``: the compiled kernel (needs numba); ``"numpy"``: the numpy engine;
-        ``"auto"``: the kernel if numba is installed and either already loaded or the call has
-        at least :data:`AUTO_MIN_RUNS` runs, else numpy. Both give the same numbers.
+        ``"auto"``: the kernel if numba is installed and either the kernel already ran in this
+        process or the call has at least :data:`AUTO_MIN_RUNS` runs, else numpy. Both give the
+        same numbers.
 
     Returns
     -------
@@ -300,6 +307,7 @@ def _integrate_compiled(
                 out[:, i:j],
                 cusps[i:j],
             )
+            K.state["compiled_ran"] = K.HAVE_NUMBA
             if progress:
                 progress(j, n)
     return _reduced_from_kernel(out, cusps, u0, cs)
