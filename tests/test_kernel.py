@@ -249,15 +249,20 @@ def test_compiled_batch_and_atlas_unchanged() -> None:
     starts = np.column_stack(
         [rng.uniform(-10, 10, 5000), rng.uniform(-10, 10, 5000), rng.uniform(-4, 4, 5000)]
     )
-    starts[:50, :2] = 0.0  # at the goal position
-    starts[50:100, 2] = np.arctan2(starts[50:100, 1], starts[50:100, 0]) + math.pi / 2
     goal = (1.0, -2.0, 0.5)
+    starts[:50, :2] = goal[:2]  # at the goal position: a turn on the spot
+    d = starts[50:100, :2] - goal[:2]  # exactly singular: heading across the line to the goal
+    starts[50:100, 2] = np.arctan2(d[:, 1], d[:, 0]) + math.pi / 2
     a = simulate_batch(starts, goal, 3.0, 0.65, engine="numpy")
     b = simulate_batch(starts, goal, 3.0, 0.65, engine="kernel", workers=2)
     for f in ("final_pose", "peak_v", "peak_omega", "peak_accel", "path_length", "min_abs_b1"):
         x, y = getattr(a, f), getattr(b, f)
-        np.testing.assert_allclose(y, x, rtol=RTOL, atol=1e-15 * (1 + np.abs(x)), err_msg=f)
+        # final poses are the goal plus ~1e-17 r0: relative to the goal's scale there
+        scale = np.abs(x) + (10.0 if f == "final_pose" else 0.0)
+        same = (np.abs(y - x) <= RTOL * scale) | (np.isnan(x) & np.isnan(y))
+        assert same.all(), (f, x[~same][:3], y[~same][:3])
     np.testing.assert_array_equal(a.cusps, b.cusps)
+    assert np.isnan(b.min_abs_b1[:50]).all() and np.all(b.min_abs_b1[50:100] < 1e-7)
     ref = compute_atlas(0.75, 48, engine="numpy")
     got = compute_atlas(0.75, 48, engine="kernel", workers=2)
     for f in ("peak_v", "peak_omega", "peak_accel", "path_length", "min_abs_b1", "cusps"):
