@@ -76,7 +76,7 @@ def _round_scaled(yh: float, yl: float) -> tuple[int, float]:
     if r > 0.5 or (r == 0.5 and n % 2 == 1):
         n += 1
         r -= 1.0
-    return n, r
+    return int(n), r
 
 
 @_jit()
@@ -96,7 +96,7 @@ def _digits(x: float, pow10: np.ndarray, out: np.ndarray) -> tuple[int, int]:
             k -= 1
         else:
             break
-    n = np.int64(0)
+    n = 0
     nd = 17
     kk = k
     for d in (15, 16, 17):

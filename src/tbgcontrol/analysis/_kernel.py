@@ -27,7 +27,7 @@ import math
 import types
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
@@ -36,17 +36,23 @@ try:  # the extra "fast"; without it the same functions run interpreted
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised in environments without numba
-    numba = None
+    numba = None  # type: ignore[assignment]
     HAVE_NUMBA = False
 
 
-def _jit(parallel: bool = False) -> Any:
-    def deco(fn: Any) -> Any:
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _jit(parallel: bool = False) -> Callable[[F], F]:
+    """``numba.njit`` with the kernel's options (on-disk cache, no fastmath), or nothing."""
+
+    def deco(fn: F) -> F:
         if not HAVE_NUMBA:
             return fn
-        return numba.njit(
+        jitted = numba.njit(
             cache=True, parallel=parallel, fastmath=False, nogil=True, error_model="numpy"
         )(fn)
+        return cast(F, jitted)
 
     return deco
 
@@ -63,7 +69,7 @@ def python_source(fn: Callable[..., Any]) -> Callable[..., Any]:
     env = dict(py.__globals__)
     for name in py.__code__.co_names:  # the globals it uses
         obj = env.get(name)
-        if obj is not fn and hasattr(obj, "py_func"):
+        if obj is not None and obj is not fn and hasattr(obj, "py_func"):
             env[name] = python_source(obj)
     env["prange"] = range
     return types.FunctionType(py.__code__, env, py.__name__, py.__defaults__, py.__closure__)
@@ -76,7 +82,7 @@ def threads(n: int) -> Iterator[None]:
         yield
         return
     prev = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
+    numba.set_num_threads(max(1, min(n, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1)))))
     try:
         yield
     finally:

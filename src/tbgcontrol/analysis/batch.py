@@ -136,7 +136,7 @@ def kernel_available() -> bool:
     return "numba" in sys.modules or importlib.util.find_spec("numba") is not None
 
 
-def choose_engine(engine: str, n_runs: int) -> str:
+def choose_engine(engine: str, n_runs: int) -> Literal["kernel", "numpy"]:
     """``"kernel"`` or ``"numpy"``: the engine :func:`integrate_reduced` uses for ``n_runs``."""
     if engine not in ENGINES:
         raise TBGInputError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")

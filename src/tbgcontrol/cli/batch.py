@@ -152,7 +152,7 @@ def parse_chunk(lines: list[str], cols: list[int]) -> tuple[np.ndarray, np.ndarr
     except ValueError:
         v, ok, raw = _parse_rows(list(csv.reader(lines)), cols)
         return v, ok, {i: raw[i] for i in np.flatnonzero(~ok).tolist()}
-    ok = np.isfinite(vals).all(axis=1)
+    ok = np.asarray(np.isfinite(vals).all(axis=1), dtype=bool)
     bad = np.flatnonzero(~ok).tolist()
     cells: dict[int, str] = {}
     if bad:  # nan, inf or out of range: keep their text

@@ -99,8 +99,9 @@ def write_atlas(atlas: Atlas, out: Path, formats: Sequence[str] = ("png",)) -> N
     if formats:
         fig = plot_atlas(atlas)
         for fmt in dict.fromkeys(formats):
-            kw = {"dpi": 110} if fmt == "png" else {}
-            atomic_write(
-                out / f"atlas.{fmt}", lambda tmp, f=fmt, k=kw: fig.savefig(tmp, format=f, **k)
-            )
+
+            def render(tmp: Path, fmt: str = fmt) -> None:
+                fig.savefig(tmp, format=fmt, dpi=110 if fmt == "png" else "figure")
+
+            atomic_write(out / f"atlas.{fmt}", render)
     atomic_write_text(out / "atlas.md", summary_markdown(atlas))
