@@ -1,0 +1,284 @@
+"""Batch engine, atlas and ``tbg batch`` / ``tbg atlas`` throughput, each beside a yardstick
+timed in the same run.
+
+Run alone: ``python benchmarks/bench_batch.py [--quick]``; ``benchmarks/run.py`` collects
+:func:`rows`. Times are the best of a few repeats (the machine is shared: the best is the
+least disturbed); the floor is measured in the same run as the kernel.
+
+The per-core floor: the kernel's own count of square roots and divisions per run (from its
+grid: one ``sqrt`` per grid point and three per RK4 step, two divisions per point and one
+more for the path length) times the time numpy's vector ``sqrt`` and divide take per element
+on in-cache arrays on this core, now. The other ~7 000 flops per run are not counted, so the
+fraction is an upper bound of how far the kernel could still go.
+"""
+
+from __future__ import annotations
+
+import math
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from scipy.special import betaincinv
+
+from tbgcontrol.analysis.atlas import compute_atlas
+from tbgcontrol.analysis.batch import N_FAR, N_NEAR, integrate_reduced, simulate_batch
+
+
+def best(fn: Callable[[], object], repeat: int = 3) -> float:
+    """Best wall time (s) of ``repeat`` calls."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def op_counts() -> tuple[int, int]:
+    """``(sqrt, div)`` per run of the kernel, from its grid."""
+    n = N_NEAR + N_FAR + 1
+    return n + 3 * (n - 1), 2 * (n - 1) + N_NEAR + N_FAR
+
+
+def vector_op_times() -> tuple[float, float]:
+    """numpy's vector sqrt and divide on this core, s per element (4096 in cache)."""
+    b = np.random.default_rng(0).uniform(0.1, 1.0, 4096)
+    o = np.empty_like(b)
+    reps = 400
+    t_sqrt = best(lambda: [np.sqrt(b, out=o) for _ in range(reps)], 7) / reps / b.size
+    t_div = best(lambda: [np.divide(1.0, b, out=o) for _ in range(reps)], 7) / reps / b.size
+    return t_sqrt, t_div
+
+
+def rk4_world(starts: np.ndarray, tf: float, beta: float, steps: int) -> np.ndarray:
+    """The yardstick: plain numpy RK4 in t of law (19) in world coordinates (goal at 0).
+
+    ``xi(t)`` from ``I_xi(1-beta, 1-beta) = 1 - t/tf`` (scipy), ``g = xi'/xi``,
+    ``v = r g / b1``, ``omega = -b2 v + alpha g``; no code of this project.
+    """
+    a = 1.0 - beta
+    big_b = math.exp(2.0 * math.lgamma(a) - math.lgamma(2.0 * a))
+    h = tf / steps
+
+    def f(t: float, p: np.ndarray) -> np.ndarray:
+        xi = float(betaincinv(a, a, 1.0 - min(t, tf * (1.0 - 1e-12)) / tf))
+        g = -big_b / tf * xi ** (beta - 1.0) * (1.0 - xi) ** beta
+        x, y, th = p[:, 0], p[:, 1], p[:, 2]
+        r = np.hypot(x, y)
+        c, s = np.cos(th), np.sin(th)
+        b1 = (x * c + y * s) / r
+        b2 = 2.0 * (y * c - x * s) / r**2
+        alpha = np.remainder(th - 2.0 * np.arctan2(y, x) + math.pi, 2.0 * math.pi) - math.pi
+        v = r * g / b1
+        w = -b2 * v + alpha * g
+        return np.stack([v * c, v * s, w], axis=-1)
+
+    y = starts.copy()
+    for k in range(steps):
+        t = k * h
+        k1 = f(t, y)
+        k2 = f(t + h / 2, y + h / 2 * k1)
+        k3 = f(t + h / 2, y + h / 2 * k2)
+        k4 = f(t + h, y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y
+
+
+def _random_starts(n: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    p = np.column_stack(
+        [rng.uniform(-10, 10, n), rng.uniform(-10, 10, n), rng.uniform(-math.pi, math.pi, n)]
+    )
+    k = n // 100  # 1% exactly singular: heading across the line to the goal
+    p[:k, 2] = np.arctan2(p[:k, 1], p[:k, 0]) + math.pi / 2
+    return p
+
+
+def _errors(starts: np.ndarray, final: np.ndarray) -> tuple[float, float]:
+    r0 = np.hypot(starts[:, 0], starts[:, 1])
+    pos = np.hypot(final[:, 0], final[:, 1]) / r0
+    head = np.abs(np.remainder(final[:, 2] + math.pi, 2 * math.pi) - math.pi)
+    return float(np.nanmax(pos)), float(np.nanmax(head))
+
+
+def _row(
+    name: str, value: float, unit: str, yard: str, yard_value: float, target: str, note: str
+) -> dict[str, object]:
+    return {
+        "name": name,
+        "value": value,
+        "unit": unit,
+        "yardstick": yard,
+        "yardstick_value": yard_value,
+        "ratio": value / yard_value if yard_value else math.nan,
+        "target": target,
+        "note": note,
+    }
+
+
+def kernel_rows(quick: bool) -> list[dict[str, object]]:
+    n = 100_000 if quick else 1_000_000
+    starts = _random_starts(n)
+    tf, beta = 1.0, 0.75
+    simulate_batch(starts[:10], (0, 0, 0), tf, beta, engine="kernel")  # load / compile
+    t1 = best(lambda: simulate_batch(starts, (0, 0, 0), tf, beta, workers=1, engine="kernel"))
+    t2 = best(lambda: simulate_batch(starts, (0, 0, 0), tf, beta, workers=2, engine="kernel"))
+    res = simulate_batch(starts, (0, 0, 0), tf, beta, workers=2, engine="kernel")
+    err_p, err_h = _errors(starts, res.final_pose)
+    sub = starts[: n // 10]
+    t_np = best(lambda: simulate_batch(sub, (0, 0, 0), tf, beta, engine="numpy"), 2)
+    n_sqrt, n_div = op_counts()
+    t_sqrt, t_div = vector_op_times()
+    floor = n_sqrt * t_sqrt + n_div * t_div  # s per run on one core
+    rate1, rate2, rate_np = n / t1, n / t2, sub.shape[0] / t_np
+    m, k0 = 2000, n // 100  # the RK4 yardstick: past the singular starts, it cannot take them
+    regular = starts[k0 : k0 + m]
+    t_rk = best(lambda: rk4_world(regular, tf, beta, 1000), 1)
+    rk_p, rk_h = _errors(regular, rk4_world(regular, tf, beta, 1000))
+    floor_note = (
+        f"floor {floor * 1e9:.0f} ns/run = {n_sqrt} sqrt x {t_sqrt * 1e9:.2f} ns + {n_div} div x "
+        f"{t_div * 1e9:.2f} ns (numpy vector ops, this run)"
+    )
+    acc = f"worst final error {err_p:.0e} r0, {err_h:.0e} rad, {n:,} runs, 1% exactly singular"
+    return [
+        _row(
+            "batch kernel, 1 thread",
+            rate1,
+            "runs/s",
+            "numpy engine (today's), 1 process",
+            rate_np,
+            ">= 600000 runs/s",
+            f"{rate1 * floor:.0%} of the per-core floor; {floor_note}; {acc}",
+        ),
+        _row(
+            "batch kernel, 2 threads",
+            rate2,
+            "runs/s",
+            "numpy engine (today's), 1 process",
+            rate_np,
+            ">= 1000000 runs/s",
+            f"{rate2 * floor / 2:.0%} of the floor of 2 cores; {acc}",
+        ),
+        _row(
+            "batch kernel, 2 threads, against plain RK4",
+            rate2,
+            "runs/s",
+            f"plain numpy RK4 of law (19) in t, world frame, 1000 steps (worst {rk_p:.0e} r0, "
+            f"{rk_h:.0e} rad)",
+            m / t_rk,
+            "",
+            acc,
+        ),
+    ]
+
+
+def linearity_rows(quick: bool) -> list[dict[str, object]]:
+    sizes = [1_000, 10_000, 100_000] if quick else [1_000, 100_000, 1_000_000, 10_000_000]
+    rng = np.random.default_rng(1)
+    psi = rng.uniform(-math.pi, math.pi, sizes[-1])
+    alpha = rng.uniform(-math.pi, math.pi, sizes[-1])
+    integrate_reduced(psi[:10], alpha[:10], 0.75, engine="kernel")
+    per = {}
+    for n in sizes:
+        p, a = psi[:n], alpha[:n]
+        t = best(lambda p=p, a=a: integrate_reduced(p, a, 0.75, workers=2, engine="kernel"), 3)
+        per[n] = t / n
+    big, mid = sizes[-1], sizes[-2]
+    return [
+        _row(
+            f"kernel time per run at {big:.0e} runs",
+            per[big] * 1e6,
+            "us",
+            f"the same at {mid:.0e} runs",
+            per[mid] * 1e6,
+            "ratio ~1 (linear in n)",
+            ", ".join(f"{n:.0e}: {per[n] * 1e6:.2f} us" for n in sizes),
+        )
+    ]
+
+
+def atlas_rows(quick: bool) -> list[dict[str, object]]:
+    compute_atlas(0.75, 8, engine="kernel")
+    t_k = best(lambda: compute_atlas(0.75, 1024, workers=2, engine="kernel"), 2)
+    if quick:
+        t_np = best(lambda: compute_atlas(0.75, 256, engine="numpy"), 1) * 16
+        yard = "numpy engine (today's), 256^2 x 16"
+    else:
+        t_np = best(lambda: compute_atlas(0.75, 1024, engine="numpy"), 1)
+        yard = "numpy engine (today's), 1024^2"
+    return [_row("atlas 1024^2 computation, 2 threads", t_k, "s", yard, t_np, "<= 1 s", "")]
+
+
+def _run_cli(args: list[str]) -> tuple[float, float]:
+    """Wall time (s) and peak memory (MB) of ``tbg ARGS`` in a fresh interpreter."""
+    code = "import sys; from tbgcontrol.cli import main; sys.exit(main(sys.argv[1:]))"
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code, *args], check=True, capture_output=True)
+    wall = time.perf_counter() - t0
+    return wall, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+
+
+def cli_rows(quick: bool) -> list[dict[str, object]]:
+    n = 100_000 if quick else 1_000_000
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        folder = Path(d)
+        starts = _random_starts(n, seed=2)
+        src = folder / "starts.csv"
+        np.savetxt(src, starts, delimiter=",", header="x,y,theta", comments="", fmt="%.17g")
+        t_np = best(lambda: np.loadtxt(src, delimiter=",", skiprows=1), 1)
+        t_np += best(lambda: np.savetxt(folder / "np.csv", np.tile(starts, 3), fmt="%.17g"), 1)
+        _run_cli(["atlas", "--beta", "0.75", "--res", "8", "--out", str(folder / "w")])  # warm
+        walls = []
+        batch = ["batch", "--starts", str(src), "--tf", "1", "--beta", "0.75"]
+        for _ in range(2):
+            wall, mem = _run_cli([*batch, "--out", str(folder / "out.csv")])
+            walls.append(wall)
+        t_py = best(lambda: subprocess.run([sys.executable, "-c", "import numpy"], check=True), 3)
+        rows.append(
+            _row(
+                f"tbg batch, {n:,} rows",
+                min(walls),
+                "s wall",
+                "numpy loadtxt + savetxt of the same rows (9 floats each)",
+                t_np,
+                "<= 4 s wall, <= 500 MB" if not quick else "(1e6 rows: <= 4 s)",
+                f"peak memory of the children {mem:.0f} MB",
+            )
+        )
+        at = min(
+            _run_cli(["atlas", "--beta", "0.75", "--res", "256", "--out", str(folder / f"a{i}")])[0]
+            for i in range(2)
+        )
+        rows.append(
+            _row(
+                "tbg atlas --res 256 (PNG)",
+                at,
+                "s wall",
+                "python -c 'import numpy'",
+                t_py,
+                "<= 1.5 s wall",
+                "",
+            )
+        )
+    return rows
+
+
+def rows(quick: bool) -> list[dict[str, object]]:
+    """All rows of this area (``quick``: smaller sizes, same measures)."""
+    return kernel_rows(quick) + linearity_rows(quick) + atlas_rows(quick) + cli_rows(quick)
+
+
+if __name__ == "__main__":
+    for r in rows("--quick" in sys.argv):
+        print(
+            f"{r['name']}: {r['value']:.4g} {r['unit']} | {r['yardstick']}: "
+            f"{r['yardstick_value']:.4g} | ratio {r['ratio']:.3g} | target {r['target']} | "
+            f"{r['note']}"
+        )
