@@ -133,7 +133,9 @@ ENGINES = ("auto", "kernel", "numpy")
 
 def kernel_available() -> bool:
     """True if the compiled kernel can run (numba is installed; extra ``fast``)."""
-    return "numba" in sys.modules or importlib.util.find_spec("numba") is not None
+    if "numba" in sys.modules:
+        return sys.modules["numba"] is not None
+    return importlib.util.find_spec("numba") is not None
 
 
 def choose_engine(engine: str, n_runs: int) -> Literal["kernel", "numpy"]:
