@@ -1,0 +1,538 @@
+r"""Docking with law (19): a driving direction, a straight final approach, a motor deadband.
+
+:class:`DockingController` (registry name ``"dock"``) composes runs of
+:class:`~tbgcontrol.TBGRobotController`, each started from the *measured* pose at its phase
+boundary, so that the whole motion still arrives at the goal at ``t0 + tf``:
+
+1. **turn** (only if the direction needs it): under law (19) the sign of ``v`` never changes
+   during a run and is fixed by the start, ``v = r g / b1`` with ``g < 0``: forward if
+   ``b1 < 0`` (facing the target), backward if ``b1 > 0``. A start that would drive the wrong
+   way for ``direction="forward"`` / ``"reverse"`` first turns on the spot (``v = 0``
+   exactly: law (19)'s ``r = 0`` branch, ``omega = alpha0 xi'``) to a heading with
+   ``|b1| >= 1/2`` on the right side, the one of a few candidates that needs the least time;
+2. **run** to the target: the goal, or with ``approach = d`` the *pre-dock pose* ``P``, ``d``
+   metres before the goal along the goal heading (behind it for ``"reverse"``), with the goal
+   heading;
+3. **approach** (``d > 0``): from ``P`` law (19) drives the straight line into the goal
+   (``alpha0 = 0`` and ``psi0 = pi`` or 0 make ``d psi/ds = 0``: the last ``d`` metres are
+   straight along the goal heading).
+
+The phases share ``tf``: each gets its shortest feasible time under ``limits`` plus a share
+of the slack proportional to its time at unit limits (1 m/s, 1 rad/s), so that all arrive on
+time; a ``tf`` shorter than the sum of the shortest times is stretched to it
+(:class:`~tbgcontrol.LimitWarning`, :attr:`delay`). In a sampled loop the phase boundaries are
+rounded to whole samples (at least two per phase) at the first :meth:`sample_command`.
+
+**Deadband** ``v_min``: no command has ``0 < |v| < v_min`` before the goal is reached.
+
+* at the start of a phase, where law (19)'s speed rises from 0, a command below ``v_min``
+  is scaled up to ``|v| = v_min`` with ``omega`` scaled by the same factor (the arc's
+  curvature kept): the robot runs ahead of the design, and the sampled-data law, which aims
+  each sample at ``r(t_k) xi(t_k+1)/xi(t_k)`` from the *measured* pose, absorbs it;
+* at the end, once the speed that would finish the remaining path on time,
+  ``v_req = L / (T_end - t)`` (``L`` the length of the circle arc through the target tangent
+  to the heading, which is close to law (19)'s remaining path there), would fall below
+  ``v_min`` by the next sample, the phase **creeps**: it follows law (19)'s own path (the
+  command's curvature ``omega / v`` is law (19)'s, which does not depend on the gain) at
+  ``|v| = max(v_min, L / (T_end - t))``, recomputed every sample, and lands the last sample
+  on the target along the circle arc. On the design, ``v_req`` at that
+  point is ``(1 - beta)`` times law (19)'s own speed there, so the creep is slower than the
+  law (within the limits the law respects) and, since ``L / (T_end - t)`` stays constant
+  along the arc, it ends **exactly at** ``T_end``: the arrival delay is 0 on the design (in
+  the kinematic model), never positive. Ahead of the design (a disturbance, the start-up
+  boost) it runs at ``v_min`` and arrives early, then stops: the robot reaches the target at
+  most ``L / v_min`` early and then holds ``v = 0``; if the last step would be shorter than
+  one sample at ``v_min``, the command whose end is nearer the target is taken (``v_min`` or
+  0), so the final position error from the deadband is at most ``v_min h / 2``. Behind the
+  design (an obstacle, a slipping wheel) the final creep continues past ``tf`` at ``v_min``
+  until the target is within ``v_min h / 2``: the delay is the remaining arc length over
+  ``v_min`` at ``tf``. The heading error at arrival is ``alpha`` at the switch,
+  ``alpha0 xi(t_switch)`` on the design (0 on the straight approach).
+
+The direction is enforced on every command: a command of the wrong sign (the sampled law's
+final arc backs up if the target lies behind) is replaced by a turn on the spot and counted
+in :attr:`fallbacks`.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validate import FloatArray, finite_float, nonnegative_float, positive_float, single_pose
+from ..controllers.base import Controller, register
+from ..errors import TBGInputError
+from ..geometry import B1_TIE_TOL, to_goal_frame, wrap
+from ..law import law19_scalar
+from ..plant import DifferentialDrive
+from .limits import Limits, LimitWarning
+from .loop import TBGRobotController
+from .planning import plan
+
+DIRECTIONS = ("forward", "reverse", "any")
+#: Turn targets: heading relative to the line from the target to the robot is pi + delta
+#: (forward) or delta (reverse), delta in these (rad): |b1| = cos(delta) >= 1/2.
+_TURN_OFFSETS = (
+    0.0,
+    math.pi / 9,
+    -math.pi / 9,
+    2 * math.pi / 9,
+    -2 * math.pi / 9,
+    math.pi / 3,
+    -math.pi / 3,
+)
+#: The unit limits that weigh the phases when sharing slack.
+_UNIT = {"v_max": 1.0, "omega_max": 1.0}
+
+
+@dataclass
+class Phase:
+    """One run of the docking motion.
+
+    Attributes
+    ----------
+    kind : str
+        ``"turn"``, ``"run"`` or ``"approach"``.
+    goal : tuple of float
+        Its target pose (m, m, rad), world frame (for a turn, the start position and the
+        target heading: the position is re-taken from the measured pose when it starts).
+    t_start, t_end : float
+        Planned boundaries, s (absolute).
+    sign : float
+        Sign of ``v`` in this phase (0 for a turn).
+    """
+
+    kind: str
+    goal: tuple[float, float, float]
+    t_start: float
+    t_end: float
+    sign: float
+    ctl: TBGRobotController | None = None
+    creep: bool = False
+    done: bool = False
+
+
+@register
+class DockingController(Controller):
+    """Law (19) for docking: direction, straight approach and motor deadband (module doc).
+
+    Parameters
+    ----------
+    tf : float, optional
+        Total time from :meth:`start` to arrival, s. Default: the shortest feasible one under
+        ``limits`` (which are then required).
+    beta : float
+        TBG power parameter in (0, 1).
+    goal : array_like, shape (3,)
+        Dock pose (m, m, rad), world frame.
+    direction : {"forward", "reverse", "any"}
+        Required sign of ``v`` for the whole motion (``"any"``: what law (19) gives).
+    approach : float
+        Length of the straight final approach along the goal heading, m (0: none).
+    v_min : float
+        Motor deadband, m/s: no command with ``0 < |v| < v_min`` (0: none).
+    limits : Limits, optional
+        Speed, acceleration and wheel limits: phase times are planned for them and every
+        command is scaled into the speed and wheel limits (curvature kept).
+    robot : DifferentialDrive, optional
+        Wheel geometry (needed for ``wheel_speed_max``).
+    """
+
+    name = "dock"
+    reference = "law (19) of Tsuji, Morasso, Kaneko (ICRA 1995), composed for docking"
+
+    def __init__(
+        self,
+        tf: float | None = None,
+        beta: float = 0.75,
+        goal: ArrayLike = (0.0, 0.0, 0.0),
+        *,
+        direction: str = "any",
+        approach: float = 0.0,
+        v_min: float = 0.0,
+        limits: Limits | None = None,
+        robot: DifferentialDrive | None = None,
+    ) -> None:
+        super().__init__(goal)
+        if direction not in DIRECTIONS:
+            raise TBGInputError(f"direction must be one of {DIRECTIONS}, got {direction!r}")
+        self.direction = direction
+        self.tf_nominal = None if tf is None else positive_float(tf, "tf")
+        self.beta = finite_float(beta, "beta")
+        if not 0.0 < self.beta < 1.0:
+            raise TBGInputError(f"beta must lie in the open interval (0, 1), got {beta!r}")
+        self.approach = nonnegative_float(approach, "approach")
+        self.v_min = nonnegative_float(v_min, "v_min")
+        if limits is not None and not isinstance(limits, Limits):
+            raise TBGInputError(f"limits must be a Limits, got {limits!r}")
+        if limits is not None and limits.v_max is not None and limits.v_max < self.v_min:
+            raise TBGInputError(f"v_min = {self.v_min} exceeds v_max = {limits.v_max}")
+        if limits is not None and limits.wheel_speed_max is not None and robot is None:
+            raise TBGInputError("a wheel_speed_max limit needs robot=DifferentialDrive(...)")
+        if tf is None and (limits is None or not _any_limit(limits)):
+            raise TBGInputError("DockingController needs tf or limits")
+        self.limits = limits
+        self.robot = robot
+        self.phases: list[Phase] = []
+        self.t0: float | None = None
+        self.tf = math.nan
+        self.delay = 0.0
+        self.fallbacks = 0
+        self._period: float | None = None
+        self._k = 0
+        self._arrived = False
+
+    # -- Controller protocol ---------------------------------------------------------------
+    @property
+    def params(self) -> dict[str, Any]:
+        return {
+            "tf": self.tf if math.isfinite(self.tf) else self.tf_nominal,
+            "beta": self.beta,
+            "direction": self.direction,
+            "approach": self.approach,
+            "v_min": self.v_min,
+        }
+
+    def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The composed continuous law (each phase's law (19)), vectorised, goal frame.
+
+        The deadband is a sampled-loop feature (:meth:`sample_command`); this is the law the
+        design follows.
+        """
+        if self.t0 is None:
+            raise TBGInputError("call start(t0, pose0) before using the controller")
+        tt = np.broadcast_to(np.asarray(t, dtype=np.float64), pose.shape[:-1])
+        world = _from_goal(pose, self.goal)
+        v = np.zeros(tt.shape)
+        w = np.zeros(tt.shape)
+        for ph in self.phases:
+            assert ph.ctl is not None
+            m = (tt >= ph.t_start) & (tt < ph.t_end)
+            if not np.any(m):
+                continue
+            p = world[m]
+            if ph.kind == "turn":
+                p = p.copy()
+                p[..., 0], p[..., 1] = ph.goal[0], ph.goal[1]
+            vv, ww = ph.ctl(tt[m], p)
+            v[m], w[m] = vv, ww
+        return v, w
+
+    def start(self, t0: float, pose0: ArrayLike) -> None:
+        """Plan the phases from ``pose0`` at ``t0`` (s): turn, run, approach (module doc)."""
+        t0 = finite_float(t0, "t0")
+        p0 = single_pose(pose0, "pose0")
+        g = (float(self.goal[0]), float(self.goal[1]), float(self.goal[2]))
+        phases: list[tuple[str, tuple[float, float, float], float]] = []
+        target = g
+        if self.approach > 0.0:
+            back = -1.0 if self.direction != "reverse" else 1.0
+            d = self.approach * back
+            target = (g[0] + d * math.cos(g[2]), g[1] + d * math.sin(g[2]), g[2])
+        here = (float(p0[0]), float(p0[1]), float(p0[2]))
+        want = {"forward": 1.0, "reverse": -1.0}.get(self.direction, 0.0)
+        sign = _v_sign(here, target)
+        if sign != 0.0 and want != 0.0 and sign != want:
+            heading = self._turn_target(here, target, want)
+            phases.append(("turn", (here[0], here[1], heading), 0.0))
+            here = (here[0], here[1], heading)
+            sign = want
+        if sign != 0.0 or _heading_error(here, target) != 0.0:
+            phases.append(("run", target, sign))
+            here = target
+        if self.approach > 0.0:
+            phases.append(("approach", g, want if want != 0.0 else 1.0))
+        if not phases:
+            phases.append(("run", g, 0.0))  # already docked: a run that holds still
+        starts = [(float(p0[0]), float(p0[1]), float(p0[2]))]
+        for _kind, goal_k, _ in phases[:-1]:
+            starts.append(goal_k)
+        t_min = [self._shortest(a, ph[1]) for a, ph in zip(starts, phases, strict=True)]
+        weight = [self._unit_time(a, ph[1]) for a, ph in zip(starts, phases, strict=True)]
+        need = sum(t_min)
+        total = self.tf_nominal if self.tf_nominal is not None else need
+        self.delay = 0.0
+        if need > total * (1.0 + 1e-12):
+            warnings.warn(
+                f"tf = {total:g} s is too short for the docking phases under the limits; "
+                f"stretched to {need:g} s",
+                LimitWarning,
+                stacklevel=2,
+            )
+            self.delay = need - total
+            total = need
+        if total <= 0.0:
+            raise TBGInputError("the start is the dock pose and no tf was given")
+        slack = total - need
+        wsum = sum(weight)
+        durations = [
+            m + (slack * wk / wsum if wsum > 0 else slack / len(phases))
+            for m, wk in zip(t_min, weight, strict=True)
+        ]
+        self.t0 = t0
+        self.tf = total
+        self.phases = []
+        t = t0
+        for (kind, goal_k, sgn), dur in zip(phases, durations, strict=True):
+            self.phases.append(Phase(kind, goal_k, t, t + dur, sgn))
+            t += dur
+        self.phases[-1].t_end = t0 + total
+        self._period = None
+        self._k = 0
+        self._arrived = False
+        self.fallbacks = 0
+        self._begin_phase(0, p0, continuous=True)
+        for k in range(1, len(self.phases)):  # the design: each phase from the last's target
+            self._begin_phase(k, np.asarray(self.phases[k - 1].goal), continuous=True)
+
+    def finished(self, t: float) -> bool:
+        """Whether the docking is over at ``t`` (s): after ``t0 + tf`` and not creeping."""
+        if self.t0 is None:
+            raise TBGInputError("call start(t0, pose0) before using the controller")
+        last = self.phases[-1]
+        return t >= self.t0 + self.tf and (not last.creep or self._arrived)
+
+    def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
+        """The composed continuous law for one pose (see :meth:`law`), plain floats."""
+        v, w = self(t, pose)
+        return self._saturate(float(v), float(w))
+
+    # -- the sampled loop -------------------------------------------------------------------
+    def sample_command(self, t: float, pose: ArrayLike, period: float) -> tuple[float, float]:
+        """The command to hold for ``period`` s from sample time ``t``: direction, approach
+        and deadband enforced (module doc)."""
+        h = positive_float(period, "period")
+        if self.t0 is None:
+            raise TBGInputError("call start(t0, pose0) before using the controller")
+        p = single_pose(pose, "pose")
+        t = float(t)
+        if self._period is None:
+            self._quantise(h)
+        k = self._phase_at(t)
+        ph = self.phases[k]
+        if k != self._k:  # a new phase: start it from the measured pose
+            self._k = k
+            self._begin_phase(k, p, continuous=False)
+        last = k == len(self.phases) - 1
+        if t >= ph.t_end - 1e-9 * h and not (last and ph.creep and not self._arrived):
+            return 0.0, 0.0
+        assert ph.ctl is not None
+        if ph.kind == "turn" or ph.sign == 0.0:
+            q = p.copy()
+            if ph.kind == "turn":
+                q[0], q[1] = ph.goal[0], ph.goal[1]  # a pure turn, whatever the drift
+            v, w = ph.ctl.sample_command(t, q, min(h, max(ph.t_end - t, 1e-12)))
+            return self._saturate(0.0 if ph.kind == "turn" else v, w)
+        if self.v_min > 0.0:
+            return self._deadband(ph, t, p, h, last)
+        v, w = ph.ctl.sample_command(t, p, min(h, ph.t_end - t))
+        return self._directed(ph, v, w, p, h)
+
+    # -- internals --------------------------------------------------------------------------
+    def _deadband(
+        self, ph: Phase, t: float, p: FloatArray, h: float, last: bool
+    ) -> tuple[float, float]:
+        x, y, th = (float(c) for c in to_goal_frame(p, np.asarray(ph.goal)))
+        r = math.hypot(x, y)
+        length, delta = _arc_to_goal(x, y, th, ph.sign)
+        remaining = ph.t_end - t
+        # the shortest step at v_min this sample can make (the last one may be shorter)
+        tol = 0.5 * self.v_min * (min(h, remaining) if remaining > 1e-12 else h)
+        if ph.creep or self._creep_now(ph, t, length, h):
+            ph.creep = True
+            if length <= tol or r == 0.0:
+                if last:
+                    self._arrived = True
+                return 0.0, 0.0
+            speed = self.v_min if remaining <= 1e-12 else max(self.v_min, length / remaining)
+            step = min(h, remaining) if remaining > 1e-12 else h
+            if speed * step >= length:  # the target is reached within this sample: land
+                speed = length / step
+                if speed < self.v_min:
+                    speed = self.v_min if length >= tol else 0.0
+                v = ph.sign * speed
+                w = 2.0 * delta * speed / length
+            else:  # along law (19)'s own path (its curvature), at the creep speed
+                v19, w19 = law19_scalar(-1.0, x, y, th)
+                v = ph.sign * speed
+                w = w19 * speed / abs(v19) if v19 != 0.0 else 0.0
+            v, w = self._saturate(v, w)
+            if 0.0 < abs(v) < self.v_min:  # the limits cut it below the deadband: stop
+                self.fallbacks += 1
+                return 0.0, 0.0
+            return v, w
+        assert ph.ctl is not None
+        v, w = ph.ctl.sample_command(t, p, min(h, remaining))
+        v, w = self._directed(ph, v, w, p, h)
+        if 0.0 < abs(v) < self.v_min:  # the start-up: scale up, curvature kept
+            s = self.v_min / abs(v)
+            v, w = v * s, w * s
+        return self._saturate(v, w)
+
+    def _creep_now(self, ph: Phase, t: float, length: float, h: float) -> bool:
+        """Whether the speed that finishes on time would fall below ``v_min`` by the next
+        sample (on the design, ``L`` shrinks by ``xi(t + h) / xi(t)`` over it)."""
+        assert ph.ctl is not None
+        t_next = t + h
+        if t_next >= ph.t_end - 1e-9 * h:
+            return True
+        tau = t - ph.t_start
+        xi_now, _ = ph.ctl.clock.pair(tau)
+        xi_next, _ = ph.ctl.clock.pair(tau + h)
+        if xi_now <= 0.0:
+            return True
+        if length / (ph.t_end - t) < self.v_min and tau > 0.5 * (ph.t_end - ph.t_start):
+            return True
+        predicted = length * (xi_next / xi_now) / (ph.t_end - t_next)
+        past_peak = tau + h > 0.5 * (ph.t_end - ph.t_start)
+        return past_peak and predicted < self.v_min
+
+    def _directed(
+        self, ph: Phase, v: float, w: float, p: FloatArray, h: float
+    ) -> tuple[float, float]:
+        """Replace a command of the wrong sign by a turn on the spot toward the target."""
+        if self.direction == "any" or ph.sign == 0.0 or v * ph.sign >= 0.0:
+            return self._saturate(v, w)
+        self.fallbacks += 1
+        x, y, th = (float(c) for c in to_goal_frame(p, np.asarray(ph.goal)))
+        face = math.atan2(-y, -x) if ph.sign > 0 else math.atan2(y, x)
+        return self._saturate(0.0, wrap(face - th) / h)
+
+    def _saturate(self, v: float, w: float) -> tuple[float, float]:
+        lim = self.limits
+        if lim is None:
+            return v, w
+        scale = 1.0
+        if lim.v_max is not None and abs(v) > lim.v_max:
+            scale = min(scale, lim.v_max / abs(v))
+        if lim.omega_max is not None and abs(w) > lim.omega_max:
+            scale = min(scale, lim.omega_max / abs(w))
+        if lim.wheel_speed_max is not None and self.robot is not None:
+            right, left = self.robot.wheel_speeds(v, w)
+            peak = max(abs(float(right)), abs(float(left)))
+            if peak > lim.wheel_speed_max:
+                scale = min(scale, lim.wheel_speed_max / peak)
+        return v * scale, w * scale
+
+    def _phase_at(self, t: float) -> int:
+        for k, ph in enumerate(self.phases):
+            if t < ph.t_end - 1e-9 * (self._period or 1.0):
+                return k
+        return len(self.phases) - 1
+
+    def _begin_phase(self, k: int, pose: FloatArray, continuous: bool) -> None:
+        ph = self.phases[k]
+        if ph.kind == "turn":
+            ph.goal = (float(pose[0]), float(pose[1]), ph.goal[2])
+        tf = ph.t_end - ph.t_start
+        ctl = TBGRobotController(max(tf, 1e-9), self.beta, ph.goal, robot=self.robot)
+        start = np.array([ph.goal[0], ph.goal[1], float(pose[2])]) if ph.kind == "turn" else pose
+        ctl.start(ph.t_start, start)
+        ph.ctl = ctl
+        ph.creep = False
+
+    def _quantise(self, h: float) -> None:
+        """Phase boundaries on whole samples from ``t0`` (at least two per phase)."""
+        assert self.t0 is not None
+        self._period = h
+        n_total = self.tf / h
+        edges = [0]
+        for ph in self.phases[:-1]:
+            edges.append(max(edges[-1] + 2, round((ph.t_end - self.t0) / h)))
+        if len(self.phases) > 1 and edges[-1] > n_total - 2:
+            warnings.warn(
+                f"a sample period of {h:g} s leaves fewer than two samples in a docking phase",
+                LimitWarning,
+                stacklevel=3,
+            )
+        for k, ph in enumerate(self.phases):
+            ph.t_start = self.t0 + edges[k] * h
+            if k + 1 < len(self.phases):
+                ph.t_end = self.t0 + edges[k + 1] * h
+        self.phases[-1].t_end = self.t0 + self.tf
+        self._k = -1  # the next sample starts the phase it falls in, from the measured pose
+
+    def _shortest(self, a: tuple[float, float, float], b: tuple[float, float, float]) -> float:
+        if self.limits is None or not _any_limit(self.limits):
+            return 0.0
+        if _heading_error(a, b) == 0.0 and a[:2] == b[:2]:
+            return 0.0
+        return self.limits.shortest_tf(a, b, self.beta, self.robot)
+
+    def _unit_time(self, a: tuple[float, float, float], b: tuple[float, float, float]) -> float:
+        if _heading_error(a, b) == 0.0 and a[:2] == b[:2]:
+            return 0.0
+        return plan(a, b, self.beta, v_max=_UNIT["v_max"], omega_max=_UNIT["omega_max"]).tf
+
+    def _turn_target(
+        self, here: tuple[float, float, float], target: tuple[float, float, float], want: float
+    ) -> float:
+        """The heading to turn to: ``|b1| >= 1/2`` on the side of ``want``, least total time."""
+        q = to_goal_frame(np.asarray(here), np.asarray(target))
+        phi = math.atan2(float(q[1]), float(q[0]))
+        base = phi + (math.pi if want > 0 else 0.0)
+        best, best_cost = base, math.inf
+        for off in _TURN_OFFSETS:
+            heading_local = base + off
+            heading = here[2] + wrap(heading_local + target[2] - here[2])
+            turned = (here[0], here[1], heading)
+            lim = self.limits if self.limits is not None and _any_limit(self.limits) else None
+            if lim is not None:
+                cost = self._shortest(here, turned) + self._shortest(turned, target)
+                cost += 1e-9 * self._unit_time(here, turned)  # ties: the smaller turn
+            else:
+                cost = self._unit_time(here, turned) + self._unit_time(turned, target)
+            if cost < best_cost:
+                best, best_cost = heading, cost
+        return best
+
+
+def _any_limit(lim: Limits) -> bool:
+    return any(
+        getattr(lim, k) is not None
+        for k in ("v_max", "omega_max", "a_max", "alpha_max", "wheel_speed_max")
+    )
+
+
+def _v_sign(here: tuple[float, float, float], target: tuple[float, float, float]) -> float:
+    """Sign of ``v`` of law (19) from ``here`` to ``target`` (0 if at the target position)."""
+    q = to_goal_frame(np.asarray(here), np.asarray(target))
+    r = math.hypot(float(q[0]), float(q[1]))
+    if r == 0.0:
+        return 0.0
+    b1 = (float(q[0]) * math.cos(float(q[2])) + float(q[1]) * math.sin(float(q[2]))) / r
+    return 1.0 if b1 <= B1_TIE_TOL else -1.0  # v = r g / b1, g < 0; the tie drives forward
+
+
+def _heading_error(a: tuple[float, float, float], b: tuple[float, float, float]) -> float:
+    return abs(wrap(a[2] - b[2]))
+
+
+def _arc_to_goal(x: float, y: float, th: float, sign: float) -> tuple[float, float]:
+    """Length (m) and half-turn ``delta`` (rad) of the circle arc from goal-frame ``(x, y,
+    th)`` through the origin, tangent to the heading (driven with the sign of ``sign``)."""
+    r = math.hypot(x, y)
+    if r == 0.0:
+        return 0.0, 0.0
+    heading = th if sign >= 0 else th + math.pi
+    delta = wrap(math.atan2(-y, -x) - heading)
+    if abs(delta) >= math.pi / 2:  # behind: the tangent circle is not a short arc; go round
+        delta = math.copysign(math.pi / 2, delta)
+    length = r * (delta / math.sin(delta) if abs(delta) > 1e-8 else 1.0 + delta * delta / 6.0)
+    return length, delta  # the direction of motion (th, or th + pi backwards) turns by 2 delta
+
+
+def _from_goal(pose: FloatArray, goal: FloatArray) -> FloatArray:
+    c, s = math.cos(float(goal[2])), math.sin(float(goal[2]))
+    x, y = pose[..., 0], pose[..., 1]
+    return np.stack(
+        [goal[0] + c * x - s * y, goal[1] + s * x + c * y, pose[..., 2] + goal[2]], axis=-1
+    )
+
+
+__all__ = ["DIRECTIONS", "DockingController", "Phase"]
