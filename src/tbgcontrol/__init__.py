@@ -11,6 +11,8 @@ Layers, imports running downward only (see docs/architecture.md):
 
 from .analysis.atlas import Atlas, compute_atlas, load_npz
 from .analysis.batch import BatchResult, simulate_batch
+from .analysis.fleet import FleetPlan, plan_fleet
+from .analysis.schedule import Schedule, plan_schedule
 from .clock import FastClock
 from .controllers import (
     CONTROLLERS,
@@ -26,6 +28,7 @@ from .errors import TBGInputError
 from .geometry import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
 from .plant import DifferentialDrive, nonholonomic_residual, unicycle_rates
 from .robot import Limits, LimitWarning, Peaks, Plan, TBGRobotController, plan
+from .robot.docking import DockingController
 from .simulation import SimulationResult, simulate
 from .timebase import TimeBaseGenerator
 
@@ -39,7 +42,9 @@ __all__ = [
     "CanudasController",
     "Controller",
     "DifferentialDrive",
+    "DockingController",
     "FastClock",
+    "FleetPlan",
     "LimitWarning",
     "Limits",
     "Peaks",
@@ -47,6 +52,7 @@ __all__ = [
     "PolarController",
     "PolarState",
     "SamsonController",
+    "Schedule",
     "SimulationResult",
     "TBGController",
     "TBGInputError",
@@ -59,6 +65,8 @@ __all__ = [
     "make_controller",
     "nonholonomic_residual",
     "plan",
+    "plan_fleet",
+    "plan_schedule",
     "polar_state",
     "simulate",
     "simulate_batch",

@@ -583,7 +583,7 @@ def _shortest(
     tf_min = np.maximum(tf_min, 0.0)
     limiting = [
         LIMIT_NAMES[int(np.nanargmax(np.where(np.isfinite(b), b, -1.0)))] if h else ""
-        for b, h in zip(bounds, has.tolist(), strict=True)
+        for b, h in zip(bounds, [bool(x) for x in np.asarray(has).ravel()], strict=True)
     ]
     return tf_min, limiting, unit
 

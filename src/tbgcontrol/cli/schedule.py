@@ -1,0 +1,128 @@
+"""``tbg schedule``: visit waypoint poses at prescribed times, stopping at each."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import TBGInputError
+from ._common import check_out, pose_arg
+from .fleet import add_limit_arguments, limits_from_args
+
+NAME = "schedule"
+HELP = "visit waypoint poses at prescribed times (law (19) per segment, a stop at each)"
+COLUMNS = ("t", "x", "y", "theta")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    pose_arg(p, "--start", True, "start pose at t = 0: x [m], y [m], theta [rad]")
+    p.add_argument(
+        "--waypoints", required=True, metavar="FILE.csv", help="CSV: t,x,y,theta (absolute t)"
+    )
+    p.add_argument("--beta", type=float, required=True, help="TBG power parameter in (0, 1)")
+    add_limit_arguments(p)
+    p.add_argument("--rate", type=float, help="sampled-data run: zero-order hold at RATE Hz")
+    p.add_argument("--dt", type=float, help="row step within a segment [s] (default tf/100)")
+    p.add_argument(
+        "--stretch",
+        action="store_true",
+        help="run an infeasible schedule at its earliest feasible times instead of failing",
+    )
+    p.add_argument("--out", required=True, help="output CSV: t,x,y,theta,v,omega")
+
+
+def read_waypoints(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Times (M,) and poses (M, 3) of a ``--waypoints`` CSV; bad rows name the row."""
+    src = Path(path)
+    if not src.is_file():
+        raise TBGInputError(f"--waypoints {path!r}: no such file")
+    rows: list[list[float]] = []
+    with src.open(newline="", encoding="utf-8") as fh:
+        reader = csv.reader(fh)
+        header = next(reader, None)
+        names = [h.strip() for h in header] if header else []
+        missing = [c for c in COLUMNS if c not in names]
+        if missing:
+            raise TBGInputError(
+                f"--waypoints {path!r}: the header must have t,x,y,theta; missing "
+                f"{','.join(missing)}"
+            )
+        idx = [names.index(c) for c in COLUMNS]
+        for n, row in enumerate(reader, start=1):
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) != len(names):
+                raise TBGInputError(
+                    f"--waypoints {path!r}: row {n} has {len(row)} fields, the header {len(names)}"
+                )
+            vals = []
+            for col, j in zip(COLUMNS, idx, strict=True):
+                try:
+                    v = float(row[j])
+                except ValueError:
+                    raise TBGInputError(
+                        f"--waypoints {path!r}: row {n}: {col} = {row[j]!r} is not a number"
+                    ) from None
+                if not math.isfinite(v):
+                    raise TBGInputError(f"--waypoints {path!r}: row {n}: {col} must be finite")
+                vals.append(v)
+            if rows and vals[0] <= rows[-1][0]:
+                raise TBGInputError(
+                    f"--waypoints {path!r}: row {n}: t = {vals[0]:g} s does not increase "
+                    f"(previous {rows[-1][0]:g} s)"
+                )
+            if vals[0] <= 0.0:
+                raise TBGInputError(
+                    f"--waypoints {path!r}: row {n}: t = {vals[0]:g} s must be after the start "
+                    "(t = 0)"
+                )
+            rows.append(vals)
+    if not rows:
+        raise TBGInputError(f"--waypoints {path!r}: no waypoints")
+    arr = np.asarray(rows, dtype=np.float64)
+    return arr[:, 0], arr[:, 1:]
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..analysis.schedule import plan_schedule
+    from ..io import write_csv
+
+    out = check_out(args.out, (".csv",), "--out")
+    assert out is not None
+    if not 0.0 < args.beta < 1.0:
+        raise TBGInputError(f"--beta must lie in the open interval (0, 1), got {args.beta!r}")
+    if args.rate is not None and not args.rate > 0.0:
+        raise TBGInputError(f"--rate must be > 0, got {args.rate!r}")
+    if args.dt is not None and not args.dt > 0.0:
+        raise TBGInputError(f"--dt must be > 0, got {args.dt!r}")
+    if args.rate is not None and args.dt is not None:
+        raise TBGInputError("give --rate or --dt, not both")
+    limits, robot = limits_from_args(args)
+    times, wps = read_waypoints(args.waypoints)
+    sched = plan_schedule(
+        args.start, wps, times, args.beta, limits=limits, robot=robot, stretch=args.stretch
+    )
+    if not sched.feasible and not args.stretch:
+        late = ", ".join(
+            f"{k + 1}: {t:.6g} s" for k, t in enumerate(sched.earliest) if t > times[k]
+        )
+        raise TBGInputError(
+            "the schedule violates the limits; earliest feasible times: "
+            + ", ".join(f"{t:.6g}" for t in sched.earliest)
+            + f" s (late waypoints {late}); use --stretch to run them"
+        )
+    table = sched.run(rate=args.rate, dt=args.dt)
+    write_csv(out, ("t", "x", "y", "theta", "v", "omega"), table)
+    if sched.stretched:
+        print(
+            "tbg: warning: infeasible schedule run at its earliest feasible times: "
+            + ", ".join(f"{t:.6g}" for t in sched.times)
+            + " s",
+            file=sys.stderr,
+        )
+    return 0
