@@ -620,6 +620,7 @@ def plan_fleet(
     t_arrive: float | None = None,
     resolve: bool = False,
     assignment: str = "sum",
+    levers: tuple[str, ...] = ("assign", "timing"),
 ) -> FleetPlan:
     """Plan a fleet of law-(19) runs that all arrive at one time, and check their clearance.
 
@@ -646,6 +647,9 @@ def plan_fleet(
     assignment : {"sum", "max"}
         Objective of the goal reassignment of ``resolve``: the sum of the shortest ``tf``,
         or the largest one (ties broken by the sum).
+    levers : tuple of str
+        What ``resolve`` may change: ``"assign"`` (goal reassignment, for interchangeable
+        robots) and/or ``"timing"`` (per-robot ``beta`` and start delay, paths kept).
 
     Returns
     -------
@@ -671,6 +675,9 @@ def plan_fleet(
         raise TBGInputError(f"radius must be finite and >= 0, got {radius!r}")
     if assignment not in ("sum", "max"):
         raise TBGInputError(f"assignment must be 'sum' or 'max', got {assignment!r}")
+    bad = set(levers) - {"assign", "timing"}
+    if bad or not levers:
+        raise TBGInputError(f"levers must be some of ('assign', 'timing'), got {levers!r}")
     lims = _per_robot(limits, n, Limits, "limits")
     robs = _per_robot(robots, n, DifferentialDrive, "robots")
     table = _limit_table(lims, robs)
@@ -703,7 +710,7 @@ def plan_fleet(
     if resolve and not fp.clear:
         from .fleet_resolve import resolve_fleet
 
-        fp = resolve_fleet(fp, table, robs, assignment)
+        fp = resolve_fleet(fp, table, robs, assignment, levers)
     return fp
 
 

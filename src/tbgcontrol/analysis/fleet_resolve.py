@@ -138,7 +138,11 @@ def _shortest_safe(
 
 
 def resolve_fleet(
-    fp: FleetPlan, table: np.ndarray, robots: list[DifferentialDrive | None], objective: str
+    fp: FleetPlan,
+    table: np.ndarray,
+    robots: list[DifferentialDrive | None],
+    objective: str,
+    levers: tuple[str, ...] = ("assign", "timing"),
 ) -> FleetPlan:
     """Try the resolutions in order; return the first plan that clears, else the best one."""
     big_t = fp.t_arrive
@@ -146,8 +150,10 @@ def resolve_fleet(
     candidates: list[tuple[str, FleetPlan]] = []
     base = fp
     goals_given = fp.goals
-    cost = _coarse_cost(fp, goals_given, table, robots)
-    assign = reassign_goals(cost, objective, big_t * (1.0 + 1e-3))
+    assign = None
+    if "assign" in levers:
+        cost = _coarse_cost(fp, goals_given, table, robots)
+        assign = reassign_goals(cost, objective, big_t * (1.0 + 1e-3))
     if assign is not None and not np.array_equal(assign, fp.assignment):
         re = _replan(fp, assign, goals_given, table, robots)
         if re is not None:
@@ -163,7 +169,7 @@ def resolve_fleet(
                 return _done(re, tried, "reassign")
             base = re
     for name, start in (("timing", fp), ("reassign + timing", base)):
-        if name == "reassign + timing" and start is fp:
+        if "timing" not in levers or (name == "reassign + timing" and start is fp):
             continue
         beta, delay, rounds = _repair(start, table, robots, max_rounds=4 * start.n)
         assert start._paths is not None

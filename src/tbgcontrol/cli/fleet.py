@@ -89,6 +89,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="with --resolve: minimise the sum (default) or the largest of the shortest tf",
     )
     p.add_argument("--dt", type=float, help="runs.csv row step [s] (default T/200)")
+    p.add_argument("--fps", type=int, default=20, help="GIF frames per second (20)")
+    p.add_argument("--duration", type=float, default=5.0, help="GIF length [s] (5)")
     p.add_argument("--out", required=True, help="output folder (created; its parent must exist)")
 
 
@@ -164,6 +166,10 @@ def run(args: argparse.Namespace) -> int:
         raise TBGInputError(f"--radius must be finite and >= 0, got {args.radius!r}")
     if args.dt is not None and not args.dt > 0.0:
         raise TBGInputError(f"--dt must be > 0, got {args.dt!r}")
+    if args.fps < 1:
+        raise TBGInputError(f"--fps must be >= 1, got {args.fps!r}")
+    if not args.duration > 0.0:
+        raise TBGInputError(f"--duration must be > 0, got {args.duration!r}")
     if args.t_arrive is not None and not args.t_arrive > 0.0:
         raise TBGInputError(f"--t-arrive must be > 0, got {args.t_arrive!r}")
     if not 0.0 < args.beta < 1.0:
@@ -209,7 +215,7 @@ def run(args: argparse.Namespace) -> int:
 
     fig = plot_fleet(fp, out / "fleet.png")
     plt.close(fig)
-    animate_fleet(fp, out / "fleet.gif")
+    animate_fleet(fp, out / "fleet.gif", fps=args.fps, duration=args.duration)
     stretched = f" (t_arrive {fp.t_requested:g} s stretched)" if fp.stretched else ""
     print(f"arrival at T = {fp.t_arrive:.6g} s{stretched}; {fp.n} robots")
     print(f"smallest distance {c.smallest:.6g} m (threshold 2 radius = {c.threshold:g} m)")
