@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from .analysis.atlas import Atlas, compute_atlas, load_npz
     from .analysis.batch import BatchResult, simulate_batch
+    from .analysis.fleet import FleetPlan, plan_fleet
+    from .analysis.schedule import Schedule, plan_schedule
     from .clock import FastClock
     from .controllers import (
         CONTROLLERS,
@@ -30,6 +32,7 @@ if TYPE_CHECKING:
     from .geometry import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
     from .plant import DifferentialDrive, nonholonomic_residual, unicycle_rates
     from .robot import Limits, LimitWarning, Peaks, Plan, TBGRobotController, plan
+    from .robot.docking import DockingController
     from .simulation import SimulationResult, simulate
     from .timebase import TimeBaseGenerator
 
@@ -43,6 +46,11 @@ _EXPORTS = {
     "CanudasController": "tbgcontrol.controllers",
     "Controller": "tbgcontrol.controllers",
     "DifferentialDrive": "tbgcontrol.plant",
+    "DockingController": "tbgcontrol.robot.docking",
+    "FleetPlan": "tbgcontrol.analysis.fleet",
+    "Schedule": "tbgcontrol.analysis.schedule",
+    "plan_fleet": "tbgcontrol.analysis.fleet",
+    "plan_schedule": "tbgcontrol.analysis.schedule",
     "FastClock": "tbgcontrol.clock",
     "LimitWarning": "tbgcontrol.robot",
     "Limits": "tbgcontrol.robot",
@@ -71,11 +79,16 @@ _EXPORTS = {
 }
 
 
+#: Modules outside ``controllers/`` that register laws (``tbg-robot``, ``dock``).
+_REGISTERING = ("tbgcontrol.robot", "tbgcontrol.robot.docking")
+
+
 def __getattr__(name: str) -> Any:
     if name not in _EXPORTS:
         raise AttributeError(f"module 'tbgcontrol' has no attribute {name!r}")
     if name in ("CONTROLLERS", "make_controller", "Controller"):
-        importlib.import_module("tbgcontrol.robot")  # registers "tbg-robot" too
+        for mod in _REGISTERING:  # every law in the registry, wherever it lives
+            importlib.import_module(mod)
     value = getattr(importlib.import_module(_EXPORTS[name]), name)
     globals()[name] = value
     return value
@@ -95,7 +108,9 @@ __all__ = [
     "CanudasController",
     "Controller",
     "DifferentialDrive",
+    "DockingController",
     "FastClock",
+    "FleetPlan",
     "LimitWarning",
     "Limits",
     "Peaks",
@@ -103,6 +118,7 @@ __all__ = [
     "PolarController",
     "PolarState",
     "SamsonController",
+    "Schedule",
     "SimulationResult",
     "TBGController",
     "TBGInputError",
@@ -115,6 +131,8 @@ __all__ = [
     "make_controller",
     "nonholonomic_residual",
     "plan",
+    "plan_fleet",
+    "plan_schedule",
     "polar_state",
     "simulate",
     "simulate_batch",

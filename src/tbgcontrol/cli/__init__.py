@@ -35,7 +35,17 @@ from ._common import (
 )
 
 #: The subcommand modules of this package, in ``tbg --help`` order.
-SUBCOMMANDS = ("simulate", "reproduce", "animate", "compare", "batch", "atlas", "plan")
+SUBCOMMANDS = (
+    "simulate",
+    "reproduce",
+    "animate",
+    "compare",
+    "batch",
+    "atlas",
+    "plan",
+    "fleet",
+    "schedule",
+)
 
 #: Per subcommand: Python parameter name -> the flag that sets it (for library messages).
 _FLAGS: dict[str, dict[str, str]] = {}
