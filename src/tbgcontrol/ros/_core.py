@@ -1,0 +1,554 @@
+"""What the ``tbg_controller`` node decides, without ROS: goals, runs, odometry age, status.
+
+:class:`ControllerCore` is fed plain numbers by :mod:`tbgcontrol.ros.node` (times in s on the
+node's clock, poses ``(x, y, theta)`` in the odometry frame) and answers with the command to
+publish, the lines to log and what changed. Keeping it free of rclpy makes every rule here
+testable in microseconds, and the node a thin shell around it.
+
+Rules:
+
+* a goal's stamp is its arrival time; a zero stamp means ``now + tf``; an arrival too early
+  for the limits (or in the past) is stretched to the earliest feasible one by the library
+  (:class:`~tbgcontrol.TBGRobotController` with ``limits``), or, with no limit set, to
+  ``now + tf``;
+* each tick runs the sampled-data law at the tick's real time, for the real time to the next
+  tick, on the latest odometry predicted forward to that time along the commands sent
+  (the exact arc of each held command), so a late odometry message or a late tick costs
+  nothing;
+* odometry older than ``odom_timeout`` stops the robot (zero velocity, status aborted) until a
+  new goal; a new goal pre-empts the current run from the current pose;
+* after the arrival the robot holds zero velocity and the library re-triggers on a push.
+"""
+
+from __future__ import annotations
+
+import bisect
+import inspect
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from .. import DifferentialDrive, Limits, LimitWarning, TBGInputError, TBGRobotController
+from ..geometry import wrap
+from ..plant import arc
+from ._params import ControllerConfig
+
+Pose = tuple[float, float, float]
+
+IDLE = "idle"
+RUNNING = "running"
+ARRIVED = "arrived"
+ABORTED = "aborted"
+
+#: Smallest odometry noise assumed (m, rad): it sets where the terminal phase starts.
+NOISE_FLOOR_XY = 1e-4
+NOISE_FLOOR_THETA = 1e-3
+#: Commands that a finished run never needs again are dropped after this many seconds.
+LOG_KEEP = 2.0
+
+
+def library_support() -> dict[str, bool]:
+    """Which optional features this tbgcontrol's robot loop has (keyword -> present)."""
+    ctl_kw = inspect.signature(TBGRobotController).parameters
+    limit_fields = {f.name for f in fields(Limits)}
+    return {
+        "latency": "latency" in ctl_kw,
+        "lateral_accel_max": "lateral_accel_max" in limit_fields,
+    }
+
+
+def check_supported(cfg: ControllerConfig) -> None:
+    """Reject parameters this tbgcontrol cannot honour (rather than ignoring them).
+
+    Raises
+    ------
+    TBGInputError
+        Naming the parameter.
+    """
+    have = library_support()
+    if cfg.latency > 0.0 and not have["latency"]:
+        raise TBGInputError(
+            "parameter latency: this tbgcontrol's TBGRobotController has no latency "
+            "compensation; leave latency at 0 or upgrade tbgcontrol"
+        )
+    if cfg.lateral_accel_max > 0.0 and not have["lateral_accel_max"]:
+        raise TBGInputError(
+            "parameter lateral_accel_max: this tbgcontrol's Limits has no lateral "
+            "acceleration limit; leave it at 0 or upgrade tbgcontrol"
+        )
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of the law: where from, where to, when.
+
+    Attributes
+    ----------
+    goal_seq : int
+        Number of the goal it serves (1, 2, ...); a re-triggered run keeps its goal's.
+    start, goal : Pose
+        Odometry-frame poses (m, m, rad).
+    t0 : float
+        Start time, s on the node clock.
+    arrival : float
+        Designed arrival time, s (``t0 + tf``).
+    requested : float or None
+        Arrival the goal asked for (``None`` for a re-trigger).
+    stretched : bool
+        Whether ``arrival`` is later than ``requested``.
+    retriggered : bool
+        Whether a push started it.
+    """
+
+    goal_seq: int
+    start: Pose
+    goal: Pose
+    t0: float
+    arrival: float
+    requested: float | None
+    stretched: bool
+    retriggered: bool = False
+
+    @property
+    def tf(self) -> float:
+        """Duration, s."""
+        return self.arrival - self.t0
+
+
+@dataclass
+class TickResult:
+    """What one tick decided.
+
+    Attributes
+    ----------
+    command : (float, float) or None
+        ``(v [m/s], omega [rad/s])`` to publish now; ``None``: publish nothing (idle).
+    logs : list of (str, str)
+        ``(level, text)`` with level ``info``, ``warn`` or ``error``.
+    new_run : Run or None
+        A run that started at this tick (publish its plan).
+    status_changed : bool
+        Whether :attr:`ControllerCore.state` or the arrival changed.
+    next_tick : float
+        When to tick next, s (see :meth:`ControllerCore.next_tick`).
+    """
+
+    command: tuple[float, float] | None
+    logs: list[tuple[str, str]] = field(default_factory=list)
+    new_run: Run | None = None
+    status_changed: bool = False
+    next_tick: float = math.nan
+
+
+@dataclass
+class _Goal:
+    stamp: float | None
+    pose: Pose
+    frame: str
+    received: float
+
+
+class ControllerCore:
+    """The node's logic; see the module docstring.
+
+    Parameters
+    ----------
+    cfg : ControllerConfig
+        Checked parameters.
+    make_controller : callable, optional
+        ``goal -> TBGRobotController`` (tests replace it); by default
+        :meth:`default_controller`.
+    """
+
+    def __init__(
+        self,
+        cfg: ControllerConfig,
+        make_controller: Callable[[Pose], TBGRobotController] | None = None,
+    ) -> None:
+        check_supported(cfg)
+        self.cfg = cfg
+        self._make = make_controller or self.default_controller
+        self.state = IDLE
+        self.run: Run | None = None
+        self.ctl: TBGRobotController | None = None
+        self.odom_frame: str | None = None
+        self.goal_seq = 0
+        self._runs_seen = 0
+        self._odom: tuple[float, Pose, float, float] | None = None  # (t, pose, v, omega)
+        self._cmd_t: list[float] = []  # when each command took effect (sent + latency), s
+        self._cmd_vw: list[tuple[float, float]] = []
+        self._pending: _Goal | None = None
+        self._last_tick: float | None = None
+        self.counts: dict[str, int] = {}
+
+    # -- construction ----------------------------------------------------------------------
+    def default_controller(self, goal: Pose) -> TBGRobotController:
+        """A :class:`~tbgcontrol.TBGRobotController` for ``goal`` from the parameters."""
+        c = self.cfg
+        lim: dict[str, Any] = {}
+        for name, value in (
+            ("v_max", c.v_max),
+            ("omega_max", c.w_max),
+            ("a_max", c.a_max),
+            ("lateral_accel_max", c.lateral_accel_max),
+            ("wheel_speed_max", c.wheel_speed_max),
+        ):
+            if value > 0.0:
+                lim[name] = value
+        robot = DifferentialDrive(c.wheel_radius, c.track) if c.wheel_radius > 0.0 else None
+        # The terminal phase always runs: below terminal_factor * sigma_xy from the goal the
+        # run finishes on dead reckoning. Odometry is never better than the timing of the
+        # loop (a 0.1 ms jitter at 1 m/s is 0.1 mm), and law (19) divides by xi -> 0.
+        noise = (max(c.noise_xy, NOISE_FLOOR_XY), max(c.noise_theta, NOISE_FLOOR_THETA))
+        extra: dict[str, Any] = {"latency": c.latency} if c.latency > 0.0 else {}
+        return TBGRobotController(
+            c.tf,
+            c.beta,
+            goal=goal,
+            robot=robot,
+            limits=Limits(**lim) if lim else None,
+            noise=noise,
+            retrigger=(c.goal_tolerance_xy, c.goal_tolerance_theta),
+            **extra,
+        )
+
+    def _count(self, key: str) -> int:
+        self.counts[key] = self.counts.get(key, 0) + 1
+        return self.counts[key]
+
+    # -- inputs ----------------------------------------------------------------------------
+    def on_odom(
+        self, now: float, stamp: float | None, pose: Pose, frame: str, twist: tuple[float, float]
+    ) -> list[tuple[str, str]]:
+        """Take one odometry message (pose already checked finite); returns lines to log.
+
+        ``stamp`` is the header time (s; ``None`` for a zero stamp). A zero stamp or one in
+        the future is replaced by ``now`` (the receipt time); a message older than the latest
+        is dropped.
+        """
+        logs: list[tuple[str, str]] = []
+        frame = frame.lstrip("/") or "odom"
+        if self.odom_frame is None:
+            self.odom_frame = frame
+            logs.append(("info", f"odometry received: {_fmt(pose)} in frame {frame!r}"))
+        elif frame != self.odom_frame:
+            if self._count("odom_frame") == 1:
+                logs.append(
+                    (
+                        "warn",
+                        f"odometry in frame {frame!r} ignored: this node follows "
+                        f"{self.odom_frame!r} (the frame of the first odometry it received)",
+                    )
+                )
+            return logs
+        if stamp is None:
+            t = now
+            if self._count("odom_unstamped") == 1:
+                logs.append(("warn", "odometry has a zero stamp: using the time of receipt"))
+        elif stamp > now + self.cfg.period:
+            t = now
+            if self._count("odom_future") == 1:
+                logs.append(
+                    (
+                        "warn",
+                        f"odometry stamped {stamp - now:.3f} s in the future (clocks out "
+                        "of step?): using the time of receipt",
+                    )
+                )
+        else:
+            t = stamp
+        if self._odom is not None and t < self._odom[0]:
+            self._count("odom_out_of_order")
+            return logs
+        v, w = twist
+        if not (math.isfinite(v) and math.isfinite(w)):
+            v = w = 0.0
+        self._odom = (t, pose, v, w)
+        self._prune(t)
+        return logs
+
+    def on_goal(
+        self, now: float, stamp: float | None, pose: Pose, frame: str
+    ) -> list[tuple[str, str]]:
+        """Take one goal (pose already checked finite); it starts at the next :meth:`tick`.
+
+        ``stamp`` is the arrival time (s), ``None`` (a zero stamp) for ``now + tf``. A goal
+        in a frame other than the odometry's is refused: this node does not transform poses
+        (no tf2).
+        """
+        frame = frame.lstrip("/")
+        if frame and self.odom_frame is not None and frame != self.odom_frame:
+            return [
+                (
+                    "warn",
+                    f"goal in frame {frame!r} refused: goals must be in the odometry "
+                    f"frame {self.odom_frame!r} (or have an empty frame_id); this node does "
+                    "not transform poses",
+                )
+            ]
+        self._pending = _Goal(stamp, pose, frame, now)
+        return []
+
+    # -- the tick --------------------------------------------------------------------------
+    def odom_age(self, now: float) -> float:
+        """Seconds since the latest odometry (inf before any)."""
+        return math.inf if self._odom is None else now - self._odom[0]
+
+    def pose_at(self, now: float) -> Pose:
+        """The latest odometry pose carried forward to ``now`` along the commands in effect.
+
+        Between the odometry's stamp and ``now`` the robot executed the commands this node
+        sent (each from its send time plus ``latency``); before the first of them, the
+        odometry's own twist. Each held command moves the robot along its exact arc.
+        """
+        assert self._odom is not None
+        t, (x, y, th), v, w = self._odom
+        if now <= t:
+            return x, y, th
+        i = bisect.bisect_right(self._cmd_t, t) - 1
+        if i >= 0:
+            v, w = self._cmd_vw[i]
+        cur = t
+        for j in range(i + 1, len(self._cmd_t)):
+            tj = self._cmd_t[j]
+            if tj >= now:
+                break
+            x, y, th = arc(x, y, th, v, w, tj - cur)
+            cur = tj
+            v, w = self._cmd_vw[j]
+        return arc(x, y, th, v, w, now - cur)
+
+    def _prune(self, t: float) -> None:
+        """Forget commands that took effect before the last one in effect at ``t - LOG_KEEP``."""
+        k = bisect.bisect_right(self._cmd_t, t - LOG_KEEP) - 1
+        if k > 0:
+            del self._cmd_t[:k]
+            del self._cmd_vw[:k]
+
+    def _record(self, now: float, cmd: tuple[float, float]) -> None:
+        ta = now + self.cfg.latency
+        if self._cmd_t and ta < self._cmd_t[-1]:
+            ta = self._cmd_t[-1]
+        self._cmd_t.append(ta)
+        self._cmd_vw.append(cmd)
+
+    def next_tick(self, now: float) -> float:
+        """When the tick after one at ``now`` (s) should come.
+
+        While a run is on, ticks lie on a grid anchored at the arrival, ``arrival - k
+        period``, so the last sample is a whole period long and a tick falls on the arrival
+        itself (the zero command goes out on time); the first gap after a new goal is
+        between 0.25 and 1.25 periods. Otherwise every ``period``, keeping the phase.
+        """
+        p = self.cfg.period
+        run = self.run
+        if self.state == RUNNING and run is not None and run.arrival > now:
+            n = math.floor((run.arrival - now - 0.25 * p) / p)
+            t_next = run.arrival - max(n, 0) * p
+        else:
+            t_next = p + (self._last_tick if self._last_tick is not None else now)
+            if t_next < now + 0.25 * p:
+                t_next = now + p
+        self._last_tick = t_next
+        return t_next
+
+    def tick(self, now: float) -> TickResult:
+        """One control tick at ``now`` (s, the real time of the tick, late or not).
+
+        Returns
+        -------
+        TickResult
+            With :attr:`TickResult.next_tick`, when the caller should tick next; the
+            command is the one to hold until then.
+        """
+        out = TickResult(None)
+        age = self.odom_age(now)
+        fresh = age <= self.cfg.odom_timeout
+        if self._pending is not None:
+            if fresh:
+                self._start_goal(now, self._pending, out)
+                self._pending = None
+            elif self._odom is not None:
+                g, self._pending = self._pending, None
+                out.logs.append(
+                    (
+                        "error",
+                        f"goal {_fmt(g.pose)} refused: the odometry is {age:.3f} s old "
+                        f"(odom_timeout {self.cfg.odom_timeout:g} s)",
+                    )
+                )
+            elif self._count("goal_waits") == 1:
+                out.logs.append(("warn", "goal received before any odometry: waiting for odom"))
+        if self.state in (RUNNING, ARRIVED) and not fresh:
+            self._set(ABORTED, out)
+            out.logs.append(
+                (
+                    "error",
+                    f"odometry is {age:.3f} s old (odom_timeout "
+                    f"{self.cfg.odom_timeout:g} s): zero velocity, status aborted until a new goal",
+                )
+            )
+        out.next_tick = self.next_tick(now)
+        if self.state == IDLE:
+            return out
+        if self.state == ABORTED:
+            return self._emit(now, (0.0, 0.0), out)
+        assert self.ctl is not None and self.run is not None
+        pose = self.pose_at(now)
+        h = out.next_tick - now
+        try:
+            v, w = self.ctl.sample_command(now, pose, h)
+        except Exception as exc:  # a failed solve must stop the robot, not the node
+            self._set(ABORTED, out)
+            out.logs.append(("error", f"the control law failed ({exc}): zero velocity, aborted"))
+            return self._emit(now, (0.0, 0.0), out)
+        if not (math.isfinite(v) and math.isfinite(w)):
+            n = self._count("nonfinite_command")
+            out.logs.append(("error", f"non-finite command ({v}, {w}) replaced by zero ({n})"))
+            v = w = 0.0
+        if self.ctl.runs != self._runs_seen:
+            self._runs_seen = self.ctl.runs
+            t0 = float(self.ctl.t0 if self.ctl.t0 is not None else now)
+            self.run = Run(
+                self.goal_seq,
+                pose,
+                self.run.goal,
+                t0,
+                t0 + float(self.ctl.tf),
+                None,
+                False,
+                retriggered=True,
+            )
+            out.new_run = self.run
+            self._set(RUNNING, out, force=True)
+            out.next_tick = self.next_tick(now)  # the library's tf is whole periods from now
+            out.logs.append(
+                (
+                    "info",
+                    f"pushed to {_fmt(pose)}, beyond the goal tolerance: new run, arrival "
+                    f"in {self.run.tf:.3f} s",
+                )
+            )
+        elif self.state == RUNNING and self.ctl.finished(now):
+            self._set(ARRIVED, out)
+            gx, gy, gth = self.run.goal
+            out.logs.append(
+                (
+                    "info",
+                    f"arrived {now - self.run.arrival:+.4f} s from the arrival time; "
+                    f"position error {math.hypot(pose[0] - gx, pose[1] - gy):.4f} m, heading "
+                    f"error {abs(wrap(pose[2] - gth)):.4f} rad",
+                )
+            )
+        return self._emit(now, (v, w), out)
+
+    def _emit(self, now: float, cmd: tuple[float, float], out: TickResult) -> TickResult:
+        self._record(now, cmd)
+        out.command = cmd
+        return out
+
+    def _set(self, state: str, out: TickResult, force: bool = False) -> None:
+        if state != self.state or force:
+            self.state = state
+            out.status_changed = True
+
+    def _start_goal(self, now: float, g: _Goal, out: TickResult) -> None:
+        """Start a run to ``g`` from the current pose, pre-empting any run."""
+        assert self.odom_frame is not None
+        if g.frame and g.frame != self.odom_frame:
+            out.logs.append(
+                (
+                    "warn",
+                    f"goal in frame {g.frame!r} refused: goals must be in the odometry "
+                    f"frame {self.odom_frame!r} (or have an empty frame_id)",
+                )
+            )
+            return
+        pose = self.pose_at(now)
+        c = self.cfg
+        gx, gy, gth = g.pose
+        try:
+            ctl = self._make(g.pose)
+        except TBGInputError as exc:
+            out.logs.append(("error", f"goal {_fmt(g.pose)} refused: {exc}"))
+            return
+        pre = " (pre-empts the running goal)" if self.state == RUNNING else ""
+        self.goal_seq += 1
+        near = (
+            math.hypot(pose[0] - gx, pose[1] - gy) <= c.goal_tolerance_xy
+            and abs(wrap(pose[2] - gth)) <= c.goal_tolerance_theta
+        )
+        if near:
+            # Already there: a run that ended at `now` from the goal itself, so the
+            # controller holds zero and watches for a push like after any arrival.
+            ctl.start(now - ctl.tf_nominal, g.pose)
+            self._adopt(ctl)
+            self.run = Run(self.goal_seq, pose, g.pose, now, now, g.stamp, False)
+            out.new_run = self.run
+            self._set(ARRIVED, out, force=True)
+            out.logs.append(
+                (
+                    "info",
+                    f"goal {_fmt(g.pose)}{pre} is within the goal tolerance of the "
+                    "current pose: holding still",
+                )
+            )
+            return
+        want = c.tf if g.stamp is None else g.stamp - now
+        reason = ""
+        if want < 2.0 * c.period:  # the sampled-data law needs two samples
+            if c.has_limits:
+                want = 2.0 * c.period
+            else:
+                want = c.tf
+                reason = "no limit is set, so the run takes the nominal tf"
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", LimitWarning)
+            try:
+                ctl.start(now, pose, tf=want)
+            except TBGInputError as exc:
+                self.goal_seq -= 1
+                out.logs.append(("error", f"goal {_fmt(g.pose)} refused: {exc}"))
+                if self.state == RUNNING:
+                    self._set(ABORTED, out)
+                    out.logs.append(("error", "the running goal is aborted: zero velocity"))
+                return
+        for wmsg in caught:
+            if issubclass(wmsg.category, LimitWarning):
+                reason = str(wmsg.message)
+            else:  # not ours to swallow
+                warnings.warn_explicit(wmsg.message, wmsg.category, wmsg.filename, wmsg.lineno)
+        self._adopt(ctl)
+        t0 = float(ctl.t0 if ctl.t0 is not None else now)
+        arrival = t0 + float(ctl.tf)
+        requested = now + c.tf if g.stamp is None else g.stamp
+        stretched = arrival > requested + 1e-9
+        self.run = Run(self.goal_seq, pose, g.pose, t0, arrival, requested, stretched)
+        out.new_run = self.run
+        self._set(RUNNING, out, force=True)
+        if stretched:
+            when = "in the past" if requested <= now else "too early for the limits"
+            out.logs.append(
+                (
+                    "warn",
+                    f"goal {_fmt(g.pose)}: the arrival asked for is {when} "
+                    f"({requested - now:+.3f} s from now); stretched to {arrival - now:.3f} s "
+                    f"from now, {arrival - requested:.3f} s late ({reason})",
+                )
+            )
+        out.logs.append(
+            (
+                "info",
+                f"goal {_fmt(g.pose)}{pre}: from {_fmt(pose)}, arrival in {arrival - now:.3f} s",
+            )
+        )
+
+    def _adopt(self, ctl: TBGRobotController) -> None:
+        self.ctl = ctl
+        self._runs_seen = ctl.runs
+
+
+def _fmt(p: Pose) -> str:
+    return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})"

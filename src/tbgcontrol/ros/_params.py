@@ -1,0 +1,296 @@
+"""The parameters of the ``tbg_controller`` and ``tbg_sim`` nodes: names, units, defaults, checks.
+
+Plain Python, no rclpy: ``tbg ros --help`` and the documentation read these tables without
+the ``ros`` extra installed, and the nodes validate what ``--ros-args -p NAME:=VALUE`` gave
+them with :func:`controller_config` / :func:`sim_config` before they touch a topic.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import TBGInputError
+
+
+@dataclass(frozen=True)
+class Param:
+    """One node parameter.
+
+    Attributes
+    ----------
+    name : str
+        ROS parameter name.
+    default : float or bool or int or str
+        Value when not given; its Python type is the parameter's type.
+    unit : str
+        Unit shown in the help ("" for none).
+    help : str
+        One-line description.
+    kind : str
+        ``"positive"`` (> 0), ``"nonnegative"`` (>= 0; for limits 0 means "no limit"),
+        ``"unit"`` (in (0, 1)), ``"real"`` (finite), ``"bool"``, ``"int"``, ``"str"``.
+    """
+
+    name: str
+    default: float | bool | int | str
+    unit: str
+    help: str
+    kind: str
+
+
+CONTROLLER_PARAMS: tuple[Param, ...] = (
+    Param("beta", 0.75, "", "TBG power parameter, in (0, 1)", "unit"),
+    Param("tf", 5.0, "s", "run duration for a goal with a zero stamp", "positive"),
+    Param("rate", 50.0, "Hz", "control rate: cmd_vel published every 1/rate s", "positive"),
+    Param("v_max", 0.0, "m/s", "largest |v| (0: no limit)", "nonnegative"),
+    Param("w_max", 0.0, "rad/s", "largest |omega| (0: no limit)", "nonnegative"),
+    Param("a_max", 0.0, "m/s^2", "largest |dv/dt| (0: no limit)", "nonnegative"),
+    Param(
+        "lateral_accel_max",
+        0.0,
+        "m/s^2",
+        "largest |v omega|, centripetal (0: no limit)",
+        "nonnegative",
+    ),
+    Param(
+        "wheel_radius",
+        0.0,
+        "m",
+        "wheel radius (0: unknown; needed by wheel_speed_max)",
+        "nonnegative",
+    ),
+    Param("track", 0.0, "m", "distance between the wheels (0: unknown)", "nonnegative"),
+    Param(
+        "wheel_speed_max", 0.0, "rad/s", "largest wheel angular speed (0: no limit)", "nonnegative"
+    ),
+    Param("latency", 0.0, "s", "delay from a cmd_vel to the wheels, compensated", "nonnegative"),
+    Param("noise_xy", 0.0, "m", "std. dev. of the odometry position (0: exact)", "nonnegative"),
+    Param("noise_theta", 0.0, "rad", "std. dev. of the odometry heading (0: exact)", "nonnegative"),
+    Param(
+        "goal_tolerance_xy",
+        0.02,
+        "m",
+        "a push farther than this from the goal re-triggers",
+        "positive",
+    ),
+    Param("goal_tolerance_theta", 0.05, "rad", "a turn by more than this re-triggers", "positive"),
+    Param(
+        "odom_timeout",
+        0.5,
+        "s",
+        "odometry older than this: zero velocity, status aborted",
+        "positive",
+    ),
+    Param("stamped", False, "", "publish geometry_msgs/TwistStamped instead of Twist", "bool"),
+)
+
+SIM_PARAMS: tuple[Param, ...] = (
+    Param("x", 0.0, "m", "start position x, odom frame", "real"),
+    Param("y", 0.0, "m", "start position y, odom frame", "real"),
+    Param("theta", 0.0, "rad", "start heading, odom frame", "real"),
+    Param("rate", 100.0, "Hz", "odometry publication rate", "positive"),
+    Param("latency", 0.0, "s", "a received cmd_vel acts this much later", "nonnegative"),
+    Param(
+        "noise_xy", 0.0, "m", "std. dev. of Gaussian noise on the published position", "nonnegative"
+    ),
+    Param(
+        "noise_theta",
+        0.0,
+        "rad",
+        "std. dev. of Gaussian noise on the published heading",
+        "nonnegative",
+    ),
+    Param("seed", 0, "", "seed of the noise draws", "int"),
+    Param("stamped", False, "", "subscribe geometry_msgs/TwistStamped instead of Twist", "bool"),
+    Param("frame_id", "odom", "", "header.frame_id of the odometry", "str"),
+    Param("child_frame_id", "base_link", "", "child_frame_id of the odometry", "str"),
+)
+
+#: Parameters every rclpy node declares itself; never "unknown".
+BUILTIN_PARAMS = frozenset({"use_sim_time", "start_type_description_service"})
+
+
+def check_value(p: Param, value: Any) -> float | bool | int | str:
+    """``value`` of parameter ``p`` converted to its type, or :class:`TBGInputError`."""
+    where = f"parameter {p.name}" + (f" ({p.unit})" if p.unit else "")
+    if p.kind == "bool":
+        if isinstance(value, bool):
+            return value
+        raise TBGInputError(f"{where} must be true or false, got {value!r}")
+    if p.kind == "str":
+        if isinstance(value, str):
+            return value
+        raise TBGInputError(f"{where} must be a string, got {value!r}")
+    if p.kind == "int":
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        raise TBGInputError(f"{where} must be an integer, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TBGInputError(f"{where} must be a number, got {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise TBGInputError(f"{where} must be finite, got {value!r}")
+    if p.kind == "positive" and out <= 0.0:
+        raise TBGInputError(f"{where} must be > 0, got {value!r}")
+    if p.kind == "nonnegative" and out < 0.0:
+        raise TBGInputError(f"{where} must be >= 0 (0: none), got {value!r}")
+    if p.kind == "unit" and not 0.0 < out < 1.0:
+        raise TBGInputError(f"{where} must lie in the open interval (0, 1), got {value!r}")
+    return out
+
+
+def check_values(
+    params: tuple[Param, ...], values: Mapping[str, Any]
+) -> dict[str, float | bool | int | str]:
+    """Every parameter of ``params`` checked, defaults filled in; unknown names rejected."""
+    known = {p.name for p in params}
+    unknown = sorted(set(values) - known - BUILTIN_PARAMS)
+    unknown = [n for n in unknown if not n.startswith("qos_overrides.")]
+    if unknown:
+        raise TBGInputError(f"unknown parameter {unknown[0]!r} (known: {', '.join(sorted(known))})")
+    return {p.name: check_value(p, values.get(p.name, p.default)) for p in params}
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Checked parameters of ``tbg_controller`` (units as in :data:`CONTROLLER_PARAMS`)."""
+
+    beta: float
+    tf: float
+    rate: float
+    v_max: float
+    w_max: float
+    a_max: float
+    lateral_accel_max: float
+    wheel_radius: float
+    track: float
+    wheel_speed_max: float
+    latency: float
+    noise_xy: float
+    noise_theta: float
+    goal_tolerance_xy: float
+    goal_tolerance_theta: float
+    odom_timeout: float
+    stamped: bool
+
+    @property
+    def period(self) -> float:
+        """Control period, s."""
+        return 1.0 / self.rate
+
+    @property
+    def has_limits(self) -> bool:
+        """Whether any speed, acceleration or wheel limit is set."""
+        return any(
+            x > 0.0
+            for x in (
+                self.v_max,
+                self.w_max,
+                self.a_max,
+                self.lateral_accel_max,
+                self.wheel_speed_max,
+            )
+        )
+
+
+def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
+    """Check the controller's parameters (``values`` by name; missing ones get defaults).
+
+    Raises
+    ------
+    TBGInputError
+        Naming the first bad or unknown parameter.
+    """
+    v = check_values(CONTROLLER_PARAMS, values)
+    cfg = ControllerConfig(**v)  # type: ignore[arg-type]
+    if cfg.wheel_speed_max > 0.0 and (cfg.wheel_radius <= 0.0 or cfg.track <= 0.0):
+        raise TBGInputError(
+            "parameter wheel_speed_max needs wheel_radius and track (m) > 0, got "
+            f"wheel_radius={cfg.wheel_radius!r}, track={cfg.track!r}"
+        )
+    if (cfg.wheel_radius > 0.0) != (cfg.track > 0.0):
+        raise TBGInputError(
+            "parameters wheel_radius and track (m) go together: set both or neither, got "
+            f"wheel_radius={cfg.wheel_radius!r}, track={cfg.track!r}"
+        )
+    if cfg.odom_timeout < cfg.period:
+        raise TBGInputError(
+            f"parameter odom_timeout (s) must be at least one control period 1/rate = "
+            f"{cfg.period:g} s, got {cfg.odom_timeout!r}"
+        )
+    if cfg.latency >= cfg.odom_timeout:
+        raise TBGInputError(
+            f"parameter latency (s) must be below odom_timeout = {cfg.odom_timeout:g} s, "
+            f"got {cfg.latency!r}"
+        )
+    return cfg
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Checked parameters of ``tbg_sim`` (units as in :data:`SIM_PARAMS`)."""
+
+    x: float
+    y: float
+    theta: float
+    rate: float
+    latency: float
+    noise_xy: float
+    noise_theta: float
+    seed: int
+    stamped: bool
+    frame_id: str
+    child_frame_id: str
+
+
+def sim_config(values: Mapping[str, Any]) -> SimConfig:
+    """Check the simulated robot's parameters; see :func:`controller_config`."""
+    v = check_values(SIM_PARAMS, values)
+    if v["seed"] < 0:  # type: ignore[operator]
+        raise TBGInputError(f"parameter seed must be >= 0, got {v['seed']!r}")
+    for name in ("frame_id", "child_frame_id"):
+        if not str(v[name]).strip("/"):
+            raise TBGInputError(f"parameter {name} must not be empty")
+    return SimConfig(**v)  # type: ignore[arg-type]
+
+
+def help_table(params: tuple[Param, ...]) -> str:
+    """The parameters as aligned text lines: name, default, unit, description."""
+    rows = []
+    for p in params:
+        default = str(p.default).lower() if isinstance(p.default, bool) else str(p.default)
+        unit = f"[{p.unit}]" if p.unit else ""
+        rows.append((p.name, default, unit, p.help))
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    w2 = max(len(r[2]) for r in rows)
+    return "\n".join(f"  {a:<{w0}}  {b:>{w1}}  {c:<{w2}}  {d}".rstrip() for a, b, c, d in rows)
+
+
+CONTROLLER_USAGE = (
+    "usage: tbg ros [--ros-args -p NAME:=VALUE ...]\n\n"
+    "The tbg_controller ROS 2 node: subscribes odom (nav_msgs/Odometry) and goal_pose\n"
+    "(geometry_msgs/PoseStamped, header.stamp = the arrival time, 0 = now + tf); publishes\n"
+    "cmd_vel (Twist, or TwistStamped with stamped:=true), plan (nav_msgs/Path) and status\n"
+    "(action_msgs/GoalStatus). See docs/ros.md."
+)
+SIM_USAGE = (
+    "usage: tbg ros-sim [--ros-args -p NAME:=VALUE ...]\n\n"
+    "The tbg_sim ROS 2 node: a unicycle that moves along the exact arc of each received\n"
+    "cmd_vel (held until the next) and publishes odom (nav_msgs/Odometry) at its own rate.\n"
+    "Topic ~/set_pose (geometry_msgs/PoseStamped) moves it at once (a push). See docs/ros.md."
+)
+
+
+def usage(params: tuple[Param, ...], head: str) -> str:
+    """``head`` and the parameter table, for ``--help``."""
+    return f"{head}\n\nparameters (name, default, unit, meaning):\n{help_table(params)}"
+
+
+def wants_help(argv: list[str]) -> bool:
+    """Whether ``-h``/``--help`` comes before any ``--ros-args``."""
+    head = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    return "-h" in head or "--help" in head

@@ -1,0 +1,109 @@
+"""The designed path of one TBG run with the time each pose is reached (for the ``plan`` topic).
+
+Law (19) in the reduced coordinates of docs/reduction.md: with ``s = ln xi``, ``r = r0 e^s``,
+``alpha = alpha0 e^s`` and one scalar ODE ``du/ds = u + alpha0 e^s cos(psi)`` in
+``u = sin(psi)``, ``psi = theta - phi``; then
+
+    phi(s)   = phi0   + (psi - psi0) - alpha0 (e^s - 1),
+    theta(s) = theta0 + 2 (psi - psi0) - alpha0 (e^s - 1).
+
+The times come from the TBG itself, ``xi(t)``, so a pose sampled at ``t`` is where the design
+puts the robot at ``t``; the sampled-data law meets ``r`` and ``alpha`` of it at every sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from .. import TimeBaseGenerator, wrap_angle
+
+#: Most poses in one published plan.
+MAX_POSES = 1000
+#: ``s`` below which the run is taken as arrived (``xi = 4e-18``).
+S_END = -40.0
+#: ``|b1|`` at or below which a start is on the singular set (the library's tie tolerance).
+TIE = 1e-12
+
+
+def designed_path(
+    start: tuple[float, float, float],
+    goal: tuple[float, float, float],
+    beta: float,
+    tf: float,
+    n: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``n`` poses of the run of law (19) from ``start`` to ``goal`` in ``tf`` s, even in time.
+
+    Parameters
+    ----------
+    start, goal : (float, float, float)
+        World poses (m, m, rad).
+    beta : float
+        TBG power parameter in (0, 1).
+    tf : float
+        Run duration, s.
+    n : int
+        Number of poses (>= 2), the first at ``t = 0``, the last (the goal) at ``tf``.
+
+    Returns
+    -------
+    t : ndarray, shape (n,)
+        Seconds from the start of the run.
+    poses : ndarray, shape (n, 3)
+        World poses ``(x [m], y [m], theta [rad])``; ``theta`` unwrapped along the path.
+    """
+    n = max(2, int(n))
+    t = np.linspace(0.0, tf, n)
+    xi = np.asarray(TimeBaseGenerator(tf=tf, beta=beta).xi(t), dtype=np.float64)
+    xi[0], xi[-1] = 1.0, 0.0
+    with np.errstate(divide="ignore"):
+        s = np.maximum(np.log(xi), S_END)
+    gx, gy, gth = goal
+    c, sn = math.cos(gth), math.sin(gth)
+    dx, dy = start[0] - gx, start[1] - gy
+    x0, y0 = c * dx + sn * dy, -sn * dx + c * dy
+    th0 = float(wrap_angle(start[2] - gth))
+    r0 = math.hypot(x0, y0)
+    e = np.exp(s)
+    if r0 == 0.0:  # a turn on the spot: theta = alpha0 xi
+        lx = np.zeros(n)
+        ly = np.zeros(n)
+        lth = th0 * e
+    else:
+        phi0 = math.atan2(y0, x0)
+        psi0 = float(wrap_angle(th0 - phi0))
+        alpha0 = float(wrap_angle(th0 - 2.0 * phi0))
+        cs = 1.0 if math.cos(psi0) > TIE else -1.0  # b1 = 0: the forward side, as law (19)
+        k = alpha0 * cs
+
+        def rhs(s_: float, y: NDArray[np.float64]) -> list[float]:
+            u_ = float(y[0])
+            return [u_ + k * math.exp(s_) * math.sqrt(max(1.0 - u_ * u_, 0.0))]
+
+        sol = solve_ivp(
+            rhs,
+            (0.0, S_END),
+            [math.sin(psi0)],
+            method="DOP853",
+            rtol=1e-10,
+            atol=1e-14,
+            dense_output=True,
+        )
+        u = np.clip(sol.sol(s)[0], -1.0, 1.0)
+        psi = np.arctan2(u, cs * np.sqrt(1.0 - u * u))
+        dpsi = np.asarray(wrap_angle(psi - psi0), dtype=np.float64)
+        phi = phi0 + dpsi - alpha0 * (e - 1.0)
+        lth = th0 + 2.0 * dpsi - alpha0 * (e - 1.0)
+        r = r0 * e
+        lx, ly = r * np.cos(phi), r * np.sin(phi)
+        lx[-1] = ly[-1] = 0.0
+        lth[-1] = th0 + 2.0 * dpsi[-1] + alpha0  # = 0 mod 2 pi: the goal heading
+    poses = np.empty((n, 3))
+    poses[:, 0] = gx + c * lx - sn * ly
+    poses[:, 1] = gy + sn * lx + c * ly
+    poses[:, 2] = gth + lth + (start[2] - gth - th0)  # continuous from the start's own angle
+    return t, poses

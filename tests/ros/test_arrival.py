@@ -1,0 +1,113 @@
+"""The node and the simulated robot as two processes over real DDS: arrival at the stamp."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.special import betaincinv
+
+from .conftest import needs_rclpy
+
+pytestmark = needs_rclpy
+
+SLACK_NS = 30_000_000  # delivery and scheduling on a loaded 2-core machine
+
+
+def xi(t: np.ndarray, tf: float, beta: float) -> np.ndarray:
+    """The TBG from its closed form, ``I_xi(1-beta, 1-beta) = 1 - t/tf`` (independent of
+    the library's implementation)."""
+    a = 1.0 - beta
+    return np.asarray(betaincinv(a, a, np.clip(1.0 - t / tf, 0.0, 1.0)))
+
+
+def check_arrival(
+    probe,
+    start,
+    goal,
+    stamp: int,
+    rate: float = 50.0,
+    beta: float = 0.75,
+    tol_xy: float = 0.01,
+    tol_deg: float = 1.0,
+    start_tol: float = 1e-3,
+) -> None:
+    """The run to ``goal`` arrives at ``stamp`` (ns): status, pose, commands, TBG timing."""
+    from ._probe import STATUS, to_ns, wrap
+
+    period_ns = int(1e9 / rate)
+    done = lambda: any(c == STATUS.SUCCEEDED and a >= stamp for _, c, a in probe.statuses())  # noqa: E731
+    probe.wait(done, (stamp - probe.node_now()) * 1e-9 + 5.0, "status arrived")
+    t_arrived = next(t for t, c, a in probe.statuses() if c == STATUS.SUCCEEDED and a >= stamp)
+    probe.wait(lambda: probe.odom_poses()[-1][0] > stamp + 300_000_000, 5.0, "odometry after")
+
+    # the node announced the arrival asked for, to the nanosecond, and reported it on time
+    running = [a for _, c, a in probe.statuses() if c == STATUS.EXECUTING]
+    assert running and running[-1] == stamp
+    assert stamp <= t_arrived <= stamp + period_ns + SLACK_NS
+
+    # at the stamp the robot is at the goal, and it stays there
+    for t in (stamp, stamp + 300_000_000):
+        x, y, th = probe.pose_at(t)
+        assert math.hypot(x - goal[0], y - goal[1]) < tol_xy
+        assert abs(wrap(th - goal[2])) < math.radians(tol_deg)
+
+    # the last moving command goes out within one control period of the stamp
+    cmds = probe.commands()
+    moving = [t for t, v, w in cmds if abs(v) > 1e-9 or abs(w) > 1e-9]
+    assert moving and max(moving) <= stamp + SLACK_NS
+    assert all(v == 0.0 and w == 0.0 for t, v, w in cmds if t > stamp + SLACK_NS)
+
+    # and the way there keeps the TBG's clock: r(t) = r0 xi(t - t0) (eq. 23), t0 the plan's
+    # first stamp and xi from the closed form
+    plan = probe.plan[-1].msg
+    t0 = to_ns(plan.poses[0].header.stamp)
+    assert to_ns(plan.poses[-1].header.stamp) == stamp
+    p0 = plan.poses[0].pose.position
+    assert math.hypot(p0.x - start[0], p0.y - start[1]) < start_tol
+    start = (p0.x, p0.y)  # where the run began (a pre-empting goal starts on the move)
+    tf = (stamp - t0) * 1e-9
+    odo = np.array([(ts, x, y) for ts, x, y, _ in probe.odom_poses() if t0 <= ts <= stamp])
+    r = np.hypot(odo[:, 1] - goal[0], odo[:, 2] - goal[1])
+    r0 = math.hypot(start[0] - goal[0], start[1] - goal[1])
+    design = r0 * xi((odo[:, 0] - t0) * 1e-9, tf, beta)
+    assert np.max(np.abs(r - design)) < 0.01 * max(r0, 1.0)
+    # the robot did make the whole way in that time (it did not idle, then rush)
+    assert r[0] > 0.99 * r0 and (odo[-1, 0] - odo[0, 0]) > 0.9 * (stamp - t0)
+
+
+def test_goal_stamped_four_seconds_ahead_arrives_at_the_stamp(ros_system) -> None:
+    start, goal = (-2.0, 1.0, 0.3), (0.0, 0.0, 0.0)
+    probe, node, _ = ros_system(sim={"x": start[0], "y": start[1], "theta": start[2]})
+    stamp = probe.node_now() + 4_000_000_000
+    probe.send_goal(*goal, stamp)
+    check_arrival(probe, start, goal, stamp)
+    assert node.popen.poll() is None
+
+
+@pytest.mark.slow
+def test_ticks_delayed_at_random_by_up_to_half_a_period_still_arrive(ros_system) -> None:
+    start, goal = (-2.0, 1.0, 0.3), (0.5, 0.2, -0.4)
+    jitter = [sys.executable, str(Path(__file__).with_name("_jitter_node.py"))]
+    probe, _, _ = ros_system(sim={"x": start[0], "y": start[1], "theta": start[2]}, node_cmd=jitter)
+    stamp = probe.node_now() + 4_000_000_000
+    probe.send_goal(*goal, stamp)
+    check_arrival(probe, start, goal, stamp)
+
+
+@pytest.mark.slow
+def test_twist_stamped_and_another_rate(ros_system) -> None:
+    start, goal = (1.0, -1.0, 2.0), (0.0, 0.0, math.pi / 2)
+    probe, _, _ = ros_system(
+        node={"rate": 20, "beta": 0.6},
+        sim={"x": start[0], "y": start[1], "theta": start[2]},
+        stamped=True,
+    )
+    stamp = probe.node_now() + 3_000_000_000
+    probe.send_goal(*goal, stamp)
+    check_arrival(probe, start, goal, stamp, rate=20.0, beta=0.6)
+    msg = probe.cmd[-1].msg
+    assert msg.header.frame_id == "base_link" and msg.header.stamp.sec > 0
