@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import random
+from dataclasses import fields
 
 import numpy as np
 import pytest
@@ -15,11 +16,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.special import betaincinv
 
-from tbgcontrol import TBGInputError, plan
+from tbgcontrol import Limits, TBGInputError, plan
 from tbgcontrol.ros._core import ABORTED, ARRIVED, IDLE, RUNNING, ControllerCore
 from tbgcontrol.ros._geometry import planar_pose, quaternion_from_yaw, yaw_from_quaternion
 from tbgcontrol.ros._params import (
     CONTROLLER_PARAMS,
+    LIMIT_KEYWORDS,
     SIM_PARAMS,
     controller_config,
     help_table,
@@ -400,3 +402,16 @@ def test_odometry_without_a_stamp_or_from_the_future_uses_the_receipt_time() -> 
     assert b.core.odom_age(1.0) == 0.0 and any("zero stamp" in x for _, x in logs)
     logs = b.core.on_odom(2.0, 50.0, (0.0, 0.0, 0.0), "odom", (0.0, 0.0))
     assert b.core.odom_age(2.0) == 0.0 and any("future" in x for _, x in logs)
+
+
+@pytest.mark.parametrize(("param", "keyword"), LIMIT_KEYWORDS)
+def test_each_limit_reaches_the_controller_or_is_refused(param: str, keyword: str) -> None:
+    """A limit this tbgcontrol's Limits has goes into the controller; one it lacks is refused
+    at start-up, naming the parameter (never silently ignored)."""
+    cfg = controller_config({param: 2.0, "wheel_radius": 0.05, "track": 0.3})
+    if keyword in {f.name for f in fields(Limits)}:
+        ctl = ControllerCore(cfg).default_controller((0.0, 0.0, 0.0))
+        assert getattr(ctl.limits, keyword) == 2.0
+    else:
+        with pytest.raises(TBGInputError, match=param):
+            ControllerCore(cfg)

@@ -33,7 +33,7 @@ from typing import Any
 from .. import DifferentialDrive, Limits, LimitWarning, TBGInputError, TBGRobotController
 from ..geometry import wrap
 from ..plant import arc
-from ._params import ControllerConfig
+from ._params import LIMIT_KEYWORDS, ControllerConfig
 
 Pose = tuple[float, float, float]
 
@@ -50,13 +50,17 @@ LOG_KEEP = 2.0
 
 
 def library_support() -> dict[str, bool]:
-    """Which optional features this tbgcontrol's robot loop has (keyword -> present)."""
+    """Which optional features this tbgcontrol's robot loop has (keyword -> present).
+
+    ``latency`` and ``terminal_distance`` are keywords of
+    :class:`~tbgcontrol.TBGRobotController`; the others are fields of
+    :class:`~tbgcontrol.Limits`.
+    """
     ctl_kw = inspect.signature(TBGRobotController).parameters
     limit_fields = {f.name for f in fields(Limits)}
-    return {
-        "latency": "latency" in ctl_kw,
-        "lateral_accel_max": "lateral_accel_max" in limit_fields,
-    }
+    out = {k: k in ctl_kw for k in ("latency", "terminal_distance")}
+    out.update({k: k in limit_fields for _, k in LIMIT_KEYWORDS})
+    return out
 
 
 def check_supported(cfg: ControllerConfig) -> None:
@@ -73,11 +77,12 @@ def check_supported(cfg: ControllerConfig) -> None:
             "parameter latency: this tbgcontrol's TBGRobotController has no latency "
             "compensation; leave latency at 0 or upgrade tbgcontrol"
         )
-    if cfg.lateral_accel_max > 0.0 and not have["lateral_accel_max"]:
-        raise TBGInputError(
-            "parameter lateral_accel_max: this tbgcontrol's Limits has no lateral "
-            "acceleration limit; leave it at 0 or upgrade tbgcontrol"
-        )
+    for param, keyword in LIMIT_KEYWORDS:
+        if getattr(cfg, param) > 0.0 and not have[keyword]:
+            raise TBGInputError(
+                f"parameter {param}: this tbgcontrol's Limits has no {keyword}; leave it at 0 "
+                "or upgrade tbgcontrol"
+            )
 
 
 @dataclass(frozen=True)
@@ -168,6 +173,7 @@ class ControllerCore:
         make_controller: Callable[[Pose], TBGRobotController] | None = None,
     ) -> None:
         check_supported(cfg)
+        self._support = library_support()
         self.cfg = cfg
         self._make = make_controller or self.default_controller
         self.state = IDLE
@@ -187,21 +193,14 @@ class ControllerCore:
     def default_controller(self, goal: Pose) -> TBGRobotController:
         """A :class:`~tbgcontrol.TBGRobotController` for ``goal`` from the parameters."""
         c = self.cfg
-        lim: dict[str, Any] = {}
-        for name, value in (
-            ("v_max", c.v_max),
-            ("omega_max", c.w_max),
-            ("a_max", c.a_max),
-            ("lateral_accel_max", c.lateral_accel_max),
-            ("wheel_speed_max", c.wheel_speed_max),
-        ):
-            if value > 0.0:
-                lim[name] = value
+        lim = c.limits()
         robot = DifferentialDrive(c.wheel_radius, c.track) if c.wheel_radius > 0.0 else None
-        # The terminal phase always runs: below terminal_factor * sigma_xy from the goal the
-        # run finishes on dead reckoning. Odometry is never better than the timing of the
-        # loop (a 0.1 ms jitter at 1 m/s is 0.1 mm), and law (19) divides by xi -> 0.
-        noise = (max(c.noise_xy, NOISE_FLOOR_XY), max(c.noise_theta, NOISE_FLOOR_THETA))
+        noise = (c.noise_xy, c.noise_theta) if c.noise_xy > 0.0 or c.noise_theta > 0.0 else None
+        if not self._support["terminal_distance"]:
+            # This robot loop runs its terminal phase only under declared noise: declare at
+            # least the timing's (a 0.1 ms jitter at 1 m/s is 0.1 mm), so that the last
+            # millimetres are finished on dead reckoning, not on law (19)'s 1/xi gain.
+            noise = (max(c.noise_xy, NOISE_FLOOR_XY), max(c.noise_theta, NOISE_FLOOR_THETA))
         extra: dict[str, Any] = {"latency": c.latency} if c.latency > 0.0 else {}
         return TBGRobotController(
             c.tf,

@@ -48,6 +48,7 @@ CONTROLLER_PARAMS: tuple[Param, ...] = (
     Param("v_max", 0.0, "m/s", "largest |v| (0: no limit)", "nonnegative"),
     Param("w_max", 0.0, "rad/s", "largest |omega| (0: no limit)", "nonnegative"),
     Param("a_max", 0.0, "m/s^2", "largest |dv/dt| (0: no limit)", "nonnegative"),
+    Param("alpha_max", 0.0, "rad/s^2", "largest |d omega/dt| (0: no limit)", "nonnegative"),
     Param(
         "lateral_accel_max",
         0.0,
@@ -65,6 +66,13 @@ CONTROLLER_PARAMS: tuple[Param, ...] = (
     Param("track", 0.0, "m", "distance between the wheels (0: unknown)", "nonnegative"),
     Param(
         "wheel_speed_max", 0.0, "rad/s", "largest wheel angular speed (0: no limit)", "nonnegative"
+    ),
+    Param(
+        "wheel_accel_max",
+        0.0,
+        "rad/s^2",
+        "largest wheel angular acceleration, torque limit (0: no limit)",
+        "nonnegative",
     ),
     Param("latency", 0.0, "s", "delay from a cmd_vel to the wheels, compensated", "nonnegative"),
     Param("noise_xy", 0.0, "m", "std. dev. of the odometry position (0: exact)", "nonnegative"),
@@ -164,10 +172,12 @@ class ControllerConfig:
     v_max: float
     w_max: float
     a_max: float
+    alpha_max: float
     lateral_accel_max: float
     wheel_radius: float
     track: float
     wheel_speed_max: float
+    wheel_accel_max: float
     latency: float
     noise_xy: float
     noise_theta: float
@@ -181,19 +191,31 @@ class ControllerConfig:
         """Control period, s."""
         return 1.0 / self.rate
 
+    def limits(self) -> dict[str, float]:
+        """The limits set (> 0), as :class:`~tbgcontrol.Limits` keywords."""
+        out = {}
+        for param, keyword in LIMIT_KEYWORDS:
+            value = getattr(self, param)
+            if value > 0.0:
+                out[keyword] = float(value)
+        return out
+
     @property
     def has_limits(self) -> bool:
         """Whether any speed, acceleration or wheel limit is set."""
-        return any(
-            x > 0.0
-            for x in (
-                self.v_max,
-                self.w_max,
-                self.a_max,
-                self.lateral_accel_max,
-                self.wheel_speed_max,
-            )
-        )
+        return bool(self.limits())
+
+
+#: Limit parameters and the :class:`~tbgcontrol.Limits` keyword of each.
+LIMIT_KEYWORDS = (
+    ("v_max", "v_max"),
+    ("w_max", "omega_max"),
+    ("a_max", "a_max"),
+    ("alpha_max", "alpha_max"),
+    ("lateral_accel_max", "lateral_accel_max"),
+    ("wheel_speed_max", "wheel_speed_max"),
+    ("wheel_accel_max", "wheel_accel_max"),
+)
 
 
 def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
@@ -206,11 +228,12 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
     """
     v = check_values(CONTROLLER_PARAMS, values)
     cfg = ControllerConfig(**v)  # type: ignore[arg-type]
-    if cfg.wheel_speed_max > 0.0 and (cfg.wheel_radius <= 0.0 or cfg.track <= 0.0):
-        raise TBGInputError(
-            "parameter wheel_speed_max needs wheel_radius and track (m) > 0, got "
-            f"wheel_radius={cfg.wheel_radius!r}, track={cfg.track!r}"
-        )
+    for name in ("wheel_speed_max", "wheel_accel_max"):
+        if getattr(cfg, name) > 0.0 and (cfg.wheel_radius <= 0.0 or cfg.track <= 0.0):
+            raise TBGInputError(
+                f"parameter {name} needs wheel_radius and track (m) > 0, got "
+                f"wheel_radius={cfg.wheel_radius!r}, track={cfg.track!r}"
+            )
     if (cfg.wheel_radius > 0.0) != (cfg.track > 0.0):
         raise TBGInputError(
             "parameters wheel_radius and track (m) go together: set both or neither, got "

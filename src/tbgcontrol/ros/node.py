@@ -142,19 +142,8 @@ class TBGControllerNode(Node):
         return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
     def _limits_text(self) -> str:
-        c = self.cfg
-        parts = [
-            f"{n} {v:g}"
-            for n, v in (
-                ("v_max", c.v_max),
-                ("w_max", c.w_max),
-                ("a_max", c.a_max),
-                ("lateral_accel_max", c.lateral_accel_max),
-                ("wheel_speed_max", c.wheel_speed_max),
-            )
-            if v > 0.0
-        ]
-        return ", ".join(parts) if parts else "none"
+        lim = self.cfg.limits()
+        return ", ".join(f"{k} {v:g}" for k, v in lim.items()) if lim else "none"
 
     # -- callbacks -------------------------------------------------------------------------
     def _log(self, logs: list[tuple[str, str]]) -> None:
