@@ -181,7 +181,13 @@ class Probe:
                 if cond():
                     return
             time.sleep(0.005)
-        raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        with self.lock:
+            odom = [to_ns(s.msg.header.stamp) for s in self.odom]
+        gaps = sorted(b - a for a, b in zip(odom, odom[1:], strict=False))[-3:]
+        raise AssertionError(
+            f"timed out after {timeout} s waiting for {what} (odometry seen: {len(odom)}, "
+            f"largest gaps {[g * 1e-9 for g in gaps]} s)"
+        )
 
     def wait_ready(self, procs: list[Proc], timeout: float = 30.0) -> None:
         """Until odometry flows, the node's status is seen and it subscribes goal_pose."""

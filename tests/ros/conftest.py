@@ -63,7 +63,9 @@ def ros_system(ros_domain: int, tmp_path: Path) -> Iterator[Callable[..., Any]]:
         stamped: bool = False,
     ) -> tuple[Any, Any, Any]:
         ns = f"/tbgtest_{os.getpid()}_{next(_counter)}"
-        node_p = dict(node or {})
+        # a loaded CI machine can starve a process for a few tenths of a second: only the
+        # tests about stale odometry use a tight odom_timeout
+        node_p = {"odom_timeout": 1.5, **(node or {})}
         sim_p = dict(sim or {})
         if stamped:
             node_p["stamped"] = sim_p["stamped"] = True
@@ -78,5 +80,6 @@ def ros_system(ros_domain: int, tmp_path: Path) -> Iterator[Callable[..., Any]]:
     yield start
     for p in started:
         p.stop()
+        print(f"--- {p.log.name} ---\n{p.text()}")  # shown by pytest when the test fails
     for pr in probes:
         pr.close()

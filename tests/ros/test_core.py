@@ -415,3 +415,22 @@ def test_each_limit_reaches_the_controller_or_is_refused(param: str, keyword: st
     else:
         with pytest.raises(TBGInputError, match=param):
             ControllerCore(cfg)
+
+
+@pytest.mark.parametrize(("u0", "k"), [(0.3, 0.5), (0.999999, -2.0), (1.0, 3.0), (0.0, -3.14)])
+def test_the_plan_s_integration_matches_a_tight_dop853(u0: float, k: float) -> None:
+    from scipy.integrate import solve_ivp
+
+    from tbgcontrol.ros._path import _integrate_u
+
+    s_out = -np.sort(40.0 * np.random.default_rng(1).random(100))
+    sol = solve_ivp(
+        lambda s_, y: [y[0] + k * math.exp(s_) * math.sqrt(max(1.0 - y[0] ** 2, 0.0))],
+        (0.0, -40.0),
+        [u0],
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-15,
+        dense_output=True,
+    )
+    assert np.max(np.abs(_integrate_u(u0, k, s_out) - sol.sol(s_out)[0])) < 5e-6

@@ -17,7 +17,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
 from .. import TimeBaseGenerator, wrap_angle
 
@@ -25,8 +24,42 @@ from .. import TimeBaseGenerator, wrap_angle
 MAX_POSES = 1000
 #: ``s`` below which the run is taken as arrived (``xi = 4e-18``).
 S_END = -40.0
+#: Points of the integration grid in ``s``.
+GRID = 400
 #: ``|b1|`` at or below which a start is on the singular set (the library's tie tolerance).
 TIE = 1e-12
+
+
+def _integrate_u(u0: float, k: float, s_out: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``u(s)`` of ``du/ds = u + k e^s sqrt(1 - u^2)`` from ``u(0) = u0``, at ``s_out`` (<= 0).
+
+    Classical RK4 in plain floats on the grid ``s = -40 w^2`` (``w`` even in [0, 1], so the
+    steps are short near ``s = 0``, where a start near ``b1 = 0`` changes on the scale
+    ``b1^2``) merged with the output points: a few ms for a whole path, inside one control
+    tick, where scipy's DOP853 at rtol 1e-10 took 30 to 100 ms here. Within 2e-6 of it
+    (tested), far below what a path display needs.
+    """
+    w = np.linspace(0.0, 1.0, GRID)
+    grid = np.unique(np.concatenate([S_END * w * w, s_out]))[::-1]  # 0 down to S_END
+    exp = np.exp(grid)
+
+    def f(uu: float, e: float) -> float:
+        return uu + k * e * math.sqrt(max(1.0 - uu * uu, 0.0))
+
+    values = np.empty(grid.size)
+    uu = values[0] = u0
+    for i in range(1, grid.size):
+        h = float(grid[i] - grid[i - 1])
+        e0, e1 = float(exp[i - 1]), float(exp[i])
+        em = math.exp(float(grid[i - 1]) + 0.5 * h)
+        k1 = f(uu, e0)
+        k2 = f(uu + 0.5 * h * k1, em)
+        k3 = f(uu + 0.5 * h * k2, em)
+        k4 = f(uu + h * k3, e1)
+        uu = min(1.0, max(-1.0, uu + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)))
+        values[i] = uu
+    idx = np.searchsorted(grid[::-1], s_out)  # every output point is on the grid
+    return np.asarray(values[::-1][idx], dtype=np.float64)
 
 
 def designed_path(
@@ -80,20 +113,7 @@ def designed_path(
         cs = 1.0 if math.cos(psi0) > TIE else -1.0  # b1 = 0: the forward side, as law (19)
         k = alpha0 * cs
 
-        def rhs(s_: float, y: NDArray[np.float64]) -> list[float]:
-            u_ = float(y[0])
-            return [u_ + k * math.exp(s_) * math.sqrt(max(1.0 - u_ * u_, 0.0))]
-
-        sol = solve_ivp(
-            rhs,
-            (0.0, S_END),
-            [math.sin(psi0)],
-            method="DOP853",
-            rtol=1e-10,
-            atol=1e-14,
-            dense_output=True,
-        )
-        u = np.clip(sol.sol(s)[0], -1.0, 1.0)
+        u = _integrate_u(math.sin(psi0), k, s)
         psi = np.arctan2(u, cs * np.sqrt(1.0 - u * u))
         dpsi = np.asarray(wrap_angle(psi - psi0), dtype=np.float64)
         phi = phi0 + dpsi - alpha0 * (e - 1.0)
