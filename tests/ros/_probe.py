@@ -8,6 +8,7 @@ run, and discovery is confined to localhost.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import subprocess
@@ -183,7 +184,7 @@ class Probe:
             time.sleep(0.005)
         with self.lock:
             odom = [to_ns(s.msg.header.stamp) for s in self.odom]
-        gaps = sorted(b - a for a, b in zip(odom, odom[1:], strict=False))[-3:]
+        gaps = sorted(b - a for a, b in itertools.pairwise(odom))[-3:]
         raise AssertionError(
             f"timed out after {timeout} s waiting for {what} (odometry seen: {len(odom)}, "
             f"largest gaps {[g * 1e-9 for g in gaps]} s)"
