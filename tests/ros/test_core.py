@@ -434,3 +434,30 @@ def test_the_plan_s_integration_matches_a_tight_dop853(u0: float, k: float) -> N
         dense_output=True,
     )
     assert np.max(np.abs(_integrate_u(u0, k, s_out) - sol.sol(s_out)[0])) < 5e-6
+
+
+def test_a_goal_the_limits_cannot_plan_is_refused_and_stops_the_running_one() -> None:
+    # beta < 3/4 from a start on b1 = 0 (heading across the line to the goal): the
+    # acceleration of law (19) is unbounded, so no tf meets a_max (docs/robot-loop.md)
+    b = Bench(start=(-1.0, 0.0, 0.2), beta=0.6, a_max=1.0)
+    b.goal((0.0, 0.0, 0.0), 5.0)
+    assert b.core.state == RUNNING
+    b.run_until(1.0)
+    x, y, th = b.pose
+    b.logs.clear()
+    # the goal straight abeam of the robot, facing the same way: b1 = 0 exactly
+    abeam = (x - math.sin(th), y + math.cos(th), th)
+    b.goal(abeam, 6.0)
+    assert b.core.state == ABORTED
+    assert any(level == "error" and "a_max" in text for level, text in b.logs)
+    b.run_until(1.5)
+    assert b.cmds[-1][1:] == (0.0, 0.0)
+
+
+def test_stale_odometry_on_another_clock_says_so() -> None:
+    b = Bench()
+    b.goal((0.0, 0.0, 0.0), 3.0)
+    b.run_until(0.5)
+    b.odom_on = False
+    out = b.core.tick(7200.0)  # two hours later, not one odometry message
+    assert any("another clock" in text for _, text in out.logs)

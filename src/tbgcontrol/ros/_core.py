@@ -375,7 +375,7 @@ class ControllerCore:
                     (
                         "error",
                         f"goal {_fmt(g.pose)} refused: the odometry is {age:.3f} s old "
-                        f"(odom_timeout {self.cfg.odom_timeout:g} s)",
+                        f"(odom_timeout {self.cfg.odom_timeout:g} s){_clock_hint(age)}",
                     )
                 )
             elif self._count("goal_waits") == 1:
@@ -386,7 +386,8 @@ class ControllerCore:
                 (
                     "error",
                     f"odometry is {age:.3f} s old (odom_timeout "
-                    f"{self.cfg.odom_timeout:g} s): zero velocity, status aborted until a new goal",
+                    f"{self.cfg.odom_timeout:g} s): zero velocity, status aborted until a new "
+                    f"goal{_clock_hint(age)}",
                 )
             )
         out.next_tick = self.next_tick(now)
@@ -547,6 +548,13 @@ class ControllerCore:
     def _adopt(self, ctl: TBGRobotController) -> None:
         self.ctl = ctl
         self._runs_seen = ctl.runs
+
+
+def _clock_hint(age: float) -> str:
+    """A hint when an age is too large to be a delay: two clocks that disagree."""
+    if math.isfinite(age) and age > 3600.0:
+        return " (its stamps are on another clock: use_sim_time set on one node only?)"
+    return ""
 
 
 def _fmt(p: Pose) -> str:
