@@ -35,6 +35,7 @@ def check_arrival(
     tol_xy: float = 0.01,
     tol_deg: float = 1.0,
     start_tol: float = 1e-3,
+    r_tol: float = 0.01,
 ) -> None:
     """The run to ``goal`` arrives at ``stamp`` (ns): status, pose, commands, TBG timing."""
     from ._probe import STATUS, to_ns, wrap
@@ -77,7 +78,7 @@ def check_arrival(
     r = np.hypot(odo[:, 1] - goal[0], odo[:, 2] - goal[1])
     r0 = math.hypot(start[0] - goal[0], start[1] - goal[1])
     design = r0 * xi((odo[:, 0] - t0) * 1e-9, tf, beta)
-    assert np.max(np.abs(r - design)) < 0.01 * max(r0, 1.0)
+    assert np.max(np.abs(r - design)) < r_tol * max(r0, 1.0)
     # the robot did make the whole way in that time (it did not idle, then rush)
     assert r[0] > 0.99 * r0 and (odo[-1, 0] - odo[0, 0]) > 0.9 * (stamp - t0)
 

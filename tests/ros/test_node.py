@@ -154,7 +154,9 @@ def test_a_second_goal_pre_empts_the_first(ros_system) -> None:
     here = probe.odom_poses()[-1][1:]
     second = probe.node_now() + 3_000_000_000
     probe.send_goal(-1.0, 1.0, 1.5, second)
-    check_arrival(probe, here, (-1.0, 1.0, 1.5), second, start_tol=0.05)
+    # the second run starts at b1 = -0.19 (heading well across the line to the goal): fast
+    # early turns, so between samples r strays further from r0 xi(t) than from a head-on start
+    check_arrival(probe, here, (-1.0, 1.0, 1.5), second, start_tol=0.05, r_tol=0.03)
     assert not any(a == first for _, a in _status(probe, STATUS.SUCCEEDED))
     assert "pre-empts" in node.text()
 

@@ -92,11 +92,6 @@ def refuse_changes(params: list[Parameter[Any]]) -> SetParametersResult:
     )
 
 
-def stamp_seconds(t: TimeMsg) -> float:
-    """A ``builtin_interfaces/Time`` in s."""
-    return float(t.sec) + 1e-9 * float(t.nanosec)
-
-
 class TBGControllerNode(Node):
     """The node; see the module docstring. Raises :class:`TBGInputError` for bad parameters."""
 
@@ -158,6 +153,23 @@ class TBGControllerNode(Node):
                 log.error(text)
 
     def _on_odom(self, msg: Odometry) -> None:
+        try:
+            self._take_odom(msg)
+        except Exception as exc:  # a stranger's message must not end the node
+            self._failed("odometry callback", exc)
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        try:
+            self._take_goal(msg)
+        except Exception as exc:
+            self._failed("goal callback", exc)
+
+    def _failed(self, where: str, exc: Exception) -> None:
+        n = self.core.counts[where] = self.core.counts.get(where, 0) + 1
+        if n <= 10 or n % 100 == 0:
+            self.get_logger().error(f"{where} failed ({n} so far): {exc!r}")
+
+    def _take_odom(self, msg: Odometry) -> None:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         try:
             pose, renorm = planar_pose(p.x, p.y, q.x, q.y, q.z, q.w)
@@ -184,7 +196,7 @@ class TBGControllerNode(Node):
             )
         )
 
-    def _on_goal(self, msg: PoseStamped) -> None:
+    def _take_goal(self, msg: PoseStamped) -> None:
         p, q = msg.pose.position, msg.pose.orientation
         try:
             pose, renorm = planar_pose(p.x, p.y, q.x, q.y, q.z, q.w)
