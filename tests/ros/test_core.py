@@ -461,3 +461,14 @@ def test_stale_odometry_on_another_clock_says_so() -> None:
     b.odom_on = False
     out = b.core.tick(7200.0)  # two hours later, not one odometry message
     assert any("another clock" in text for _, text in out.logs)
+
+
+def test_a_command_acts_from_when_it_was_sent() -> None:
+    b = Bench(start=(0.0, 0.0, 0.0), odom_dt=1.0)
+    core = b.core
+    core.on_odom(10.0, 10.0, (0.0, 0.0, 0.0), "odom", (0.0, 0.0))
+    core._record(10.0, (1.0, 0.0))
+    core.sent(10.004)  # the law took 4 ms: the robot starts moving then
+    assert np.allclose(core.pose_at(10.01), (0.006, 0.0, 0.0), atol=1e-12)
+    core.sent(10.001)  # never earlier than recorded
+    assert np.allclose(core.pose_at(10.01), (0.006, 0.0, 0.0), atol=1e-12)

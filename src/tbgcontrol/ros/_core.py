@@ -333,6 +333,18 @@ class ControllerCore:
         self._cmd_t.append(ta)
         self._cmd_vw.append(cmd)
 
+    def sent(self, t: float) -> None:
+        """The last command left at ``t`` (s), after its computation: it acts from then on.
+
+        The prediction of :meth:`pose_at` follows the commands from when they acted; the
+        time between the tick and the publication (the law's solve, a busy machine) would
+        otherwise make the robot seem ahead of where it is.
+        """
+        if self._cmd_t:
+            ta = t + self.cfg.latency
+            if ta > self._cmd_t[-1]:
+                self._cmd_t[-1] = ta
+
     def next_tick(self, now: float) -> float:
         """When the tick after one at ``now`` (s) should come.
 

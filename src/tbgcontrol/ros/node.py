@@ -235,9 +235,10 @@ class TBGControllerNode(Node):
         self.timer.reset()
 
     def _apply(self, now: float, out: TickResult) -> None:
-        self._log(out.logs)
         if out.command is not None:
             self._publish_cmd(now, *out.command)
+            self.core.sent(self._now())
+        self._log(out.logs)
         if out.new_run is not None:
             if out.new_run.goal_seq != getattr(self, "_uuid_seq", 0):
                 self._uuid_seq = out.new_run.goal_seq
