@@ -45,6 +45,8 @@ SUBCOMMANDS = (
     "plan",
     "fleet",
     "schedule",
+    "ros",
+    "ros_sim",
 )
 
 #: Per subcommand: Python parameter name -> the flag that sets it (for library messages).
