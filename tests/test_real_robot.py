@@ -18,6 +18,7 @@ from tbgcontrol import (
     wrap_angle,
 )
 from tbgcontrol.simulation import simulate_loop
+from tbgcontrol.robot.limits import clamp
 
 SIGMA_XY = 1e-3  # m
 SIGMA_TH = math.radians(0.5)
@@ -52,12 +53,20 @@ def test_noise_final_error_is_of_the_order_of_the_noise() -> None:
     assert np.all(peaks.max(axis=0) <= 1.5 * clean_peak)
 
 
-def test_without_the_terminal_phase_noise_is_amplified() -> None:
-    # The reason for the design: law (19) fed raw noisy poses near tf turns violently.
-    res = simulate_loop(
-        TBGRobotController(5.0, 0.75), (-1.0, 1.0, 0.0), RATE, noise=(SIGMA_XY, SIGMA_TH), seed=3
-    )
-    assert np.abs(res.u[:, 1]).max() > 100.0
+def test_undeclared_noise_is_not_amplified() -> None:
+    # Fed raw noisy poses, law (19) near tf turned at more than 100 rad/s (its gain grows
+    # without bound). The terminal phase is always on: the commands stay near the clean
+    # run's and the run still arrives to the order of the noise.
+    start = (-1.0, 1.0, 0.0)
+    clean = np.abs(simulate_loop(TBGRobotController(5.0, 0.75), start, RATE).u).max(axis=0)
+    for seed in range(5):
+        res = simulate_loop(
+            TBGRobotController(5.0, 0.75), start, RATE, noise=(SIGMA_XY, SIGMA_TH), seed=seed
+        )
+        assert np.all(np.isfinite(res.u))
+        assert np.all(np.abs(res.u).max(axis=0) <= 2.0 * clean)
+        e_pos, e_head = final_errors(res)
+        assert e_pos <= 5 * SIGMA_XY and e_head <= 5 * SIGMA_TH
 
 
 @pytest.mark.slow
@@ -107,17 +116,14 @@ def test_a_feasible_tf_is_left_alone() -> None:
 def test_saturation_keeps_the_curvature() -> None:
     robot = DifferentialDrive(wheel_radius=0.05, track=0.3)
     limits = Limits(v_max=0.3, omega_max=0.8, wheel_speed_max=7.0)
-    loop = TBGRobotController(2.0, 0.75, limits=limits, robot=robot)
-    loop.t0 = 0.0  # started without the stretch, to see the saturation at work
-    loop.r0, loop.alpha0 = math.hypot(1.0, 1.0), 0.0
     for v, w in [(1.0, 0.5), (0.1, 3.0), (2.0, -2.0), (0.2, 0.1), (-1.5, 0.4)]:
-        sv, sw = loop._saturate(v, w)
+        sv, sw, _ = clamp(limits, 0.05, 0.3, v, w, 0.02, 0.0, 0.0, 1.0, 1.0)
         assert sv * w == pytest.approx(v * sw, abs=1e-15)  # same curvature
         assert 0 < sv / v <= 1.0
         right, left = robot.wheel_speeds(sv, sw)
         assert abs(sv) <= 0.3 + 1e-12 and abs(sw) <= 0.8 + 1e-12
         assert max(abs(float(right)), abs(float(left))) <= 7.0 + 1e-12
-    assert loop._saturate(0.2, 0.1) == (0.2, 0.1)
+    assert clamp(limits, 0.05, 0.3, 0.2, 0.1, 0.02, 0.0, 0.0, 1.0, 1.0) == (0.2, 0.1, 0)
 
 
 def test_wheel_limit_needs_a_robot() -> None:
@@ -162,9 +168,10 @@ def test_velocity_disturbance_is_rejected_by_feedback() -> None:
     for dv, dw in [(0.01, 0.0), (0.0, 0.02), (-0.02, 0.01)]:
         res = simulate_loop(TBGRobotController(5.0, 0.75), start, RATE, disturbance=(dv, dw))
         e_pos, e_head = final_errors(res)
-        # Only the last sample's disturbance is left in the position; open loop would be
-        # off by about |dv| tf.
-        assert e_pos <= 1.01 * abs(dv) * h + 1e-9
+        # Only the last sample's disturbance is left in the position, and the small lateral
+        # offset a turn disturbance leaves in the terminal phase (bounded gains there);
+        # open loop would be off by about |dv| tf.
+        assert e_pos <= 1.01 * abs(dv) * h + 5e-4 * abs(dw) + 1e-9
         assert e_head <= 0.1
     rng = np.random.default_rng(0)
     res = simulate_loop(

@@ -1,4 +1,5 @@
-"""The robot loop: the TBG controller for a real control loop, its limits and planning."""
+"""The robot loop: the TBG controller for a real control loop, its law, estimator, limits and
+planning."""
 
 from .limits import Limits, LimitWarning
 from .loop import TBGRobotController

@@ -1,7 +1,21 @@
-"""Robot limits (:class:`Limits`) and the warning given when a ``tf`` is stretched for them."""
+"""A robot's limits, and the per-command clamp that holds them on every tick.
+
+:class:`Limits` is what the robot can do. :func:`~tbgcontrol.robot.planning.plan` stretches
+``tf`` so the designed run respects all of them; :func:`clamp` then holds every command
+inside them whatever the feedback asks (noise, slip, a push, the last arcs):
+
+* magnitudes (``v_max``, ``omega_max``, ``wheel_speed_max``, ``lateral_accel_max`` on
+  ``|v omega|``, the friction limit ``mu g``): ``v`` and ``omega`` are scaled down together,
+  which keeps the curvature and so the path;
+* rates (``a_max``, ``alpha_max``, ``wheel_accel_max``): each is clipped to within
+  ``limit * period`` of the previous command;
+* then the magnitudes again, so that they hold in every case (a rate clip can leave a
+  wheel above its limit); where that last scaling breaks a rate limit it is counted.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -12,9 +26,12 @@ from ..errors import TBGInputError
 from ..plant import DifferentialDrive
 from .planning import plan
 
+__all__ = ["Clamp", "LimitWarning", "Limits", "clamp"]
+
 
 class LimitWarning(UserWarning):
     """A requested ``tf`` violated the limits and was stretched."""
+
 
 
 @dataclass(frozen=True)
@@ -32,7 +49,12 @@ class Limits:
     alpha_max : float, optional
         Largest ``|d omega/dt|``, rad/s^2.
     wheel_speed_max : float, optional
-        Largest wheel angular speed, rad/s.
+        Largest wheel angular speed, rad/s (needs a :class:`DifferentialDrive`).
+    lateral_accel_max : float, optional
+        Largest centripetal acceleration ``|v omega|``, m/s^2: below the friction limit
+        ``mu g``, so the robot neither skids sideways nor tips.
+    wheel_accel_max : float, optional
+        Largest wheel angular acceleration, rad/s^2 (needs a :class:`DifferentialDrive`).
     """
 
     v_max: float | None = None
@@ -40,11 +62,18 @@ class Limits:
     a_max: float | None = None
     alpha_max: float | None = None
     wheel_speed_max: float | None = None
+    lateral_accel_max: float | None = None
+    wheel_accel_max: float | None = None
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
             if value is not None:
                 object.__setattr__(self, name, positive_float(value, name))
+
+    @property
+    def needs_wheels(self) -> bool:
+        """Whether a limit is on the wheels (and so needs a wheel geometry)."""
+        return self.wheel_speed_max is not None or self.wheel_accel_max is not None
 
     def shortest_tf(
         self, start: ArrayLike, goal: ArrayLike, beta: float, robot: DifferentialDrive | None = None
@@ -53,8 +82,115 @@ class Limits:
         kw: dict[str, Any] = {k: v for k, v in asdict(self).items() if v is not None}
         if robot is not None:
             kw.update(wheel_radius=robot.wheel_radius, track=robot.track)
-        elif "wheel_speed_max" in kw:
-            raise TBGInputError("wheel_speed_max needs a DifferentialDrive")
-        if not kw:
+        elif self.needs_wheels:
+            raise TBGInputError("a wheel limit needs a DifferentialDrive")
+        if not {k for k in kw if k not in ("wheel_radius", "track")}:
             return 0.0
         return plan(start, goal, beta, **kw).tf
+
+
+class Clamp:
+    """:func:`clamp` compiled for one robot: limits as floats (``inf`` for none)."""
+
+    __slots__ = ("v", "w", "a", "al", "ws", "lat", "wa", "r", "half", "track", "rates")
+
+    def __init__(self, lim: Limits, radius: float, track: float) -> None:
+        inf = math.inf
+
+        def f(x: float | None) -> float:
+            return inf if x is None else float(x)
+
+        self.v, self.w, self.a, self.al = f(lim.v_max), f(lim.omega_max), f(lim.a_max), f(
+            lim.alpha_max
+        )
+        self.ws, self.lat, self.wa = (
+            f(lim.wheel_speed_max),
+            f(lim.lateral_accel_max),
+            f(lim.wheel_accel_max),
+        )
+        self.r, self.half, self.track = radius, 0.5 * track, track
+        self.rates = lim.a_max is not None or lim.alpha_max is not None or (
+            lim.wheel_accel_max is not None
+        )
+
+    def __call__(
+        self, v: float, w: float, h: float, vp: float, wp: float, kv: float, kw: float
+    ) -> tuple[float, float, int]:
+        """See :func:`clamp`."""
+        v1, w1 = self._scale(v, w, kv, kw)
+        v2, w2 = v1, w1
+        if self.rates:
+            if self.wa < math.inf:
+                dmax = self.wa * h
+                r, half = self.r, self.half
+                rr, ll = (v2 + half * w2) / r, (v2 - half * w2) / r
+                rp, lp = (vp + half * wp) / r, (vp - half * wp) / r
+                rr = rp - dmax if rr < rp - dmax else rp + dmax if rr > rp + dmax else rr
+                ll = lp - dmax if ll < lp - dmax else lp + dmax if ll > lp + dmax else ll
+                v2, w2 = 0.5 * r * (rr + ll), r * (rr - ll) / self.track
+            d = self.a * h
+            v2 = vp - d if v2 < vp - d else vp + d if v2 > vp + d else v2
+            d = self.al * h
+            w2 = wp - d if w2 < wp - d else wp + d if w2 > wp + d else w2
+            v3, w3 = self._scale(v2, w2, kv, kw)
+        else:
+            v3, w3 = v2, w2
+        if v3 == v and w3 == w:
+            return v, w, 0
+        return v3, w3, 2 if (v3 != v2 or w3 != w2) else 1
+
+    def _scale(self, v: float, w: float, kv: float, kw: float) -> tuple[float, float]:
+        av = v if v >= 0.0 else -v
+        aw = w if w >= 0.0 else -w
+        scale = 1.0
+        if av > self.v:
+            scale = self.v / av
+        if aw * scale > self.w:
+            scale = self.w / aw
+        peak = (av + self.half * aw) / self.r
+        if peak * scale > self.ws:
+            scale = self.ws / peak
+        lat = av * aw * kv * kw
+        if lat * scale * scale > self.lat:
+            scale = math.sqrt(self.lat / lat)
+        if scale == 1.0:
+            return v, w
+        return v * scale, w * scale
+
+
+def clamp(
+    lim: Limits,
+    radius: float,
+    track: float,
+    v: float,
+    w: float,
+    h: float,
+    vp: float,
+    wp: float,
+    kv: float,
+    kw: float,
+) -> tuple[float, float, int]:
+    """``(v, omega)`` held inside ``lim``: returns the clamped pair and a flag.
+
+    Parameters
+    ----------
+    lim : Limits
+    radius, track : float
+        Wheel radius and track, m (any positive value without wheel limits).
+    v, w : float
+        Requested command, m/s and rad/s.
+    h : float
+        Period, s (for the rate limits).
+    vp, wp : float
+        The previous command.
+    kv, kw : float
+        Effective gains: the robot moves at ``(kv v, kw omega)`` (the lateral acceleration
+        is that of the real motion).
+
+    Returns
+    -------
+    (float, float, int)
+        The command, and 0 (untouched), 1 (clamped) or 2 (clamped, and a rate limit had to
+        yield to a magnitude limit).
+    """
+    return Clamp(lim, radius, track)(v, w, h, vp, wp, kv, kw)

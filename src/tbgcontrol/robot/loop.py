@@ -1,20 +1,30 @@
-"""The TBG law for a real robot's control loop: plain floats, a fast clock, a sampled-data law.
+"""The TBG law for a real robot's control loop: plain floats, safe by default.
 
 :class:`TBGRobotController` is what a loop drives: ``start(t0, pose0)`` once, then
-``command(t, pose)`` (or ``wheel_speeds(t, pose)``) every tick, until ``finished(t)``.
+``sample_command(t, pose, period)`` every tick. The pose is that of the **axle centre** (the
+midpoint of the driven wheels' axle; for a skid steer, the centre between its axles), in
+the world frame: the point whose velocity is ``v`` along the heading.
 
-Two laws:
+Each tick goes through four stages:
 
-* ``command`` is law (19) itself, evaluated with :class:`~tbgcontrol.clock.FastClock`.
-* ``sample_command`` is its **sampled-data** version for a zero-order hold of period ``h``:
-  the constant ``(v, omega)`` whose arc, driven for ``h``, ends where the continuous design
-  puts the next sample, ``r(t_k+1) = r(t_k) xi(t_k+1)/xi(t_k)`` and the same for ``alpha``.
-  So at the samples ``r = r0 xi`` and ``alpha = alpha0 xi`` hold exactly (as feedback: each
-  sample starts from the measured pose). The last two samples finish exactly: the one before
-  last aims at ``alpha = 0`` (the circle family), and the last one drives the arc of that
-  circle into the goal, which arrives with the goal heading. Holding law (19) instead (the
-  *naive* sampled law) leaves heading errors of radians at ``tf``, because the gain
-  ``xi'/xi`` grows without bound.
+1. **Estimate.** The measurement, blended into a dead-reckoned estimate under declared
+   noise (with measured odometry if given), with the effective speed and turn gains of
+   the robot learned from the measured motion (:mod:`~tbgcontrol.robot.estimator`).
+2. **Latency.** With ``latency=L``, the estimate is predicted ``L`` s ahead through the
+   commands already sent, and the law is evaluated for the time the new command will act.
+3. **Law.** While the designed distance ``r0 xi(t)`` is above the terminal distance, the
+   exact sampled-data law (:mod:`~tbgcontrol.robot.sampled_law`) from the estimate, with
+   ``alpha`` measured relative to its design ``alpha0 xi(t)`` and the direction of motion
+   latched at the start, so that a start on ``alpha0 = +-pi`` or ``b1 = 0`` never flips
+   branch. Then the **terminal phase** (always on): a reference pose is dead-reckoned from
+   there along the sampled-data law's own commands (a consistent state, so its last two
+   arcs arrive exactly), and the command is the reference's plus a bounded feedback on the
+   estimate's deviation from it (gain ``1 / max(feedback_time, 2.5 periods)``). After
+   ``tf``, a bounded **final alignment** on the goal (heading, and the error along the
+   heading) with a dead band; a push beyond ``retrigger`` starts a new run.
+4. **Safety.** Divided by the learned gains, then held inside ``limits`` (magnitudes scale
+   ``v`` and ``omega`` together, rates are clipped). A non-finite command (a failed inner
+   solve) becomes a stop, counted in :attr:`stats`.
 """
 
 from __future__ import annotations
@@ -29,18 +39,22 @@ from .._validate import FloatArray, finite_float, nonnegative_float, positive_fl
 from ..clock import FastClock
 from ..controllers.base import Controller, register
 from ..errors import TBGInputError
-from ..geometry import wrap
+from ..geometry import B1_TIE_TOL, wrap
 from ..law import B1_FLOOR, law19, law19_scalar
 from ..plant import DifferentialDrive, arc
 from ..timebase import TimeBaseGenerator
-from .limits import Limits, LimitWarning
+from .estimator import Estimator
+from .limits import Clamp, Limits, LimitWarning
+from .sampled_law import FAILED, PI, SCANNED, final_arc, solve_arc
 
 __all__ = ["LimitWarning", "TBGRobotController"]
+
+_EPS = B1_TIE_TOL
 
 
 @register
 class TBGRobotController(Controller):
-    """Law (19) for a control loop: ``start``, then ``command`` each tick, plain floats.
+    """The TBG law for a robot's control loop: ``start``, then ``sample_command`` each tick.
 
     Parameters
     ----------
@@ -49,41 +63,52 @@ class TBGRobotController(Controller):
     beta : float
         TBG power parameter in (0, 1).
     goal : array_like, shape (3,)
-        Goal pose (m, m, rad), world frame.
+        Goal pose of the axle centre (m, m, rad), world frame.
     robot : DifferentialDrive, optional
-        Wheel geometry for :meth:`wheel_speeds`.
+        Wheel geometry (geometric radius and track): :meth:`wheel_speeds`, wheel limits.
     b1_floor : float
-        As in :class:`~tbgcontrol.controllers.TBGController`.
+        Floor on ``|b1|`` in :meth:`command` (law (19) itself).
     limits : Limits, optional
-        Speed, acceleration and wheel limits. At :meth:`start`, a ``tf`` too short for
-        them is stretched to the shortest feasible one (a :class:`LimitWarning` says so and
-        :attr:`delay` holds the arrival delay, s); each command is then scaled down, ``v``
-        and ``omega`` together (the path's curvature kept), if it still exceeds a limit.
+        The robot's limits. At :meth:`start` a ``tf`` too short for them is stretched
+        (a :class:`LimitWarning`; :attr:`delay` is the arrival delay, s); every command is
+        then held inside them.
     noise : (float, float), optional
-        Standard deviations of the pose measurement, ``(sigma_xy [m], sigma_theta [rad])``.
-        Enables the noise-robust terminal phase of :meth:`sample_command`: measurements are
-        blended into a dead-reckoned estimate (gain ``filter_gain``) and, once the designed
-        distance ``r0 xi(t)`` falls below ``terminal_factor * sigma_xy``, the run is finished
-        on the estimate alone, since measurements there are mostly noise and law (19) would
-        amplify them without bound.
+        Measurement standard deviations ``(sigma_xy [m], sigma_theta [rad])``: the estimate
+        filters measurements, the terminal phase starts at ``terminal_factor * sigma_xy``
+        (if farther than ``terminal_distance``) and the final alignment averages.
     filter_gain : float
-        Weight of a new measurement in the estimate, in (0, 1]. Default 0.2.
+        Weight of a new measurement under declared noise, in (0, 1]. Default 0.2.
     terminal_factor : float
-        Where the terminal phase starts, in units of ``sigma_xy``. Default 30.
+        Terminal distance in units of ``sigma_xy`` under noise. Default 10.
     retrigger : (float, float), optional
-        ``(position [m], heading [rad])`` tolerances: after ``tf``, a pose pushed farther than
-        either from the goal starts a new run (its ``tf`` from :func:`~tbgcontrol.planning.plan`
-        with ``limits``, else the original ``tf``).
+        ``(position [m], heading [rad])``: after ``tf``, a pose pushed farther than either
+        from the goal starts a new run (``tf`` from :func:`plan` with ``limits``).
+    latency : float
+        Known delay from sending a command to the robot acting on it, s (>= 0).
+    terminal_distance : float
+        Designed distance (m) below which the terminal phase runs. Default 0.02.
+    feedback_time : float
+        Time constant of the terminal and alignment feedback, s (at least 2.5 periods).
+    learn_slip : bool
+        Learn the effective speed and turn gains on-line. Default True.
+    align_time : float
+        Longest final alignment after ``tf``, s (then the robot holds). Default 2.
 
-    Notes
-    -----
-    The pose is that of the axle centre (the unicycle's point), world frame.
+    Attributes
+    ----------
+    stats : dict
+        Counters since :meth:`start`: ``calls``, ``fallback`` (failed inner solve, stop
+        sent), ``scanned`` (Newton failed, the scan found the arc), ``saturated``,
+        ``rate_yield``, ``terminal`` (call at which the terminal phase began, 0 if not),
+        ``align`` (calls after ``tf``).
+    kv, kw : float
+        Learned effective speed and turn gains (1 on the nominal model).
 
     Examples
     --------
     >>> ctl = TBGRobotController(tf=2.0, beta=0.75)
     >>> ctl.start(0.0, (1.0, 1.0, 0.0))
-    >>> v, w = ctl.command(0.5, (1.0, 1.0, 0.0))
+    >>> v, w = ctl.sample_command(0.0, (1.0, 1.0, 0.0), 0.02)
     >>> type(v).__name__
     'float'
     """
@@ -101,16 +126,23 @@ class TBGRobotController(Controller):
         limits: Limits | None = None,
         noise: tuple[float, float] | None = None,
         filter_gain: float = 0.2,
-        terminal_factor: float = 30.0,
+        terminal_factor: float = 10.0,
         retrigger: tuple[float, float] | None = None,
+        latency: float = 0.0,
+        terminal_distance: float = 0.02,
+        feedback_time: float = 0.1,
+        learn_slip: bool = True,
+        align_time: float = 2.0,
     ) -> None:
         self.clock = FastClock(tf, beta)
-        self.tf = self.clock.tf
-        self.tf_nominal = self.tf
+        self.tf = self.tf_nominal = self.clock.tf
         self.beta = self.clock.beta
+        if limits is not None and not isinstance(limits, Limits):
+            raise TBGInputError(f"limits must be a Limits, got {limits!r}")
         self.limits = limits
-        if limits is not None and limits.wheel_speed_max is not None and robot is None:
+        if limits is not None and limits.needs_wheels and robot is None:
             raise TBGInputError("a wheel_speed_max limit needs robot=DifferentialDrive(...)")
+        self.robot = robot
         if noise is not None:
             noise = (
                 nonnegative_float(noise[0], "sigma_xy"),
@@ -121,32 +153,39 @@ class TBGRobotController(Controller):
         if not 0.0 < self.filter_gain <= 1.0:
             raise TBGInputError(f"filter_gain must lie in (0, 1], got {filter_gain!r}")
         self.terminal_factor = positive_float(terminal_factor, "terminal_factor")
+        self.terminal_distance = positive_float(terminal_distance, "terminal_distance")
+        self.feedback_time = positive_float(feedback_time, "feedback_time")
+        self.align_time = nonnegative_float(align_time, "align_time")
+        self.latency = nonnegative_float(latency, "latency")
+        self.learn_slip = bool(learn_slip)
         if retrigger is not None:
             retrigger = (
                 positive_float(retrigger[0], "retrigger position tolerance"),
                 positive_float(retrigger[1], "retrigger heading tolerance"),
             )
         self.retrigger = retrigger
-        self.delay = 0.0
-        self.runs = 0
-        self._est: tuple[float, float, float] | None = None
-        self._last: tuple[float, float, float] | None = None  # (t, v, omega) held
-        self._terminal = False
+        self.b1_floor = positive_float(b1_floor, "b1_floor")
         super().__init__(goal)
         g = self.goal
         self._goal = (float(g[0]), float(g[1]), float(g[2]))
         self._c, self._s = math.cos(self._goal[2]), math.sin(self._goal[2])
-        self.robot = robot
-        self.b1_floor = positive_float(b1_floor, "b1_floor")
+        self._radius = robot.wheel_radius if robot is not None else 1.0
+        self._track = robot.track if robot is not None else 1.0
+        self._clamp = Clamp(limits, self._radius, self._track) if limits is not None else None
+        self.delay = 0.0
+        self.runs = 0
         self.t0: float | None = None
         self.r0 = math.nan
         self.alpha0 = math.nan
+        self.stats: dict[str, int] = {}
+        self._est: Estimator | None = None
+        self._period = math.nan
 
-    # -- frames --------------------------------------------------------------------------
-    def _local(self, pose: ArrayLike) -> tuple[float, float, float]:
+    # -- frames ----------------------------------------------------------------------
+    def _local(self, pose: Any) -> tuple[float, float, float]:
         try:
-            px, py, pth = pose  # type: ignore[misc,str-unpack]
-            x, y, th = float(px), float(py), float(pth)  # type: ignore[arg-type]
+            px, py, pth = pose
+            x, y, th = float(px), float(py), float(pth)
         except (TypeError, ValueError):
             raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None
         if (x - x) + (y - y) + (th - th) != 0.0:  # one test for NaN or inf in any
@@ -169,14 +208,22 @@ class TBGRobotController(Controller):
         t0 = 0.0 if self.t0 is None else self.t0
         return law19(self.timebase.gain(t - t0), pose, self.b1_floor)
 
+    @property
+    def kv(self) -> float:
+        return self._est.kv if self._est is not None else 1.0
+
+    @property
+    def kw(self) -> float:
+        return self._est.kw if self._est is not None else 1.0
+
+    # -- a run ----------------------------------------------------------------------------
     def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None:
-        """Start a run at time ``t0`` (s) from ``pose0``: fixes the clock, ``r0`` and ``alpha0``.
+        """Start a run at time ``t0`` (s) from ``pose0``: fixes the clock and the branches.
 
         With ``limits``, a ``tf`` shorter than the shortest feasible one is stretched to it
         (warning; :attr:`delay` is the arrival delay in s). ``tf`` overrides the run's length.
         """
-        if not math.isfinite(float(t0)):
-            raise TBGInputError(f"t0 must be finite, got {t0!r}")
+        t0 = finite_float(t0, "t0")
         x, y, th = self._local(pose0)
         want = self.tf_nominal if tf is None else positive_float(tf, "tf")
         self.delay = 0.0
@@ -191,20 +238,55 @@ class TBGRobotController(Controller):
                 )
                 self.delay = feasible - want
                 want = feasible
-        self._begin(float(t0), x, y, th, want)
+        self.stats = {
+            "calls": 0,
+            "fallback": 0,
+            "scanned": 0,
+            "saturated": 0,
+            "rate_yield": 0,
+            "terminal": 0,
+            "align": 0,
+        }
+        self._est = None
+        self._begin(t0, x, y, th, want)
 
     def _begin(self, t0: float, x: float, y: float, th: float, tf: float) -> None:
-        """Start the clock at ``t0`` for a run of ``tf`` s from goal-frame ``(x, y, th)``."""
         if tf != self.tf:
             self.clock = FastClock(tf, self.beta)
             self.tf = tf
         self.t0 = t0
-        self.r0 = math.hypot(x, y)
-        self.alpha0 = wrap(th - 2.0 * math.atan2(y, x)) if self.r0 > 0 else wrap(th)
-        self._est = None
-        self._last = None
-        self._terminal = False
+        r = math.hypot(x, y)
+        self.r0 = r
+        phi = math.atan2(y, x)
+        self.alpha0 = wrap(th - 2.0 * phi) if r > 0.0 else wrap(th)
+        self._want = -self._branch(x, y, th) if r > 0.0 else 1.0
+        self._ref: tuple[float, float, float] | None = None
+        self._holding = False  # aligned (or out of time): hold until a push re-triggers
+        self._ix = self._ith = 0.0  # integrals of the terminal feedback
+        self._prev = (0.0, 0.0)
+        self._cache = self._cache2 = (-1.0, 1.0, 0.0)  # (tau, xi, 1 - xi)
+        self._tie = 1e-12 * tf  # sample times this close are one time
+        if self._est is not None:
+            self._est.reset()
         self.runs += 1
+
+    @staticmethod
+    def _branch(x: float, y: float, th: float) -> float:
+        """The sign of ``b1`` latched at the start, with the ties of law (19).
+
+        On ``b1 = 0`` and ``alpha0 = +-pi`` at once, the branch of the neighbouring starts
+        (heading 1e-6 rad off), which both sides share (see ``plan``).
+        """
+        phi = math.atan2(y, x)
+        b1 = math.cos(th - phi)
+        cs = 1.0 if b1 > _EPS else -1.0
+        a0 = wrap(th - 2.0 * phi)
+        if abs(b1) <= _EPS and abs(abs(a0) - PI) <= 1e-9:
+            thn = th + 1e-6
+            a_n = wrap(thn - 2.0 * phi)
+            cs_n = 1.0 if math.cos(thn - phi) > 0.0 else -1.0
+            cs = 1.0 if a_n * cs_n * a0 > 0.0 else -1.0
+        return cs
 
     def elapsed(self, t: float) -> float:
         """Seconds since :meth:`start`."""
@@ -213,231 +295,313 @@ class TBGRobotController(Controller):
         return float(t) - self.t0
 
     def finished(self, t: float) -> bool:
-        """Whether the run is over (``t >= t0 + tf``)."""
+        """Whether the designed run is over (``t >= t0 + tf``)."""
         return self.elapsed(t) >= self.tf
 
-    # -- law (19) ------------------------------------------------------------------------
+    # -- law (19) -------------------------------------------------------------------------
     def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
-        """``(v [m/s], omega [rad/s])`` of law (19) at time ``t`` (s) for world ``pose``.
+        """``(v [m/s], omega [rad/s])`` of law (19) itself at ``t`` (s) for world ``pose``.
 
-        With ``limits``, scaled into them like :meth:`sample_command` (curvature kept).
+        The continuous law, for loops fast enough to approximate it; with ``limits``,
+        scaled into the magnitude limits (curvature kept). :meth:`sample_command` is the
+        one to hold over a period.
         """
         tau = self.elapsed(t)
         x, y, th = self._local(pose)
-        v, w = self._law_local(tau, x, y, th)
-        if self.limits is not None:
-            return self._saturate(v, w)
+        v, w = self._law19(tau, x, y, th)
+        if self._clamp is not None:
+            v, w = self._clamp._scale(v, w, 1.0, 1.0)
         return v, w
 
-    def wheel_speeds(self, t: float, pose: ArrayLike) -> tuple[float, float]:
-        """``(right, left)`` wheel angular speeds (rad/s) for :meth:`command`."""
-        if self.robot is None:
-            raise TBGInputError("wheel_speeds needs a DifferentialDrive (robot=...)")
-        v, w = self.command(t, pose)
-        right, left = self.robot.wheel_speeds(v, w)
-        return float(right), float(left)
-
-    # -- the sampled-data law ------------------------------------------------------------
-    def sample_command(self, t: float, pose: ArrayLike, period: float) -> tuple[float, float]:
-        """Constant ``(v, omega)`` to hold for ``period`` s so the next sample is on the design.
-
-        Parameters
-        ----------
-        t : float
-            Sample time, s.
-        pose : array_like
-            Measured world pose at ``t``.
-        period : float
-            Hold time, s (the last sample of the run may be shorter: ``t0 + tf - t``).
-        """
-        h = positive_float(period, "period")
-        tau = self.elapsed(t)
-        if tau >= self.tf - 1e-12 * self.tf:
-            if self.retrigger is not None and self._pushed(pose):
-                self._restart(float(t), pose, h)
-                tau = 0.0
-            else:
-                self._last = (float(t), 0.0, 0.0)
-                return 0.0, 0.0
-        x, y, th = self._estimate(float(t), pose, tau)
-        v, w = self._sample_law(tau, x, y, th, h)
-        v, w = self._saturate(v, w)
-        self._last = (float(t), v, w)
-        return v, w
-
-    def _restart(self, t: float, pose: ArrayLike, h: float) -> None:
-        """A new run from a pushed pose, its ``tf`` a whole number of samples.
-
-        ``tf`` is the shortest feasible one under ``limits`` (else the nominal ``tf``),
-        rounded up to a multiple of the period so the run ends on a sample.
-        """
-        want = self.tf_nominal
-        if self.limits is not None:
-            feasible = self.limits.shortest_tf(pose, self._goal, self.beta, self.robot)
-            if feasible > 0.0:
-                want = feasible
-        n = max(2, math.ceil(want / h * (1.0 - 1e-12)))
-        self.delay = 0.0
-        self._begin(t, *self._local(pose), n * h)
-
-    def _pushed(self, pose: ArrayLike) -> bool:
-        assert self.retrigger is not None
-        x, y, th = self._local(pose)
-        return math.hypot(x, y) > self.retrigger[0] or abs(wrap(th)) > self.retrigger[1]
-
-    def _estimate(self, t: float, pose: ArrayLike, tau: float) -> tuple[float, float, float]:
-        """The pose the law uses: the measurement, or (with ``noise``) the filtered estimate."""
-        m = self._local(pose)
-        if self.noise is None:
-            return m
-        if self._est is None or self._last is None:
-            est = m
-        else:
-            t_prev, v, w = self._last
-            pred = arc(*self._est, v, w, t - t_prev)
-            if self._terminal:
-                est = pred
-            else:
-                k = self.filter_gain
-                est = (
-                    pred[0] + k * (m[0] - pred[0]),
-                    pred[1] + k * (m[1] - pred[1]),
-                    pred[2] + k * wrap(m[2] - pred[2]),
-                )
-        xi, _ = self.clock.pair(max(tau, 0.0))
-        if self.r0 * xi < self.terminal_factor * self.noise[0]:
-            self._terminal = True
-        self._est = est
-        return est
-
-    def _saturate(self, v: float, w: float) -> tuple[float, float]:
-        """Scale ``(v, omega)`` together into the speed and wheel limits (curvature kept)."""
-        lim = self.limits
-        if lim is None:
-            return v, w
-        scale = 1.0
-        if lim.v_max is not None and abs(v) > lim.v_max:
-            scale = min(scale, lim.v_max / abs(v))
-        if lim.omega_max is not None and abs(w) > lim.omega_max:
-            scale = min(scale, lim.omega_max / abs(w))
-        if lim.wheel_speed_max is not None and self.robot is not None:
-            right, left = self.robot.wheel_speeds(v, w)
-            peak = max(abs(float(right)), abs(float(left)))
-            if peak > lim.wheel_speed_max:
-                scale = min(scale, lim.wheel_speed_max / peak)
-        return v * scale, w * scale
-
-    def _sample_law(
-        self, tau: float, x: float, y: float, th: float, h: float
-    ) -> tuple[float, float]:
-        """The sampled-data law in the goal frame at ``tau`` s into the run."""
-        tau = max(tau, 0.0)
-        t_next = min(tau + h, self.tf)
-        h_eff = t_next - tau
-        r = math.hypot(x, y)
-        if t_next >= self.tf * (1.0 - 1e-12):
-            return self._final_arc(x, y, th, r, h_eff)
-        xi_now, _ = self.clock.pair(tau)
-        xi_next, _ = self.clock.pair(t_next)
-        ratio = xi_next / xi_now
-        alpha = wrap(th - 2.0 * math.atan2(y, x)) if r > 0 else wrap(th)
-        last_but_one = t_next + h >= self.tf * (1.0 - 1e-12)
-        r_target = r * ratio
-        a_target = 0.0 if last_but_one else alpha * ratio
-        if r == 0.0:  # turn on the spot
-            return 0.0, (a_target - alpha) / h_eff
-        return self._solve_arc(x, y, th, r_target, a_target, h_eff, tau, t_next)
-
-    def _final_arc(self, x: float, y: float, th: float, r: float, h: float) -> tuple[float, float]:
-        """The arc from the pose through the goal: the circle family's arc if alpha = 0."""
-        if r == 0.0:
-            return 0.0, -wrap(th) / h
-        chi = math.atan2(-y, -x)
-        delta = wrap(chi - th)
-        sign = 1.0
-        if abs(delta) > math.pi / 2:  # the goal is behind: back along the circle
-            delta = wrap(chi - th - math.pi)
-            sign = -1.0
-        length = r * (delta / math.sin(delta) if abs(delta) > 1e-8 else 1.0 + delta * delta / 6.0)
-        return sign * length / h, 2.0 * delta / h
-
-    def _solve_arc(
-        self,
-        x: float,
-        y: float,
-        th: float,
-        r_t: float,
-        a_t: float,
-        h: float,
-        tau: float,
-        t_next: float,
-    ) -> tuple[float, float]:
-        """Newton on (v, omega) so the arc ends at r = r_t and alpha = a_t."""
-        v, w = self._continuous_guess(x, y, th, tau, t_next)
-
-        def residual(v_: float, w_: float) -> tuple[float, float]:
-            x1, y1, th1 = arc(x, y, th, v_, w_, h)
-            return math.hypot(x1, y1) - r_t, wrap(th1 - 2.0 * math.atan2(y1, x1) - a_t)
-
-        scale_v = max(abs(v), r_t / h, 1e-12)
-        scale_w = max(abs(w), 1.0 / h)
-        for _ in range(30):
-            f1, f2 = residual(v, w)
-            if abs(f1) <= 1e-14 * max(r_t, 1e-300) + 1e-300 and abs(f2) <= 1e-15:
-                break
-            dv, dw = 1e-7 * scale_v, 1e-7 * scale_w
-            a1, a2 = residual(v + dv, w)
-            c1, c2 = residual(v, w + dw)
-            j11, j21 = (a1 - f1) / dv, (a2 - f2) / dv
-            j12, j22 = (c1 - f1) / dw, (c2 - f2) / dw
-            det = j11 * j22 - j12 * j21
-            if det == 0.0 or not math.isfinite(det):
-                break
-            v -= (f1 * j22 - f2 * j12) / det
-            w -= (j11 * f2 - j21 * f1) / det
-        return v, w
-
-    def _continuous_guess(
-        self, x: float, y: float, th: float, tau: float, t_next: float
-    ) -> tuple[float, float]:
-        """Mean (v, omega) of law (19) over the sample, from a few RK4 steps in time."""
-        n = 8
-        dt = (t_next - tau) / n
-        px, py, pth = x, y, th
-        dist = 0.0
-        for k in range(n):
-            t = tau + k * dt
-            p = (px, py, pth)
-            k1 = self._rate(t, p)
-            k2 = self._rate(t + dt / 2, _add(p, k1, dt / 2))
-            k3 = self._rate(t + dt / 2, _add(p, k2, dt / 2))
-            k4 = self._rate(t + dt, _add(p, k3, dt))
-            nx, ny, nth = (
-                p[i] + dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(3)
-            )
-            dist += k1[3] * dt
-            px, py, pth = nx, ny, nth
-        dth = pth - th
-        chord = math.hypot(px - x, py - y)
-        half = 0.5 * dth
-        sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
-        h = t_next - tau
-        sign = 1.0 if dist >= 0 else -1.0
-        return sign * chord / max(sinc, 1e-6) / h, dth / h
-
-    def _rate(self, t: float, p: tuple[float, float, float]) -> tuple[float, float, float, float]:
-        x, y, th = p
-        v, w = self._law_local(t, x, y, th)
-        return v * math.cos(th), v * math.sin(th), w, v
-
-    def _law_local(self, tau: float, x: float, y: float, th: float) -> tuple[float, float]:
-        """Law (19) in the goal frame, ``tau`` s into the run ((0, 0) outside it)."""
+    def _law19(self, tau: float, x: float, y: float, th: float) -> tuple[float, float]:
         if tau <= 0.0 or tau >= self.tf:
             return 0.0, 0.0
         return law19_scalar(self.clock.gain(tau), x, y, th, self.b1_floor)
 
+    def wheel_speeds(
+        self,
+        t: float,
+        pose: ArrayLike,
+        period: float | None = None,
+        *,
+        wheels: tuple[float, float] | None = None,
+        yaw_rate: float | None = None,
+    ) -> tuple[float, float]:
+        """``(right, left)`` wheel speeds (rad/s) of the sampled-data command.
 
-def _add(
-    p: tuple[float, float, float], k: tuple[float, ...], h: float
-) -> tuple[float, float, float]:
-    return p[0] + h * k[0], p[1] + h * k[1], p[2] + h * k[2]
+        Calls :meth:`sample_command` (so call one or the other each tick, not both). With
+        ``period`` None it is the period of the last :meth:`sample_command`; before any, law
+        (19) itself (:meth:`command`).
+        """
+        if self.robot is None:
+            raise TBGInputError("wheel_speeds needs a DifferentialDrive (robot=...)")
+        if period is None and not self._period > 0.0:
+            v, w = self.command(t, pose)
+        else:
+            h = self._period if period is None else period
+            v, w = self.sample_command(t, pose, h, wheels=wheels, yaw_rate=yaw_rate)
+        half = 0.5 * self._track * w
+        return (v + half) / self._radius, (v - half) / self._radius
+
+    # -- the sampled-data loop ------------------------------------------------------------
+    def sample_command(
+        self,
+        t: float,
+        pose: ArrayLike,
+        period: float,
+        *,
+        wheels: tuple[float, float] | None = None,
+        yaw_rate: float | None = None,
+    ) -> tuple[float, float]:
+        """The command ``(v [m/s], omega [rad/s])`` to send now and hold for ``period`` s.
+
+        Parameters
+        ----------
+        t : float
+            Time of the measurement, s (the command is sent at ``t``).
+        pose : array_like
+            Measured world pose of the axle centre at ``t``.
+        period : float
+            Hold time, s.
+        wheels : (float, float), optional
+            Measured ``(right, left)`` wheel speeds at ``t``, rad/s (odometry: used for
+            dead reckoning instead of the commanded arcs; needs ``robot``).
+        yaw_rate : float, optional
+            Measured yaw rate at ``t``, rad/s (a gyro; replaces the wheels' turn rate).
+
+        Returns
+        -------
+        (float, float)
+            Always finite and inside ``limits``.
+        """
+        h = period
+        if not 0.0 < h < math.inf:
+            h = positive_float(period, "period")
+        if self.t0 is None:
+            raise TBGInputError("call start(t0, pose0) before using the controller")
+        t = float(t)
+        st = self.stats
+        st["calls"] += 1
+        m = self._local(pose)
+        est = self._est
+        if est is None:
+            self._period = h
+            est = self._est = Estimator(
+                self.latency, self.noise, self.filter_gain, self.learn_slip, h
+            )
+        odo = None
+        if wheels is not None or yaw_rate is not None:
+            odo = self._odometry(wheels, yaw_rate)
+        tau = t - self.t0 + self.latency  # when this command starts acting
+        tf = self.tf
+        after = tau >= tf - 1e-9 * tf
+        if after and self.retrigger is not None and self._pushed(m):
+            self._restart(t, m, h)
+            tau = self.latency
+            after = False
+        terminal = self._ref is not None
+        e = est.update(t, m, not terminal, after, odo)
+        if self.latency > 0.0:
+            e = est.propagate(e, t, t + self.latency)
+        if after:
+            if self._holding:
+                v = w = 0.0
+            else:
+                st["align"] += 1
+                v, w = self._align(e, h, tau - tf)
+        else:
+            if not terminal:
+                xi, om = self._xi(tau)
+                if self.r0 * xi < self._r_term() or tau + 2.0 * h >= tf * (1.0 - 1e-12):
+                    self._ref = e
+                    st["terminal"] = st["calls"]
+                    terminal = True
+            if terminal:
+                v, w = self._terminal(e, tau, h)
+            else:
+                v, w = self._law(tau, e, h)
+        # safety: finite, in the robot's own units, inside the limits
+        if not (-math.inf < v < math.inf and -math.inf < w < math.inf):
+            st["fallback"] += 1
+            v = w = 0.0
+        kv, kw = est.kv, est.kw
+        v /= kv
+        w /= kw
+        cl = self._clamp
+        if cl is not None:
+            vp, wp = self._prev
+            v, w, flag = cl(v, w, h, vp, wp, kv, kw)
+            if flag:
+                st["saturated"] += 1
+                if flag == 2:
+                    st["rate_yield"] += 1
+        self._prev = (v, w)
+        est.record(t, v, w)
+        return v, w
+
+    def _odometry(
+        self, wheels: tuple[float, float] | None, yaw_rate: float | None
+    ) -> tuple[float, float]:
+        """Measured ``(v, omega)`` from wheel speeds and/or a yaw rate."""
+        est = self._est
+        assert est is not None
+        if wheels is not None:
+            if self.robot is None:
+                raise TBGInputError("wheels= needs robot=DifferentialDrive(...)")
+            try:
+                right, left = float(wheels[0]), float(wheels[1])
+            except (TypeError, ValueError, IndexError):
+                raise TBGInputError(f"wheels must be (right, left) in rad/s, got {wheels!r}") from None
+            v = 0.5 * self._radius * (right + left)
+            w = self._radius * (right - left) / self._track * est.kw
+        else:
+            v = est.kv * self._prev[0]
+            w = 0.0
+        if yaw_rate is not None:
+            w = finite_float(yaw_rate, "yaw_rate")
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise TBGInputError(f"odometry must be finite, got wheels={wheels!r}")
+        return v, w
+
+    def _xi(self, tau: float) -> tuple[float, float]:
+        """``(xi, 1 - xi)`` at ``tau``, cached for the one time asked twice per tick."""
+        c = self._cache
+        if -self._tie < c[0] - tau < self._tie:
+            return c[1], c[2]
+        c = self._cache2
+        if -self._tie < c[0] - tau < self._tie:
+            return c[1], c[2]
+        xi, om = self.clock.pair(tau)
+        self._cache2 = self._cache
+        self._cache = (tau, xi, om)
+        return xi, om
+
+    def _r_term(self) -> float:
+        r = self.terminal_distance
+        if self.noise is not None and self.terminal_factor * self.noise[0] > r:
+            r = self.terminal_factor * self.noise[0]
+        return r
+
+    def _gain(self, h: float) -> float:
+        fb = 2.5 * h
+        return 1.0 / (self.feedback_time if self.feedback_time > fb else fb)
+
+    # -- the three phases -----------------------------------------------------------------
+    def _law(self, tau: float, p: tuple[float, float, float], h: float) -> tuple[float, float]:
+        """The exact sampled-data law from goal-frame pose ``p`` at ``tau`` s into the run."""
+        x, y, th = p
+        tf = self.tf
+        if tau < 0.0:
+            tau = 0.0
+        t_next = tau + h
+        if t_next >= tf * (1.0 - 1e-12):
+            return final_arc(x, y, th, tf - tau)
+        xi_now, om_now = self._xi(tau)
+        xi_next, om_next = self._xi(t_next)
+        ad = self.alpha0 * xi_now
+        if x == 0.0 and y == 0.0:
+            alpha = ad + wrap(th - ad)
+            return 0.0, (alpha * (xi_next / xi_now) - alpha) / h
+        alpha = ad + wrap(th - 2.0 * math.atan2(y, x) - ad)  # relative to the design
+        last_but_one = t_next + h >= tf * (1.0 - 1e-12)
+        rho = xi_next / xi_now
+        a_t = 0.0 if last_but_one else alpha * rho
+        v, w, status = solve_arc(
+            x, y, th, (om_now - om_next) / xi_now, a_t, h, math.log(rho), self._want
+        )
+        if status == SCANNED:
+            self.stats["scanned"] += 1
+        elif status == FAILED:
+            return self._law19_safe(tau, x, y, th)
+        return v, w
+
+    def _law19_safe(self, tau: float, x: float, y: float, th: float) -> tuple[float, float]:
+        """Fallback when no arc exists: law (19) itself (limits then bound it)."""
+        self.stats["fallback"] += 1
+        return self._law19(tau, x, y, th)
+
+    def _terminal(self, e: tuple[float, float, float], tau: float, h: float) -> tuple[float, float]:
+        """Reference along the sampled-data law's own arcs, plus bounded feedback."""
+        ref = self._ref
+        assert ref is not None
+        vr, wr = self._law(tau, ref, h)
+        dx, dy = e[0] - ref[0], e[1] - ref[1]
+        c, s = math.cos(ref[2]), math.sin(ref[2])
+        ex = c * dx + s * dy  # ahead of the reference
+        ey = -s * dx + c * dy  # left of it
+        eth = wrap(e[2] - ref[2])
+        k = self._gain(h)
+        vv = vr * vr
+        ix, ith = self._integrate(ex, eth, h)
+        ki = 0.25 * k * k
+        v = vr - k * ex - ki * ix
+        w = wr - k * eth - ki * ith - ki * ey * vr / (vv if vv > 0.0025 else 0.0025)
+        step = self.tf - tau
+        self._ref = arc(ref[0], ref[1], ref[2], vr, wr, h if h < step else step)
+        return v, w
+
+    def _align(self, e: tuple[float, float, float], h: float, late: float) -> tuple[float, float]:
+        """After ``tf``: turn to the goal heading and close the error along the heading.
+
+        A proportional step of gain :meth:`_gain` on each error outside its dead band (0.1
+        mm and 0.2 mrad; twice the averaged noise under declared noise). Once both are
+        inside, or ``align_time`` s after ``tf``, the robot holds (latched: a later push
+        is for ``retrigger``).
+        """
+        x, y, th = e
+        ex = math.cos(th) * x + math.sin(th) * y  # the goal lies -ex ahead
+        eth = wrap(th)
+        db_x, db_t = 1e-4, 2e-4
+        if self.noise is not None:
+            est = self._est
+            assert est is not None
+            n = math.sqrt(est.n_average + 1.0)
+            db_x = max(db_x, 2.0 * self.noise[0] / n)
+            db_t = max(db_t, 2.0 * self.noise[1] / n)
+        move_x, move_t = abs(ex) > db_x, abs(eth) > db_t
+        if not (move_x or move_t) or late >= self.align_time:
+            self._holding = True
+            return 0.0, 0.0
+        k = self._gain(h)
+        ix, ith = self._integrate(ex if move_x else 0.0, eth if move_t else 0.0, h)
+        ki = 0.25 * k * k
+        v = -k * ex - ki * ix if move_x else 0.0
+        w = -k * eth - ki * ith if move_t else 0.0
+        return v, w
+
+    def _integrate(self, ex: float, eth: float, h: float) -> tuple[float, float]:
+        """Integral action of the terminal and alignment feedback (critically damped with
+        the proportional gain): rejects a constant bias (drag, a slope, an offset). Each
+        integral is held within what the error at 2 cm and 0.1 rad would build in 1 s."""
+        ix = self._ix + ex * h
+        ith = self._ith + eth * h
+        cap_x, cap_t = 0.02, 0.1
+        ix = -cap_x if ix < -cap_x else cap_x if ix > cap_x else ix
+        ith = -cap_t if ith < -cap_t else cap_t if ith > cap_t else ith
+        self._ix, self._ith = ix, ith
+        return ix, ith
+
+    # -- after tf: re-trigger on a push ---------------------------------------------------
+    def _pushed(self, m: tuple[float, float, float]) -> bool:
+        assert self.retrigger is not None
+        return math.hypot(m[0], m[1]) > self.retrigger[0] or abs(wrap(m[2])) > self.retrigger[1]
+
+    def _restart(self, t: float, m: tuple[float, float, float], h: float) -> None:
+        """A new run from a pushed pose, its ``tf`` a whole number of samples."""
+        want = self.tf_nominal
+        if self.limits is not None:
+            world = self._world(m)
+            feasible = self.limits.shortest_tf(world, self._goal, self.beta, self.robot)
+            if feasible > 0.0:
+                want = feasible
+        n = max(2, math.ceil(want / h * (1.0 - 1e-12)))
+        self.delay = 0.0
+        kv, kw = self.kv, self.kw
+        self._begin(t, *m, n * h)
+        if self._est is not None:
+            self._est.kv, self._est.kw = kv, kw  # the robot is the same one
+
+    def _world(self, m: tuple[float, float, float]) -> tuple[float, float, float]:
+        x, y, th = m
+        g = self._goal
+        return g[0] + self._c * x - self._s * y, g[1] + self._s * x + self._c * y, th + g[2]

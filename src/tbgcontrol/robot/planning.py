@@ -37,18 +37,29 @@ LOOKUP_MIN_B1 = 0.1
 @dataclass(frozen=True)
 class Peaks:
     """Peaks of one run: ``v`` (m/s), ``omega`` (rad/s), ``accel`` (m/s^2),
-    ``alpha`` (angular acceleration, rad/s^2), ``wheel`` (rad/s; NaN without a wheel model)."""
+    ``alpha`` (angular acceleration, rad/s^2), ``wheel`` (rad/s; NaN without a wheel model),
+    ``lateral`` (centripetal acceleration ``|v omega|``, m/s^2), ``wheel_accel`` (wheel
+    angular acceleration, rad/s^2; NaN without a wheel model)."""
 
     v: float
     omega: float
     accel: float
     alpha: float
     wheel: float
+    lateral: float = math.nan
+    wheel_accel: float = math.nan
 
     def at(self, tf: float) -> Peaks:
         """The peaks of the same path run in ``tf`` s instead of 1 s."""
+        t2 = tf * tf
         return Peaks(
-            self.v / tf, self.omega / tf, self.accel / tf**2, self.alpha / tf**2, self.wheel / tf
+            self.v / tf,
+            self.omega / tf,
+            self.accel / t2,
+            self.alpha / t2,
+            self.wheel / tf,
+            self.lateral / t2,
+            self.wheel_accel / t2,
         )
 
 
@@ -95,6 +106,8 @@ class Plan:
             "peak_accel": p["accel"],
             "peak_alpha": p["alpha"],
             "peak_wheel": p["wheel"],
+            "peak_lateral": p["lateral"],
+            "peak_wheel_accel": p["wheel_accel"],
             "bounds": self.bounds,
         }
 
@@ -148,7 +161,8 @@ def unit_peaks(
     tf). From an exactly singular start (``b1 = 0``) the speeds are infinite for
     ``beta < 1/2`` and the accelerations for ``beta < 3/4``.
     """
-    r0, _, psi0, a0 = _reduced(single_pose(start, "start"), single_pose(goal, "goal"))
+    p0, g0 = single_pose(start, "start"), single_pose(goal, "goal")
+    r0, _, psi0, a0 = _reduced(p0, g0)
     beta = open_unit(beta, "beta")
     s = s_samples()
     if r0 == 0.0:  # turn on the spot: omega = alpha0 xi'
@@ -158,7 +172,10 @@ def unit_peaks(
         w = -a0 * bell
         dw = g * w * shape
     else:
-        path = integrate_path(psi0, a0)
+        psi_p, a_p = psi0, a0
+        if abs(math.cos(psi0)) <= B1_TIE_TOL and abs(abs(a0) - math.pi) <= 1e-9:
+            psi_p, a_p = _tie_neighbour(p0, g0)
+        path = integrate_path(psi_p, a_p)
         u = path.u_at(s)
         c = np.cos(psi_of(u, path.c_sign))
         vh, w, dvh, dw = reduced_rates(s, u, c, a0, beta)
@@ -168,19 +185,47 @@ def unit_peaks(
     on_singular = r0 > 0.0 and abs(math.cos(psi0)) <= B1_TIE_TOL
     singular = on_singular and beta < 0.5
     inf_acc = beta < 0.5 or (on_singular and beta < 0.75)
-    wheel = math.nan
+    moves_v = bool(np.any(v != 0))
+    moves_w = bool(np.any(w != 0))
+    wheel = wheel_acc = math.nan
     if robot is not None:
         right, left = robot.wheel_speeds(v, w)
         wheel = math.inf if singular else _peak(np.maximum(np.abs(right), np.abs(left)))
-    moves_v = bool(np.any(v != 0))
-    moves_w = bool(np.any(w != 0))
+        if inf_acc and (moves_v or moves_w):
+            wheel_acc = math.inf
+        else:
+            acc_r, acc_l = robot.wheel_speeds(dv, dw)
+            wheel_acc = _peak(np.maximum(np.abs(acc_r), np.abs(acc_l)))
     return Peaks(
         v=math.inf if singular else _peak(np.abs(v)),
         omega=math.inf if singular else _peak(np.abs(w)),
         accel=math.inf if inf_acc and moves_v else _peak(np.abs(dv)),
         alpha=math.inf if inf_acc and moves_w else _peak(np.abs(dw)),
         wheel=wheel,
+        lateral=math.inf if singular else _peak(np.abs(v * w)),
+        wheel_accel=wheel_acc,
     )
+
+
+def _tie_neighbour(start: FloatArray, goal: FloatArray) -> tuple[float, float]:
+    """``(psi0, alpha0)`` of the start 1e-7 rad of heading off one on ``b1 = 0`` and
+    ``alpha0 = +-pi`` at once.
+
+    There the two tie rules (``b1 = 0`` forward, ``alpha = +pi`` as ``-pi``) together pick
+    the branch that neither side of the set takes; the starts on both sides share one path
+    up to a mirror image, with the same peaks. :func:`unit_peaks` (and the robot loop's
+    latched branch) take that one, so the plan is continuous in the start there.
+    """
+    near = start.copy()
+    near[2] += 1e-7
+    _, _, psi_n, a_n = _reduced(near, goal)
+    return psi_n, a_n
+
+
+#: limits on quantities that scale as 1/tf^2 (the rest scale as 1/tf)
+_SQUARE = ("a_max", "alpha_max", "lateral_accel_max", "wheel_accel_max")
+#: limits on accelerations along the path (unbounded for beta < 1/2)
+_ACCEL = ("a_max", "alpha_max", "wheel_accel_max")
 
 
 def plan(
@@ -193,6 +238,8 @@ def plan(
     a_max: float | None = None,
     alpha_max: float | None = None,
     wheel_speed_max: float | None = None,
+    lateral_accel_max: float | None = None,
+    wheel_accel_max: float | None = None,
     wheel_radius: float | None = None,
     track: float | None = None,
     atlas: Atlas | None = None,
@@ -215,6 +262,11 @@ def plan(
         Largest ``|d omega/dt|``, rad/s^2 (likewise).
     wheel_speed_max : float, optional
         Largest wheel angular speed, rad/s; needs ``wheel_radius`` and ``track`` (m).
+    lateral_accel_max : float, optional
+        Largest centripetal acceleration ``|v omega|``, m/s^2 (below the friction limit
+        ``mu g``: no sideways skid, no tip-over).
+    wheel_accel_max : float, optional
+        Largest wheel angular acceleration, rad/s^2; needs ``wheel_radius`` and ``track``.
     wheel_radius, track : float, optional
         Differential-drive geometry, m.
     atlas : Atlas, optional
@@ -243,14 +295,17 @@ def plan(
         "a_max": a_max,
         "alpha_max": alpha_max,
         "wheel_speed_max": wheel_speed_max,
+        "lateral_accel_max": lateral_accel_max,
+        "wheel_accel_max": wheel_accel_max,
     }
     given = {k: positive_float(v, k) for k, v in limits.items() if v is not None}
     if not given:
         raise TBGInputError("plan needs at least one limit (v_max, omega_max, a_max, ...)")
     robot = None
-    if wheel_speed_max is not None:
+    if wheel_speed_max is not None or wheel_accel_max is not None:
         if wheel_radius is None or track is None:
-            raise TBGInputError("wheel_speed_max needs wheel_radius and track")
+            which = "wheel_speed_max" if wheel_speed_max is not None else "wheel_accel_max"
+            raise TBGInputError(f"{which} needs wheel_radius and track")
         robot = DifferentialDrive(wheel_radius, track)
     unit, method = None, "integrated"
     if atlas is not None:
@@ -264,22 +319,24 @@ def plan(
         "a_max": unit.accel,
         "alpha_max": unit.alpha,
         "wheel_speed_max": unit.wheel,
+        "lateral_accel_max": unit.lateral,
+        "wheel_accel_max": unit.wheel_accel,
     }
     bounds: dict[str, float] = {}
     for k, lim in given.items():
         peak = peak_of[k]
         if math.isinf(peak):
-            if k in ("a_max", "alpha_max") and beta < 0.5:
+            if k in _ACCEL and beta < 0.5:
                 why = f"with beta = {beta} < 1/2 the acceleration of law (19) is unbounded"
                 fix = "beta >= 0.5"
-            elif k in ("a_max", "alpha_max"):
+            elif k in _ACCEL:
                 why = f"from a start with b1 = 0 and beta = {beta} < 3/4 it is unbounded"
                 fix = "beta >= 0.75 or a start off b1 = 0"
             else:
                 why = f"from a start with b1 = 0 and beta = {beta} < 1/2 it is unbounded"
                 fix = "beta >= 0.5 or a start off b1 = 0"
             raise TBGInputError(f"{k}: {why}; no tf respects it (use {fix})")
-        bounds[k] = math.sqrt(peak / lim) if k in ("a_max", "alpha_max") else peak / lim
+        bounds[k] = math.sqrt(peak / lim) if k in _SQUARE else peak / lim
     binding = max(bounds, key=lambda k: bounds[k])
     tf = bounds[binding]
     if tf <= 0.0:

@@ -1,0 +1,237 @@
+"""The pose estimate a robot loop feeds its law: commands sent, delay, slip gains, odometry.
+
+:class:`Estimator` keeps the commands already sent (each acts ``latency`` s after it was
+sent, held until the next one acts), and from them
+
+* predicts the pose forward through the commands still in flight (latency compensation);
+* dead-reckons between measurements, with the commanded arcs or, when given, with measured
+  odometry (wheel speeds, a yaw rate), and blends each measurement in (a complementary
+  filter of gain ``filter_gain`` under declared noise; the measurement itself without);
+* learns the robot's effective speed and turn gains ``kv``, ``kw`` (motion = gain x
+  command) by recursive least squares with forgetting from the measured poses against the
+  commands that produced them: slip of a skid-steer robot, a wrong wheel radius or track.
+
+Everything is plain Python floats: it runs on every tick of the loop.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from collections import deque
+
+from .sampled_law import arc, wrap
+
+#: bounds of the learned gains
+KV_RANGE = (0.5, 1.5)
+KW_RANGE = (0.15, 1.5)
+
+
+class Estimator:
+    """Pose estimate and slip gains from measurements and the commands sent.
+
+    Parameters
+    ----------
+    latency : float
+        Delay between sending a command and the robot acting on it, s (>= 0).
+    noise : (float, float), optional
+        Measurement standard deviations ``(sigma_xy [m], sigma_theta [rad])``.
+    filter_gain : float
+        Weight of a measurement under declared noise, in (0, 1].
+    learn : bool
+        Learn the effective gains ``kv``, ``kw``.
+    period : float
+        Nominal sample period, s (sets the learning window).
+    """
+
+    def __init__(
+        self,
+        latency: float,
+        noise: tuple[float, float] | None,
+        filter_gain: float,
+        learn: bool,
+        period: float,
+    ) -> None:
+        self.latency = latency
+        self.noise = noise
+        self.filter_gain = filter_gain if noise is not None else 1.0
+        self.learn = learn
+        sxy, sth = noise if noise is not None else (0.0, 0.0)
+        # windows: one sample without noise; about 0.5 s with it, to average noise out
+        self._win = 1 if noise is None else max(1, math.ceil(0.5 / period))
+        self._lam = 0.8 if noise is None else 0.95
+        self._thr_w = max(1e-3, 4.0 * sth)  # rad of commanded turn over the window
+        self._thr_v = max(1e-3, 4.0 * sxy)  # m of commanded travel over the window
+        self._prior = 1e-4 if noise is None else 1e-3
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything (a new run)."""
+        # one row per command sent: (acts from [s], v_eff, w_eff, v_sent, w_sent,
+        # integral of v_sent up to then [m], integral of w_sent [rad])
+        self._h: list[tuple[float, float, float, float, float, float, float]] = []
+        self.est: tuple[float, float, float] | None = None
+        self.t_est = 0.0
+        self._ring: deque[tuple[float, float, float, float]] = deque(maxlen=self._win + 1)
+        self._odo: tuple[float, float, float] | None = None  # (t, v, omega) measured
+        self.kv = 1.0
+        self.kw = 1.0
+        self._sv = self._svv = self._sw = self._sww = 0.0
+        self.n_average = 0
+
+    # -- the commands ---------------------------------------------------------------
+    def record(self, t: float, v_sent: float, w_sent: float) -> None:
+        """The command ``(v_sent, w_sent)`` was sent at ``t`` (s)."""
+        hist = self._h
+        start = t + self.latency
+        if hist:
+            p = hist[-1]
+            dt = start - p[0]
+            cv, cw = p[5] + p[3] * dt, p[6] + p[4] * dt
+        else:
+            cv = cw = 0.0
+        hist.append((start, v_sent * self.kv, w_sent * self.kw, v_sent, w_sent, cv, cw))
+        if len(hist) > 64:  # drop what no propagation or learning window can reach
+            keep = self.t_est
+            if self._ring and self._ring[0][0] < keep:
+                keep = self._ring[0][0]
+            j = 0
+            while j < len(hist) - 2 and hist[j + 1][0] <= keep:
+                j += 1
+            if j:
+                del hist[:j]
+
+    def _index(self, t: float) -> int:
+        """Index of the command acting at ``t`` (-1 before the first)."""
+        hist = self._h
+        j = len(hist) - 1
+        while j >= 0 and hist[j][0] > t:
+            j -= 1
+        return j
+
+    def propagate(
+        self, p: tuple[float, float, float], ta: float, tb: float
+    ) -> tuple[float, float, float]:
+        """Dead-reckon pose ``p`` from ``ta`` to ``tb`` (s) through the effective commands."""
+        hist = self._h
+        n = len(hist)
+        j = self._index(ta)
+        x, y, th = p
+        if j < 0:
+            j = 0
+        while j < n:
+            row = hist[j]
+            s0 = row[0]
+            if s0 >= tb:
+                break
+            s1 = hist[j + 1][0] if j + 1 < n else tb
+            a = ta if ta > s0 else s0
+            b = tb if tb < s1 else s1
+            if b > a:
+                x, y, th = arc(x, y, th, row[1], row[2], b - a)
+            j += 1
+        return x, y, th
+
+    def _sent(self, t: float) -> tuple[float, float]:
+        """Integrals of the sent ``v`` (m) and ``omega`` (rad) from the first command to ``t``."""
+        j = self._index(t)
+        if j < 0:
+            return 0.0, 0.0
+        row = self._h[j]
+        dt = t - row[0]
+        return row[5] + row[3] * dt, row[6] + row[4] * dt
+
+    # -- the measurements -------------------------------------------------------------
+    def update(
+        self,
+        t: float,
+        m: tuple[float, float, float],
+        learn_now: bool,
+        average: bool,
+        odo: tuple[float, float] | None = None,
+    ) -> tuple[float, float, float]:
+        """Take the measurement ``m`` (goal frame) at ``t``; return the estimate at ``t``.
+
+        ``learn_now`` allows a gain update; ``average`` (after arrival, robot holding) turns
+        the filter into a running mean of the measurements. ``odo`` is measured
+        ``(v [m/s], omega [rad/s])`` at ``t``, or None.
+        """
+        ring = self._ring
+        est = self.est
+        if est is None:
+            self.est = m
+            self.t_est = t
+            ring.append((t, m[0], m[1], m[2]))
+            if odo is not None:
+                self._odo = (t, odo[0], odo[1])
+            return m
+        if self.learn and learn_now and len(ring) >= self._win:
+            self._learn(t, m, ring[-self._win])
+        ring.append((t, m[0], m[1], m[2]))
+        k = self.filter_gain
+        if average and self.noise is not None:
+            self.n_average += 1
+            k = 1.0 / (1.0 / k + self.n_average)
+            if k < 0.02:
+                k = 0.02
+        if k >= 1.0:
+            new = m
+        else:
+            o = self._odo
+            if odo is not None and o is not None:
+                dt = t - self.t_est
+                pred = arc(*est, 0.5 * (o[1] + odo[0]), 0.5 * (o[2] + odo[1]), dt)
+            else:
+                pred = self.propagate(est, self.t_est, t)
+            new = (
+                pred[0] + k * (m[0] - pred[0]),
+                pred[1] + k * (m[1] - pred[1]),
+                pred[2] + k * wrap(m[2] - pred[2]),
+            )
+        if odo is not None:
+            self._odo = (t, odo[0], odo[1])
+        self.est = new
+        self.t_est = t
+        return new
+
+    def _learn(
+        self, t: float, m: tuple[float, float, float], old: tuple[float, float, float, float]
+    ) -> None:
+        """One least-squares step: measured motion since ``old`` against the sent commands."""
+        t_a, xa, ya, tha = old
+        hist = self._h
+        j = len(hist) - 1
+        while j >= 0 and hist[j][0] > t:
+            j -= 1
+        if j < 0:
+            return
+        row = hist[j]
+        dt = t - row[0]
+        ivb, iwb = row[5] + row[3] * dt, row[6] + row[4] * dt
+        while j >= 0 and hist[j][0] > t_a:
+            j -= 1
+        if j >= 0:
+            row = hist[j]
+            dt = t_a - row[0]
+            ivb -= row[5] + row[3] * dt
+            iwb -= row[6] + row[4] * dt
+        lam = self._lam
+        dth = wrap(m[2] - tha)
+        if iwb > self._thr_w or iwb < -self._thr_w:
+            self._sw = lam * self._sw + iwb * dth
+            self._sww = lam * self._sww + iwb * iwb
+            kw = (self._sw + self._prior) / (self._sww + self._prior)
+            self.kw = KW_RANGE[0] if kw < KW_RANGE[0] else KW_RANGE[1] if kw > KW_RANGE[1] else kw
+        if ivb > self._thr_v or ivb < -self._thr_v:
+            # travel along the arc: its chord projected on the start heading, / sinc(dth)
+            proj = (m[0] - xa) * math.cos(tha) + (m[1] - ya) * math.sin(tha)
+            if -1e-4 < dth < 1e-4:
+                dist = proj * (1.0 + dth * dth / 6.0)
+            elif -3.0 < dth < 3.0:
+                dist = proj * dth / math.sin(dth)
+            else:
+                return
+            self._sv = lam * self._sv + ivb * dist
+            self._svv = lam * self._svv + ivb * ivb
+            kv = (self._sv + self._prior) / (self._svv + self._prior)
+            self.kv = KV_RANGE[0] if kv < KV_RANGE[0] else KV_RANGE[1] if kv > KV_RANGE[1] else kv
