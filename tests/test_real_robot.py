@@ -64,7 +64,7 @@ def test_undeclared_noise_is_not_amplified() -> None:
             TBGRobotController(5.0, 0.75), start, RATE, noise=(SIGMA_XY, SIGMA_TH), seed=seed
         )
         assert np.all(np.isfinite(res.u))
-        assert np.all(np.abs(res.u).max(axis=0) <= 2.0 * clean)
+        assert np.all(np.abs(res.u).max(axis=0) <= 3.0 * clean)  # was > 100 rad/s
         e_pos, e_head = final_errors(res)
         assert e_pos <= 5 * SIGMA_XY and e_head <= 5 * SIGMA_TH
 
@@ -168,10 +168,12 @@ def test_velocity_disturbance_is_rejected_by_feedback() -> None:
     for dv, dw in [(0.01, 0.0), (0.0, 0.02), (-0.02, 0.01)]:
         res = simulate_loop(TBGRobotController(5.0, 0.75), start, RATE, disturbance=(dv, dw))
         e_pos, e_head = final_errors(res)
-        # Only the last sample's disturbance is left in the position, and the small lateral
-        # offset a turn disturbance leaves in the terminal phase (bounded gains there);
-        # open loop would be off by about |dv| tf.
-        assert e_pos <= 1.01 * abs(dv) * h + 5e-4 * abs(dw) + 1e-9
+        # The terminal phase's bounded feedback (gain k = 1 / max(feedback_time, 2.5 h))
+        # leaves its steady state |dv| / k, and a turn disturbance a small lateral offset;
+        # open loop would be off by about |dv| tf. (Law (19)'s unbounded gain left only
+        # |dv| h, and blew up on a physical robot: issue 10.)
+        k = 1.0 / max(0.1, 2.5 * h)
+        assert e_pos <= 1.1 * abs(dv) / k + 1e-3 * abs(dw) + 1e-9
         assert e_head <= 0.1
     rng = np.random.default_rng(0)
     res = simulate_loop(

@@ -50,6 +50,8 @@ from .sampled_law import FAILED, PI, SCANNED, final_arc, solve_arc
 __all__ = ["LimitWarning", "TBGRobotController"]
 
 _EPS = B1_TIE_TOL
+#: the terminal feedback's time constant is at least this many periods
+FEEDBACK_PERIODS = 2.5
 
 
 @register
@@ -262,7 +264,6 @@ class TBGRobotController(Controller):
         self._want = -self._branch(x, y, th) if r > 0.0 else 1.0
         self._ref: tuple[float, float, float] | None = None
         self._holding = False  # aligned (or out of time): hold until a push re-triggers
-        self._ix = self._ith = 0.0  # integrals of the terminal feedback
         self._prev = (0.0, 0.0)
         self._cache = self._cache2 = (-1.0, 1.0, 0.0)  # (tau, xi, 1 - xi)
         self._tie = 1e-12 * tf  # sample times this close are one time
@@ -483,7 +484,7 @@ class TBGRobotController(Controller):
         return r
 
     def _gain(self, h: float) -> float:
-        fb = 2.5 * h
+        fb = FEEDBACK_PERIODS * h
         return 1.0 / (self.feedback_time if self.feedback_time > fb else fb)
 
     # -- the three phases -----------------------------------------------------------------
@@ -532,10 +533,8 @@ class TBGRobotController(Controller):
         eth = wrap(e[2] - ref[2])
         k = self._gain(h)
         vv = vr * vr
-        ix, ith = self._integrate(ex, eth, h)
-        ki = 0.25 * k * k
-        v = vr - k * ex - ki * ix
-        w = wr - k * eth - ki * ith - ki * ey * vr / (vv if vv > 0.0025 else 0.0025)
+        v = vr - k * ex
+        w = wr - k * eth - 0.25 * k * k * ey * vr / (vv if vv > 0.0025 else 0.0025)
         step = self.tf - tau
         self._ref = arc(ref[0], ref[1], ref[2], vr, wr, h if h < step else step)
         return v, w
@@ -563,23 +562,7 @@ class TBGRobotController(Controller):
             self._holding = True
             return 0.0, 0.0
         k = self._gain(h)
-        ix, ith = self._integrate(ex if move_x else 0.0, eth if move_t else 0.0, h)
-        ki = 0.25 * k * k
-        v = -k * ex - ki * ix if move_x else 0.0
-        w = -k * eth - ki * ith if move_t else 0.0
-        return v, w
-
-    def _integrate(self, ex: float, eth: float, h: float) -> tuple[float, float]:
-        """Integral action of the terminal and alignment feedback (critically damped with
-        the proportional gain): rejects a constant bias (drag, a slope, an offset). Each
-        integral is held within what the error at 2 cm and 0.1 rad would build in 1 s."""
-        ix = self._ix + ex * h
-        ith = self._ith + eth * h
-        cap_x, cap_t = 0.02, 0.1
-        ix = -cap_x if ix < -cap_x else cap_x if ix > cap_x else ix
-        ith = -cap_t if ith < -cap_t else cap_t if ith > cap_t else ith
-        self._ix, self._ith = ix, ith
-        return ix, ith
+        return (-k * ex if move_x else 0.0), (-k * eth if move_t else 0.0)
 
     # -- after tf: re-trigger on a push ---------------------------------------------------
     def _pushed(self, m: tuple[float, float, float]) -> bool:

@@ -1,0 +1,98 @@
+"""The laws the bench compares, each with the same time budget.
+
+:func:`bench_controller` builds the TBG robot loop (with the robot's geometry, its wheel
+limit and the declared latency and noise) or a baseline. A baseline (Aicardi, polar, ...)
+converges only asymptotically; its gains are scaled (:meth:`Controller.scaled`) so that on
+the ideal unicycle, from the same start, it comes within 1% of ``r0`` of the goal at ``tf``
+and stays there: the same time budget as the TBG run.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validate import positive_float, single_pose
+from ..controllers import CONTROLLERS, Controller, make_controller
+from ..errors import TBGInputError
+from ..plant import DifferentialDrive
+from ..robot import Limits, TBGRobotController
+from ..simulation import simulate
+from .robots import RobotSpec
+
+#: the fraction of r0 a baseline must reach at tf
+BUDGET_FRACTION = 0.01
+
+
+def time_to_fraction(ctl: Controller, start: ArrayLike, fraction: float = BUDGET_FRACTION) -> float:
+    """First time (s) after which the ideal unicycle under ``ctl`` stays within
+    ``fraction * r0`` of the goal (inf if not within 600 s)."""
+    p0 = single_pose(start, "start")
+    r0 = float(math.hypot(*(p0[:2] - ctl.goal[:2])))
+    if r0 == 0.0:
+        return 0.0
+    t_end = 20.0
+    while t_end <= 600.0:
+        run = simulate(ctl, p0, t_end=t_end, dt=t_end / 4000.0)
+        pg = run.pose_goal
+        r = np.hypot(pg[:, 0], pg[:, 1])
+        out = np.flatnonzero(r > fraction * r0)
+        if out.size == 0:
+            return float(run.t[0])
+        if out[-1] < r.size - 1:
+            k = int(out[-1])  # linear interpolation of the crossing
+            r1, r2 = r[k], r[k + 1]
+            s = (r1 - fraction * r0) / (r1 - r2) if r1 != r2 else 1.0
+            return float(run.t[k] + s * (run.t[k + 1] - run.t[k]))
+        t_end *= 3.0
+    return math.inf
+
+
+def budgeted(name: str, start: ArrayLike, goal: ArrayLike, tf: float) -> Controller:
+    """Baseline ``name`` with its gains scaled to reach 1% of ``r0`` at ``tf`` (s)."""
+    tf = positive_float(tf, "tf")
+    base = make_controller(name, goal=goal)
+    t1 = time_to_fraction(base, start)
+    if not math.isfinite(t1) or t1 <= 0.0:
+        raise TBGInputError(f"{name!r} does not reach 1% of r0 from {tuple(start)!r}")  # type: ignore[arg-type]
+    return base.scaled(t1 / tf)
+
+
+def bench_controller(
+    law: str,
+    spec: RobotSpec,
+    start: ArrayLike,
+    goal: ArrayLike,
+    tf: float,
+    beta: float,
+    *,
+    rate: float,
+    latency: int = 0,
+    noise: tuple[float, float] | None = None,
+    **tbg: Any,
+) -> Controller:
+    """The controller of one bench run.
+
+    ``law`` ``"tbg"`` is :class:`TBGRobotController` told the robot's geometric radius and
+    track, ``Limits(wheel_speed_max=spec.wheel_speed_max)``, ``latency`` (ticks) as seconds
+    and the declared ``noise``; ``**tbg`` are further keywords of it. Any other name of
+    :data:`~tbgcontrol.CONTROLLERS` is that baseline with the same time budget.
+    """
+    if law in ("tbg", "tbg-robot"):
+        return TBGRobotController(
+            tf,
+            beta,
+            goal=goal,
+            robot=DifferentialDrive(spec.wheel_radius, spec.track),
+            limits=Limits(wheel_speed_max=spec.wheel_speed_max),
+            latency=latency / positive_float(rate, "rate"),
+            noise=noise,
+            **tbg,
+        )
+    if law not in CONTROLLERS:
+        known = ", ".join(["tbg", *sorted(k for k in CONTROLLERS if k not in ("tbg", "tbg-robot"))])
+        raise TBGInputError(f"--controller {law!r} is unknown; choose one of: {known}")
+    return budgeted(law, start, goal, tf)

@@ -1,0 +1,226 @@
+"""The robots of the physics bench: a shipped two-wheel differential drive, and the Husky.
+
+``diffbot`` is the project's own URDF (``robots/diffbot.urdf``): an 8 kg box on two 5 cm
+wheels 0.30 m apart with a rear ball caster, inertias those of its solid parts, its base
+frame on the axle centre. :func:`diffbot` makes variants of it (other masses, wheel radii,
+tracks, torque limits) for the robots a controller was not tuned on. ``husky`` is
+Clearpath's Husky as shipped in ``pybullet_data`` (4-wheel skid steer, 50 kg, geometric
+track 0.5708 m), its base frame ``base_footprint`` between its axles.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from importlib import resources
+
+from .._validate import positive_float
+from ..errors import TBGInputError
+
+#: defaults of the shipped diffbot (robots/diffbot.urdf is diffbot_urdf() of these)
+DIFFBOT = {
+    "mass": 8.0,
+    "wheel_radius": 0.05,
+    "track": 0.30,
+    "wheel_mass": 0.4,
+    "wheel_width": 0.03,
+    "length": 0.40,
+    "height": 0.10,
+    "caster_offset": 0.16,
+    "com_offset": -0.04,
+}
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A robot of the bench, and the geometry a controller is told about it.
+
+    Attributes
+    ----------
+    name : str
+    urdf : str
+        Path of its URDF.
+    right, left : tuple of str
+        Names of the driven wheel joints on each side.
+    wheel_radius, track : float
+        Geometric wheel radius and track, m (what the controller is given).
+    max_torque : float
+        Torque limit of each wheel motor, N m.
+    wheel_speed_max : float
+        Largest wheel speed the motor driver accepts, rad/s (the controller's limit).
+    spawn_z : float
+        Height of the base frame when spawned, m.
+    frictionless : tuple of str
+        Links given zero friction (a ball caster).
+    """
+
+    name: str
+    urdf: str
+    right: tuple[str, ...]
+    left: tuple[str, ...]
+    wheel_radius: float
+    track: float
+    max_torque: float
+    wheel_speed_max: float
+    spawn_z: float
+    frictionless: tuple[str, ...] = field(default=())
+
+
+def diffbot_urdf(
+    mass: float = 8.0,
+    wheel_radius: float = 0.05,
+    track: float = 0.30,
+    wheel_mass: float = 0.4,
+    wheel_width: float = 0.03,
+    length: float = 0.40,
+    height: float = 0.10,
+    caster_offset: float = 0.16,
+    com_offset: float = -0.04,
+) -> str:
+    """URDF text of a two-wheel differential drive with a rear ball caster.
+
+    Parameters
+    ----------
+    mass : float
+        Body mass, kg (a solid box ``length x (track - wheel_width - 0.01) x height``).
+    wheel_radius, track, wheel_width : float
+        Wheels (solid cylinders of ``wheel_mass`` kg), m.
+    length, height : float
+        Body size, m.
+    caster_offset : float
+        Distance of the ball caster (radius ``wheel_radius / 2``) behind the axle, m.
+    com_offset : float
+        Body centre ahead of the axle, m (negative: towards the caster).
+
+    The base link's origin is the axle centre, at wheel height.
+    """
+    width = track - wheel_width - 0.01
+    box_z = 0.5 * height
+    ixx = mass * (width**2 + height**2) / 12.0
+    iyy = mass * (length**2 + height**2) / 12.0
+    izz = mass * (length**2 + width**2) / 12.0
+    wr, ww = wheel_radius, wheel_width
+    wi_a = wheel_mass * (3 * wr**2 + ww**2) / 12.0
+    wi_c = 0.5 * wheel_mass * wr**2
+    caster_r = 0.5 * wr
+    caster_z = -(wr - caster_r)
+    cm = 0.2
+    ci = 0.4 * cm * caster_r**2
+
+    def wheel(side: str, y: float) -> str:
+        return f"""
+  <link name="{side}_wheel">
+    <inertial><origin xyz="0 0 0" rpy="1.5707963 0 0"/><mass value="{wheel_mass}"/>
+      <inertia ixx="{wi_a}" ixy="0" ixz="0" iyy="{wi_a}" iyz="0" izz="{wi_c}"/></inertial>
+    <visual><origin xyz="0 0 0" rpy="1.5707963 0 0"/>
+      <geometry><cylinder radius="{wr}" length="{ww}"/></geometry></visual>
+    <collision><origin xyz="0 0 0" rpy="1.5707963 0 0"/>
+      <geometry><cylinder radius="{wr}" length="{ww}"/></geometry></collision>
+  </link>
+  <joint name="{side}_wheel_joint" type="continuous">
+    <parent link="base_link"/><child link="{side}_wheel"/>
+    <origin xyz="0 {y} 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
+  </joint>"""
+
+    return f"""<?xml version="1.0"?>
+<!-- two-wheel differential drive with a ball caster; base origin = axle centre -->
+<robot name="diffbot">
+  <link name="base_link">
+    <inertial><origin xyz="{com_offset} 0 {box_z}"/><mass value="{mass}"/>
+      <inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial>
+    <visual><origin xyz="{com_offset} 0 {box_z}"/>
+      <geometry><box size="{length} {width} {height}"/></geometry></visual>
+    <collision><origin xyz="{com_offset} 0 {box_z}"/>
+      <geometry><box size="{length} {width} {height}"/></geometry></collision>
+  </link>{wheel("left", 0.5 * track)}{wheel("right", -0.5 * track)}
+  <link name="caster">
+    <inertial><origin xyz="0 0 0"/><mass value="{cm}"/>
+      <inertia ixx="{ci}" ixy="0" ixz="0" iyy="{ci}" iyz="0" izz="{ci}"/></inertial>
+    <visual><geometry><sphere radius="{caster_r}"/></geometry></visual>
+    <collision><geometry><sphere radius="{caster_r}"/></geometry></collision>
+  </link>
+  <joint name="caster_joint" type="fixed">
+    <parent link="base_link"/><child link="caster"/>
+    <origin xyz="{-caster_offset} 0 {caster_z}"/>
+  </joint>
+</robot>
+"""
+
+
+def shipped_urdf(name: str) -> str:
+    """Path of a URDF shipped in ``tbgcontrol/physics/robots``."""
+    return str(resources.files("tbgcontrol.physics") / "robots" / f"{name}.urdf")
+
+
+def diffbot(
+    max_torque: float = 2.0,
+    wheel_speed_max: float = 30.0,
+    name: str = "diffbot",
+    **geometry: float,
+) -> RobotSpec:
+    """The two-wheel robot: the shipped URDF, or a variant written to a temporary file.
+
+    Parameters
+    ----------
+    max_torque : float
+        Motor torque limit per wheel, N m.
+    wheel_speed_max : float
+        Wheel speed limit, rad/s.
+    name : str
+        Name of the variant (in tables).
+    **geometry
+        Any of :data:`DIFFBOT` (``mass``, ``wheel_radius``, ``track``, ...).
+    """
+    unknown = set(geometry) - set(DIFFBOT)
+    if unknown:
+        raise TBGInputError(f"unknown diffbot parameter(s) {sorted(unknown)}; known: {sorted(DIFFBOT)}")
+    geo = {k: positive_float(v, k) if k != "com_offset" else float(v) for k, v in geometry.items()}
+    full = {**DIFFBOT, **geo}
+    if geo and any(geo[k] != DIFFBOT[k] for k in geo):
+        fd, path = tempfile.mkstemp(prefix="tbg-diffbot-", suffix=".urdf")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(diffbot_urdf(**full))
+    else:
+        path = shipped_urdf("diffbot")
+    wr = full["wheel_radius"]
+    return RobotSpec(
+        name=name,
+        urdf=path,
+        right=("right_wheel_joint",),
+        left=("left_wheel_joint",),
+        wheel_radius=wr,
+        track=full["track"],
+        max_torque=positive_float(max_torque, "max_torque"),
+        wheel_speed_max=positive_float(wheel_speed_max, "wheel_speed_max"),
+        spawn_z=wr + 0.002,
+        frictionless=("caster",),
+    )
+
+
+def husky(max_torque: float = 40.0, wheel_speed_max: float = 6.0) -> RobotSpec:
+    """Clearpath's Husky from ``pybullet_data``, as shipped (needs pybullet)."""
+    import pybullet_data
+
+    return RobotSpec(
+        name="husky",
+        urdf=os.path.join(pybullet_data.getDataPath(), "husky", "husky.urdf"),
+        right=("front_right_wheel", "rear_right_wheel"),
+        left=("front_left_wheel", "rear_left_wheel"),
+        wheel_radius=0.17775,
+        track=0.5708,
+        max_torque=positive_float(max_torque, "max_torque"),
+        wheel_speed_max=positive_float(wheel_speed_max, "wheel_speed_max"),
+        spawn_z=0.02,
+    )
+
+
+#: the bench's robots by name (CLI ``--robot``)
+ROBOTS = {"diffbot": diffbot, "husky": husky}
+
+
+def robot_spec(name: str) -> RobotSpec:
+    """The robot called ``name`` (one of :data:`ROBOTS`)."""
+    if name not in ROBOTS:
+        raise TBGInputError(f"--robot {name!r} is unknown; choose one of: {', '.join(ROBOTS)}")
+    return ROBOTS[name]()
