@@ -18,7 +18,7 @@ from ..errors import TBGInputError
 from ._common import EXIT_USAGE, Parser
 
 #: The subcommand modules of this package, in ``tbg --help`` order.
-SUBCOMMANDS = ("simulate", "reproduce", "animate", "compare", "batch", "atlas", "plan")
+SUBCOMMANDS = ("simulate", "reproduce", "animate", "compare", "batch", "atlas", "plan", "physics")
 
 
 def _module(name: str) -> ModuleType:

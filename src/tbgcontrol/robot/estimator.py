@@ -76,7 +76,9 @@ class Estimator:
         self._odo: tuple[float, float, float] | None = None  # (t, v, omega) measured
         self.kv = 1.0
         self.kw = 1.0
-        self._sv = self._svv = self._sw = self._sww = 0.0
+        # least-squares sums, started at the prior (gain 1, weight _prior); the prior is
+        # forgotten like any other data as measurements come in
+        self._sv = self._svv = self._sw = self._sww = self._prior
         self.n_average = 0
 
     # -- the commands ---------------------------------------------------------------
@@ -220,7 +222,7 @@ class Estimator:
         if iwb > self._thr_w or iwb < -self._thr_w:
             self._sw = lam * self._sw + iwb * dth
             self._sww = lam * self._sww + iwb * iwb
-            kw = (self._sw + self._prior) / (self._sww + self._prior)
+            kw = self._sw / self._sww
             self.kw = KW_RANGE[0] if kw < KW_RANGE[0] else KW_RANGE[1] if kw > KW_RANGE[1] else kw
         if ivb > self._thr_v or ivb < -self._thr_v:
             # travel along the arc: its chord projected on the start heading, / sinc(dth)
@@ -233,5 +235,5 @@ class Estimator:
                 return
             self._sv = lam * self._sv + ivb * dist
             self._svv = lam * self._svv + ivb * ivb
-            kv = (self._sv + self._prior) / (self._svv + self._prior)
+            kv = self._sv / self._svv
             self.kv = KV_RANGE[0] if kv < KV_RANGE[0] else KV_RANGE[1] if kv > KV_RANGE[1] else kv

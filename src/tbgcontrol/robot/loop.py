@@ -45,11 +45,14 @@ from ..plant import DifferentialDrive, arc
 from ..timebase import TimeBaseGenerator
 from .estimator import Estimator
 from .limits import Clamp, Limits, LimitWarning
+from .planning import unit_peaks
 from .sampled_law import FAILED, PI, SCANNED, final_arc, solve_arc
 
 __all__ = ["LimitWarning", "TBGRobotController"]
 
 _EPS = B1_TIE_TOL
+#: no command exceeds this many times the designed run's peak speeds (``stats["bounded"]``)
+SANITY = 3.0
 #: the terminal feedback's time constant is at least this many periods
 FEEDBACK_PERIODS = 2.5
 
@@ -100,7 +103,9 @@ class TBGRobotController(Controller):
     ----------
     stats : dict
         Counters since :meth:`start`: ``calls``, ``fallback`` (failed inner solve, stop
-        sent), ``scanned`` (Newton failed, the scan found the arc), ``saturated``,
+        sent), ``scanned`` (Newton failed, the scan found the arc), ``bounded`` (a command
+        beyond ``SANITY`` = 3 times the designed run's peak ``|v|`` or ``|omega|``, scaled
+        down with its curvature kept: a pose far off the design late in the run), ``saturated``,
         ``rate_yield``, ``terminal`` (call at which the terminal phase began, 0 if not),
         ``align`` (calls after ``tf``).
     kv, kw : float
@@ -244,6 +249,7 @@ class TBGRobotController(Controller):
             "calls": 0,
             "fallback": 0,
             "scanned": 0,
+            "bounded": 0,
             "saturated": 0,
             "rate_yield": 0,
             "terminal": 0,
@@ -262,6 +268,12 @@ class TBGRobotController(Controller):
         phi = math.atan2(y, x)
         self.alpha0 = wrap(th - 2.0 * phi) if r > 0.0 else wrap(th)
         self._want = -self._branch(x, y, th) if r > 0.0 else 1.0
+        # the design's own scale: no command beyond SANITY times its peaks (a pose far off
+        # the design late in the run would otherwise ask for hundreds of rad/s)
+        pk = unit_peaks((x, y, th), (0.0, 0.0, 0.0), self.beta)
+        pv, pw = pk.v / tf, pk.omega / tf
+        self._cap_v = SANITY * max(pv, r / tf) if math.isfinite(pv) else math.inf
+        self._cap_w = SANITY * max(pw, abs(self.alpha0) / tf, 1.0 / tf) if math.isfinite(pw) else math.inf
         self._ref: tuple[float, float, float] | None = None
         self._holding = False  # aligned (or out of time): hold until a push re-triggers
         self._prev = (0.0, 0.0)
@@ -421,10 +433,16 @@ class TBGRobotController(Controller):
                 v, w = self._terminal(e, tau, h)
             else:
                 v, w = self._law(tau, e, h)
-        # safety: finite, in the robot's own units, inside the limits
+        # safety: finite, within the design's scale, in the robot's units, inside the limits
         if not (-math.inf < v < math.inf and -math.inf < w < math.inf):
             st["fallback"] += 1
             v = w = 0.0
+        av, aw = abs(v), abs(w)
+        if av > self._cap_v or aw > self._cap_w:
+            st["bounded"] += 1
+            sc = min(self._cap_v / av if av > 0.0 else 1.0, self._cap_w / aw if aw > 0.0 else 1.0)
+            v *= sc
+            w *= sc
         kv, kw = est.kv, est.kw
         v /= kv
         w /= kw

@@ -1,0 +1,131 @@
+"""``tbg physics``: one closed-loop run on the PyBullet bench (extra ``physics``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from .._validate import finite_float, nonnegative_float, open_unit, positive_float
+from ..errors import TBGInputError
+from ..io import write_text
+from ._common import pose_arg
+
+NAME = "physics"
+HELP = "one closed-loop run on the physics bench (PyBullet): CSV, figure, summary"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", required=True, help="diffbot (two wheels + caster) or husky")
+    pose_arg(p, "--start", True, "start pose of the axle centre: x [m], y [m], theta [rad]")
+    pose_arg(p, "--goal", False, "goal pose (default 0 0 0)")
+    p.add_argument("--tf", type=float, required=True, help="arrival time [s]")
+    p.add_argument("--beta", type=float, required=True, help="TBG power parameter in (0, 1)")
+    p.add_argument("--rate", type=float, required=True, help="control rate [Hz], divides 1000")
+    p.add_argument("--latency", type=int, default=0, help="actuator delay [ticks] (declared)")
+    p.add_argument(
+        "--noise",
+        nargs=2,
+        type=float,
+        metavar=("SIGMA_XY", "SIGMA_THETA"),
+        help="Gaussian pose noise [m, rad] (declared to the tbg controller)",
+    )
+    p.add_argument("--seed", type=int, help="seed of the --noise draws")
+    p.add_argument(
+        "--controller",
+        default="tbg",
+        help="tbg (default), or a baseline (aicardi, polar, ...) with the same time budget",
+    )
+    p.add_argument("--odometry", action="store_true", help="give tbg the measured wheel speeds")
+    p.add_argument("--out", required=True, help="output folder: run.csv, run.png, summary.json")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..physics.robots import ROBOTS
+
+    if args.robot not in ROBOTS:
+        raise TBGInputError(f"--robot {args.robot!r} is unknown; choose one of: {', '.join(ROBOTS)}")
+    start = tuple(finite_float(a, "--start") for a in args.start)
+    goal = (0.0, 0.0, 0.0) if args.goal is None else tuple(finite_float(a, "--goal") for a in args.goal)
+    tf = positive_float(args.tf, "--tf")
+    beta = open_unit(args.beta, "--beta")
+    rate = positive_float(args.rate, "--rate")
+    if abs(1000.0 / rate - round(1000.0 / rate)) > 1e-9:
+        raise TBGInputError(f"--rate must divide the 1000 Hz physics rate, got {args.rate!r}")
+    if args.latency < 0:
+        raise TBGInputError(f"--latency must be >= 0 ticks, got {args.latency!r}")
+    noise = None
+    if args.noise is not None:
+        noise = (
+            nonnegative_float(args.noise[0], "--noise SIGMA_XY"),
+            nonnegative_float(args.noise[1], "--noise SIGMA_THETA"),
+        )
+    if args.seed is not None and noise is None:
+        raise TBGInputError("--seed needs --noise")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise TBGInputError(f"--out {args.out!r} is a file, not a folder")
+    if not out.parent.is_dir():
+        raise TBGInputError(f"--out {args.out!r}: its folder {str(out.parent)!r} does not exist")
+    try:
+        import pybullet  # noqa: F401
+    except ImportError:
+        raise TBGInputError(
+            "tbg physics needs PyBullet: pip install 'tbgcontrol[physics]'"
+        ) from None
+    import warnings
+
+    from ..physics.bench import Bench
+    from ..physics.figure import run_figure
+    from ..physics.laws import bench_controller
+    from ..robot import LimitWarning
+
+    spec = ROBOTS[args.robot]()
+    ctl = bench_controller(
+        args.controller, spec, start, goal, tf, beta, rate=rate, latency=args.latency, noise=noise
+    )
+    out.mkdir(exist_ok=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LimitWarning)
+        with Bench(spec) as bench:
+            res = bench.run(
+                ctl,
+                start,
+                rate,
+                goal=goal,
+                latency=args.latency,
+                noise=noise,
+                seed=args.seed,
+                odometry=args.odometry and args.controller in ("tbg", "tbg-robot"),
+            )
+    for w in caught:
+        print(f"tbg: warning: {w.message}")
+    res.write_csv(out / "run.csv")
+    fig = run_figure(res, spec.track, f"{args.controller} on {spec.name}, {rate:g} Hz")
+    tmp = out / ".run.png.tmp.png"
+    fig.savefig(tmp, dpi=110)
+    tmp.replace(out / "run.png")
+    summary = res.summary()
+    info = {
+        "robot": spec.name,
+        "controller": args.controller,
+        "start": start,
+        "goal": goal,
+        "tf": res.tf,
+        "beta": beta,
+        "rate": rate,
+        "latency": args.latency,
+        "noise": noise,
+        "seed": args.seed,
+        **{k: (v if math.isfinite(v) else None) for k, v in summary.items()},
+        "stats": res.extra.get("stats"),
+    }
+    write_text(out / "summary.json", json.dumps(info, indent=2) + "\n")
+    print(
+        f"{spec.name} {args.controller}: at tf+2 periods {summary['pos_tf2']:.3f} mm "
+        f"{summary['head_tf2']:.3f} deg; at tf+1 s {summary['pos_end']:.3f} mm "
+        f"{summary['head_end']:.3f} deg; within 1 cm/1 deg from tf{summary['arrival']:+.2f} s; "
+        f"peak wheel {summary['peak_wheel']:.2f} rad/s; tip {summary['tip']:.2f} deg"
+    )
+    return 0

@@ -1,0 +1,258 @@
+"""The robot loop on a robot that is not its model: the sampled law's solve, branch latching,
+bounded finish, latency, slip, odometry, limits, the safe fallback (issue 10).
+
+Every plant here is written out in the test (exact arcs, a FIFO delay, gains on the
+commands) and independent of the controller's own estimator.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from tbgcontrol import DifferentialDrive, Limits, LimitWarning, TBGRobotController, plan
+from tbgcontrol.geometry import wrap
+from tbgcontrol.plant import arc
+from tbgcontrol.robot.sampled_law import FAILED, final_arc, solve_arc
+
+from .conftest import angles, finite
+
+RATE = 50.0
+H = 1.0 / RATE
+
+
+def run_plant(
+    ctl: TBGRobotController,
+    start: tuple[float, float, float],
+    t_after: float = 1.0,
+    *,
+    delay: int = 0,
+    gains: tuple[float, float] = (1.0, 1.0),
+    jitter: float = 0.0,
+    odometry: bool = False,
+    h: float = H,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A unicycle that moves at ``gains`` times the command it got ``delay`` ticks ago.
+
+    Returns the true poses and the commands at the ticks, and the tick times.
+    """
+    rng = np.random.default_rng(seed)
+    ctl.start(0.0, start)
+    n = round((ctl.tf + t_after) / h) + 1
+    fifo = [(0.0, 0.0)] * delay
+    x, y, th = start
+    poses, cmds, times = [], [], []
+    acting = (0.0, 0.0)
+    for k in range(n):
+        t = k * h
+        meas = (x, y, th + jitter * rng.uniform(-1.0, 1.0))
+        kw = {}
+        if odometry:
+            assert ctl.robot is not None
+            kw["wheels"] = ctl.robot.wheel_speeds(gains[0] * acting[0], gains[0] * acting[1])
+            kw["yaw_rate"] = gains[1] * acting[1]
+        v, w = ctl.sample_command(t, meas, h, **kw)
+        poses.append((x, y, th))
+        cmds.append((v, w))
+        times.append(t)
+        fifo.append((v, w))
+        acting = fifo.pop(0)
+        x, y, th = arc(x, y, th, gains[0] * acting[0], gains[1] * acting[1], h)
+    return np.array(poses), np.array(cmds), np.array(times)
+
+
+def errors_at(poses: np.ndarray, times: np.ndarray, t: float) -> tuple[float, float]:
+    k = int(np.searchsorted(times, t + 1e-9, side="right")) - 1
+    x, y, th = poses[k]
+    return math.hypot(x, y), abs(wrap(th))
+
+
+# -- the inner solve --------------------------------------------------------------------------
+@given(
+    r=st.floats(1e-3, 20.0, **finite),
+    phi=angles,
+    psi=angles,
+    lrho=st.floats(-8.0, -1e-12, **finite),
+    a_frac=st.floats(-1.0, 1.0, **finite),
+)
+def test_solved_arc_ends_on_its_targets(r, phi, psi, lrho, a_frac) -> None:  # type: ignore[no-untyped-def]
+    x, y, th = r * math.cos(phi), r * math.sin(phi), phi + psi
+    rho1 = math.expm1(lrho)
+    alpha = wrap(th - 2.0 * phi)
+    a_t = a_frac * abs(alpha)
+    want = -1.0 if math.cos(psi) > 0 else 1.0
+    v, w, status = solve_arc(x, y, th, rho1, a_t, 0.02, lrho, want)
+    assert status != FAILED
+    x1, y1, th1 = arc(x, y, th, v, w, 0.02)  # the plant's arc, not the solver's chord
+    assert math.hypot(x1, y1) == pytest.approx(r * (1.0 + rho1), rel=1e-9, abs=1e-12 * r)
+    assert abs(wrap(th1 - 2.0 * math.atan2(y1, x1) - a_t)) < 1e-7
+    assert math.copysign(1.0, v) == want or v == 0.0  # the latched direction
+
+
+def test_first_arcs_of_a_run_are_exact() -> None:
+    # rho - 1 = 1e-13: the end point differs from the start by 2e-13 m, yet it is on target
+    x, y, th = -2.0, 1.0, 0.3
+    v, w, _ = solve_arc(x, y, th, -1e-13, wrap(th - 2 * math.atan2(y, x)), 0.02, -1e-13, 1.0)
+    x1, y1, th1 = arc(x, y, th, v, w, 0.02)
+    assert math.hypot(x1, y1) - math.hypot(x, y) == pytest.approx(-1e-13 * math.hypot(x, y), rel=1e-3)
+
+
+def test_final_arc_enters_the_goal() -> None:
+    for x, y, th in [(-0.1, 0.02, 0.3), (0.05, -0.01, 2.5), (0.0, 0.0, 0.4)]:
+        v, w = final_arc(x, y, th, 0.02)
+        x1, y1, _ = arc(x, y, th, v, w, 0.02)
+        assert math.hypot(x1, y1) < 1e-12
+
+
+def test_issue_example_no_longer_absurd() -> None:
+    c = TBGRobotController(5, 0.75)
+    c.start(0, (-2.000007152557373, 1.0000003576278687, -1.36235e-06))
+    v, w = c.sample_command(4.96, (-0.014538085088133812, -0.017447922378778458, -0.9069443581382431), 0.02)
+    assert math.isfinite(v) and math.isfinite(w)
+    # the clean run's commands are below 1 m/s and 2 rad/s; this is a pose far off the design
+    assert abs(v) < 2.0 and abs(w) < 60.0
+
+
+# -- the finish on a plant that is not the model ----------------------------------------------
+@pytest.mark.parametrize("start", [(-2.0, 1.0, 0.0), (0.0, 2.0, 0.0), (-0.3, 0.0, math.pi)])
+def test_slow_turning_plant_arrives_without_blowing_up(start) -> None:  # type: ignore[no-untyped-def]
+    # the plant turns at 0.97 of the command and drives at 1.02: law (19)'s gain would ask
+    # for hundreds of rad/s in the last samples (issue 10); the terminal phase stays bounded
+    ctl = TBGRobotController(5.0, 0.75, learn_slip=False)
+    poses, cmds, t = run_plant(ctl, start, gains=(1.02, 0.97))
+    clean = TBGRobotController(5.0, 0.75)
+    _, clean_cmds, _ = run_plant(clean, start)
+    assert np.all(np.isfinite(cmds))
+    assert np.all(np.abs(cmds).max(axis=0) <= 1.5 * np.abs(clean_cmds).max(axis=0) + 1e-9)
+    e2, h2 = errors_at(poses, t, ctl.tf + 2 * H)
+    e1, h1 = errors_at(poses, t, ctl.tf + 1.0)
+    assert e2 <= 5e-3 and h2 <= math.radians(0.5)
+    assert e1 <= 5e-3 and h1 <= math.radians(0.5)
+
+
+@pytest.mark.parametrize("delay", [1, 2])
+def test_declared_latency_is_compensated(delay: int) -> None:
+    start = (-2.0, 1.0, 0.0)
+    blind = TBGRobotController(5.0, 0.75)
+    pb, _, t = run_plant(blind, start, delay=delay)
+    ctl = TBGRobotController(5.0, 0.75, latency=delay * H)
+    pc, cmds, t = run_plant(ctl, start, delay=delay)
+    eb, hb = errors_at(pb, t, ctl.tf + 2 * H)
+    ec, hc = errors_at(pc, t, ctl.tf + 2 * H)
+    assert ec <= 1e-6 and hc <= 1e-5  # predicted through the commands in flight: exact
+    assert eb > 100 * ec or hb > 100 * hc
+    assert np.all(np.isfinite(cmds))
+
+
+def test_slip_gains_are_learned() -> None:
+    # a skid steer: it turns at 0.4 of the geometric rate and drives at 0.9 of the speed
+    start = (-2.0, 1.0, 0.0)
+    ctl = TBGRobotController(6.0, 0.75)
+    poses, cmds, t = run_plant(ctl, start, gains=(0.9, 0.4))
+    assert ctl.kw == pytest.approx(0.4, rel=0.02)
+    assert ctl.kv == pytest.approx(0.9, rel=0.02)
+    e1, h1 = errors_at(poses, t, ctl.tf + 2 * H)
+    assert e1 <= 5e-3 and h1 <= math.radians(0.5)
+    naive = TBGRobotController(6.0, 0.75, learn_slip=False)
+    pn, _, _ = run_plant(naive, start, gains=(0.9, 0.4))
+    assert errors_at(pn, t, ctl.tf + 2 * H)[0] > 3 * e1
+
+
+def test_odometry_feeds_the_estimator() -> None:
+    robot = DifferentialDrive(0.05, 0.3)
+    start = (-2.0, 1.0, 0.0)
+    noise = (0.01, math.radians(1.0))
+    ctl = TBGRobotController(6.0, 0.75, robot=robot, noise=noise)
+    poses, cmds, t = run_plant(ctl, start, odometry=True)
+    e1, h1 = errors_at(poses, t, ctl.tf + 1.0)
+    assert e1 <= 1e-3 and h1 <= math.radians(0.1)  # clean poses, declared noise: no harm
+    with pytest.raises(Exception, match="wheels"):
+        c = TBGRobotController(6.0, 0.75)
+        c.start(0.0, start)
+        c.sample_command(0.0, start, H, wheels=(1.0, 1.0))
+
+
+def test_branch_is_latched_against_jitter() -> None:
+    # from b1 = 0 and alpha0 = -pi at once, heading jitter of 1e-6 rad must not flip the
+    # direction of motion mid-run (it did: 2.7 m/s instead of 1.25, issue 10)
+    start = (0.0, 2.0, 0.0)
+    ref = TBGRobotController(5.0, 0.75)
+    _, clean, _ = run_plant(ref, start)
+    ctl = TBGRobotController(5.0, 0.75)
+    poses, cmds, t = run_plant(ctl, start, jitter=1e-6)
+    moving = np.abs(clean[:, 0]) > 1e-3
+    assert np.all(np.sign(cmds[moving, 0]) == np.sign(clean[moving, 0]))
+    assert np.abs(cmds[:, 0]).max() <= 1.01 * np.abs(clean[:, 0]).max()
+    assert errors_at(poses, t, ctl.tf + 2 * H)[0] <= 1e-3
+
+
+def test_plan_is_continuous_at_the_tie() -> None:
+    kw = dict(beta=0.75, wheel_speed_max=30.0, wheel_radius=0.05, track=0.3)
+    tfs = [plan((0.0, 2.0, th), **kw).tf for th in (0.0, 1e-9, -1e-9, 1e-6)]
+    assert max(tfs) - min(tfs) <= 1e-4 * tfs[0]
+
+
+# -- limits on every command ------------------------------------------------------------------
+LIM = Limits(
+    v_max=0.8,
+    omega_max=2.0,
+    a_max=2.0,
+    alpha_max=8.0,
+    wheel_speed_max=15.0,
+    lateral_accel_max=1.0,
+    wheel_accel_max=60.0,
+)
+ROBOT = DifferentialDrive(0.05, 0.3)
+
+
+def check_limits(cmds: np.ndarray, h: float, lim: Limits = LIM) -> None:
+    v, w = cmds[:, 0], cmds[:, 1]
+    eps = 1e-9
+    assert np.all(np.abs(v) <= lim.v_max + eps) and np.all(np.abs(w) <= lim.omega_max + eps)  # type: ignore[operator]
+    right, left = ROBOT.wheel_speeds(v, w)
+    assert np.all(np.maximum(np.abs(right), np.abs(left)) <= lim.wheel_speed_max + eps)  # type: ignore[operator]
+    assert np.all(np.abs(v * w) <= lim.lateral_accel_max + eps)  # type: ignore[operator]
+
+
+@given(r=st.floats(0.3, 4.0, **finite), phi=angles, psi=angles, tf=st.floats(0.5, 8.0, **finite))
+def test_every_command_within_the_limits(r, phi, psi, tf) -> None:  # type: ignore[no-untyped-def]
+    start = (r * math.cos(phi), r * math.sin(phi), phi + psi)
+    ctl = TBGRobotController(tf, 0.75, robot=ROBOT, limits=LIM)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        poses, cmds, t = run_plant(ctl, start, gains=(1.05, 0.9))
+    check_limits(cmds, H)
+    assert ctl.stats["fallback"] == 0
+
+
+def test_plan_stretches_for_friction_and_wheel_acceleration() -> None:
+    start = (-2.0, 1.0, 0.0)
+    p = plan(start, beta=0.75, lateral_accel_max=0.5, wheel_accel_max=40.0, wheel_radius=0.05, track=0.3)
+    assert p.binding in ("lateral_accel_max", "wheel_accel_max")
+    # the run of law (19) at that tf, sampled finely (an independent integration)
+    from tbgcontrol import TBGController, simulate
+
+    run = simulate(TBGController(tf=p.tf, beta=0.75), start, dt=p.tf / 20000)
+    v, w = run.u[:, 0], run.u[:, 1]
+    lat = np.abs(v * w).max()
+    dt = np.diff(run.t)
+    right, left = ROBOT.wheel_speeds(v, w)
+    acc = max(np.abs(np.diff(right) / dt).max(), np.abs(np.diff(left) / dt).max())
+    assert lat <= 0.5 * (1 + 1e-3) and acc <= 40.0 * (1 + 1e-2)
+    assert lat >= 0.5 * 0.99 or acc >= 40.0 * 0.99  # the binding one is reached
+
+
+def test_wheel_speeds_are_the_sampled_commands() -> None:
+    ctl = TBGRobotController(3.0, 0.75, robot=ROBOT)
+    ctl.start(0.0, (-1.0, 0.5, 0.2))
+    twin = TBGRobotController(3.0, 0.75, robot=ROBOT)
+    twin.start(0.0, (-1.0, 0.5, 0.2))
+    right, left = ctl.wheel_speeds(1.0, (-0.9, 0.45, 0.25), H)
+    v, w = twin.sample_command(1.0, (-0.9, 0.45, 0.25), H)
+    assert right == pytest.approx((v + 0.15 * w) / 0.05) and left == pytest.approx((v - 0.15 * w) / 0.05)
