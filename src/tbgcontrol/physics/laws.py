@@ -25,6 +25,9 @@ from .robots import RobotSpec
 
 #: the fraction of r0 a baseline must reach at tf
 BUDGET_FRACTION = 0.01
+#: the bench's TBG controller plans with this fraction of the wheel limit (the rest is the
+#: feedback's headroom)
+HEADROOM = 0.9
 
 
 def time_to_fraction(ctl: Controller, start: ArrayLike, fraction: float = BUDGET_FRACTION) -> float:
@@ -77,8 +80,9 @@ def bench_controller(
     """The controller of one bench run.
 
     ``law`` ``"tbg"`` is :class:`TBGRobotController` told the robot's geometric radius and
-    track, ``Limits(wheel_speed_max=spec.wheel_speed_max)``, ``latency`` (ticks) as seconds
-    and the declared ``noise``; ``**tbg`` are further keywords of it. Any other name of
+    track, ``Limits(wheel_speed_max=spec.wheel_speed_max)`` with ``headroom=HEADROOM``,
+    ``latency`` (ticks) as seconds and the declared ``noise``; ``**tbg`` are further
+    keywords of it. Any other name of
     :data:`~tbgcontrol.CONTROLLERS` is that baseline with the same time budget.
     """
     if law in ("tbg", "tbg-robot"):
@@ -90,7 +94,7 @@ def bench_controller(
             limits=Limits(wheel_speed_max=spec.wheel_speed_max),
             latency=latency / positive_float(rate, "rate"),
             noise=noise,
-            **tbg,
+            **{"headroom": HEADROOM, **tbg},
         )
     if law not in CONTROLLERS:
         known = ", ".join(["tbg", *sorted(k for k in CONTROLLERS if k not in ("tbg", "tbg-robot"))])

@@ -70,6 +70,11 @@ class Limits:
             if value is not None:
                 object.__setattr__(self, name, positive_float(value, name))
 
+    def scaled(self, factor: float) -> Limits:
+        """The same limits times ``factor`` (> 0): e.g. 0.9 to plan with 10% headroom."""
+        f = positive_float(factor, "factor")
+        return Limits(**{k: None if v is None else v * f for k, v in asdict(self).items()})
+
     @property
     def needs_wheels(self) -> bool:
         """Whether a limit is on the wheels (and so needs a wheel geometry)."""

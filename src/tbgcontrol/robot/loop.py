@@ -98,6 +98,9 @@ class TBGRobotController(Controller):
         Learn the effective speed and turn gains on-line. Default True.
     align_time : float
         Longest final alignment after ``tf``, s (then the robot holds). Default 2.
+    headroom : float
+        Fraction of each limit the planned run may use, in (0, 1]: the rest is left to the
+        feedback (noise, slip, latency). Default 1; 0.85-0.9 on a real robot.
 
     Attributes
     ----------
@@ -140,6 +143,7 @@ class TBGRobotController(Controller):
         feedback_time: float = 0.1,
         learn_slip: bool = True,
         align_time: float = 2.0,
+        headroom: float = 1.0,
     ) -> None:
         self.clock = FastClock(tf, beta)
         self.tf = self.tf_nominal = self.clock.tf
@@ -163,6 +167,9 @@ class TBGRobotController(Controller):
         self.terminal_distance = positive_float(terminal_distance, "terminal_distance")
         self.feedback_time = positive_float(feedback_time, "feedback_time")
         self.align_time = nonnegative_float(align_time, "align_time")
+        self.headroom = positive_float(headroom, "headroom")
+        if self.headroom > 1.0:
+            raise TBGInputError(f"headroom must lie in (0, 1], got {headroom!r}")
         self.latency = nonnegative_float(latency, "latency")
         self.learn_slip = bool(learn_slip)
         if retrigger is not None:
@@ -235,7 +242,8 @@ class TBGRobotController(Controller):
         want = self.tf_nominal if tf is None else positive_float(tf, "tf")
         self.delay = 0.0
         if self.limits is not None and (math.hypot(x, y) > 0.0 or wrap(th) != 0.0):
-            feasible = self.limits.shortest_tf(pose0, self._goal, self.beta, self.robot)
+            lim = self.limits if self.headroom == 1.0 else self.limits.scaled(self.headroom)
+            feasible = lim.shortest_tf(pose0, self._goal, self.beta, self.robot)
             if feasible > want:
                 warnings.warn(
                     f"tf = {want:g} s violates the limits; stretched to {feasible:g} s "
@@ -425,7 +433,11 @@ class TBGRobotController(Controller):
         else:
             if not terminal:
                 xi, om = self._xi(tau)
-                if self.r0 * xi < self._r_term() or tau + 2.0 * h >= tf * (1.0 - 1e-12):
+                if (
+                    self.noise is not None
+                    or self.r0 * xi < self._r_term()
+                    or tau + 2.0 * h >= tf * (1.0 - 1e-12)
+                ):
                     self._ref = e
                     st["terminal"] = st["calls"]
                     terminal = True
@@ -592,7 +604,8 @@ class TBGRobotController(Controller):
         want = self.tf_nominal
         if self.limits is not None:
             world = self._world(m)
-            feasible = self.limits.shortest_tf(world, self._goal, self.beta, self.robot)
+            lim = self.limits if self.headroom == 1.0 else self.limits.scaled(self.headroom)
+            feasible = lim.shortest_tf(world, self._goal, self.beta, self.robot)
             if feasible > 0.0:
                 want = feasible
         n = max(2, math.ceil(want / h * (1.0 - 1e-12)))

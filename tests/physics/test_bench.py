@@ -1,0 +1,129 @@
+"""The physics bench in the default run: a few short runs of a real engine (seconds)."""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+pytest.importorskip(
+    "pybullet", reason="the physics extra is not installed (pip install 'tbgcontrol[physics]')"
+)
+
+from tbgcontrol import TBGInputError  # noqa: E402
+from tbgcontrol.cli import main  # noqa: E402
+from tbgcontrol.physics import DIFFBOT, Bench, diffbot  # noqa: E402
+from tbgcontrol.physics.laws import bench_controller  # noqa: E402
+from tbgcontrol.physics.robots import shipped_urdf  # noqa: E402
+
+
+def test_shipped_diffbot_has_the_inertia_of_its_solid_parts() -> None:
+    root = ET.parse(shipped_urdf("diffbot")).getroot()
+    links = {link.get("name"): link for link in root.iter("link")}
+    base = links["base_link"]
+    m = float(base.find("inertial/mass").get("value"))  # type: ignore[union-attr]
+    lx, ly, lz = map(float, base.find("collision/geometry/box").get("size").split())  # type: ignore[union-attr]
+    inertia = base.find("inertial/inertia").attrib  # type: ignore[union-attr]
+    assert m == DIFFBOT["mass"]
+    assert float(inertia["ixx"]) == pytest.approx(m * (ly**2 + lz**2) / 12)
+    assert float(inertia["izz"]) == pytest.approx(m * (lx**2 + ly**2) / 12)
+    wheel = links["left_wheel"]
+    r = float(wheel.find("collision/geometry/cylinder").get("radius"))  # type: ignore[union-attr]
+    mw = float(wheel.find("inertial/mass").get("value"))  # type: ignore[union-attr]
+    assert r == DIFFBOT["wheel_radius"]
+    assert float(wheel.find("inertial/inertia").get("izz")) == pytest.approx(0.5 * mw * r * r)  # type: ignore[union-attr]
+    # the wheels sit at +-track/2 on the base frame's axis: the base frame is the axle centre
+    ys = sorted(
+        float(j.find("origin").get("xyz").split()[1])  # type: ignore[union-attr]
+        for j in root.iter("joint")
+        if j.get("type") == "continuous"
+    )
+    assert ys == pytest.approx([-0.5 * DIFFBOT["track"], 0.5 * DIFFBOT["track"]])
+
+
+def test_rolling_wheels_move_the_axle_centre_as_the_kinematics_say() -> None:
+    spec = diffbot()
+    r, track = spec.wheel_radius, spec.track
+    right, left = 12.0, 6.0
+    v, w = r * (right + left) / 2, r * (right - left) / track
+
+    def constant(t: float, pose: object) -> tuple[float, float]:
+        return v, w
+
+    with Bench(spec) as bench:
+        res = bench.run(constant, (0.0, 0.0, 0.0), 50.0, t_after=0.0, t_end=2.0)
+    k0, k1 = 25, res.t.size - 1  # after the start-up transient
+    th = np.unwrap(res.pose[:, 2])
+    rate = (th[k1] - th[k0]) / (res.t[k1] - res.t[k0])
+    chord = math.hypot(*(res.pose[k1, :2] - res.pose[k0, :2]))
+    turn = th[k1] - th[k0]
+    speed = chord / (2 * math.sin(turn / 2) / turn) / (res.t[k1] - res.t[k0])
+    # 3 cm wide wheels touch the plane over a patch, not at +-track/2: the turn slips by a
+    # few percent (as on real robots); the speed is the rolling speed
+    assert rate == pytest.approx(w, rel=0.05)
+    assert speed == pytest.approx(v, rel=0.02)
+    np.testing.assert_allclose(res.wheel_meas[k0:], [[right, left]] * (res.t.size - k0), rtol=0.01)
+    assert np.abs(res.roll).max() < 2 and np.abs(res.pitch).max() < 2
+
+
+def test_tbg_arrives_on_the_two_wheel_robot() -> None:
+    spec = diffbot()
+    start = (-1.0, 0.6, 0.3)
+    ctl = bench_controller("tbg", spec, start, (0.0, 0.0, 0.0), 3.0, 0.75, rate=50.0)
+    with Bench(spec) as bench:
+        res = bench.run(ctl, start, 50.0, t_after=0.5)
+    s = res.summary()
+    assert s["pos_tf2"] <= 5.0 and s["head_tf2"] <= 0.5
+    assert s["pos_end"] <= 5.0 and s["head_end"] <= 0.5
+    assert s["arrival"] <= 0.1
+    assert s["finite"] == 1.0 and s["peak_wheel"] <= spec.wheel_speed_max + 1e-9
+    assert s["tip"] < 10.0
+    assert res.extra["stats"]["fallback"] == 0
+
+
+def test_bench_rejects_bad_input() -> None:
+    with Bench(diffbot()) as bench:
+        with pytest.raises(TBGInputError, match="rate"):
+            bench.run(lambda t, p: (0.0, 0.0), (0, 0, 0), 33.0, t_end=1.0)
+        with pytest.raises(TBGInputError, match="latency"):
+            bench.run(lambda t, p: (0.0, 0.0), (0, 0, 0), 50.0, t_end=1.0, latency=-1)
+        with pytest.raises(TBGInputError, match="t_end"):
+            bench.run(lambda t, p: (0.0, 0.0), (0, 0, 0), 50.0)
+    with pytest.raises(TBGInputError, match="unknown diffbot"):
+        diffbot(wheels=3)
+
+
+ARGV = ["physics", "--robot", "diffbot", "--start", "-0.5", "0.3", "0.0", "--tf", "2"]
+
+
+@pytest.mark.slow
+def test_cli_physics_run(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "run"
+    assert main([*ARGV, "--beta", "0.75", "--rate", "50", "--out", str(out)]) == 0
+    table = np.genfromtxt(out / "run.csv", delimiter=",", names=True)
+    assert table["t"][-1] == pytest.approx(3.0)
+    assert abs(table["pos_error"][-1]) <= 5e-3
+    assert (out / "run.png").stat().st_size > 0 and (out / "summary.json").exists()
+
+
+def test_cli_physics_bad_input(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "run"
+    argv = ARGV
+    for bad, flag in [
+        (["--robot", "nope"], "--robot"),
+        (["--rate", "33"], "--rate"),
+        (["--beta", "1.5"], "--beta"),
+        (["--latency", "-1"], "--latency"),
+    ]:
+        args = [*argv, "--beta", "0.75", "--rate", "50", "--out", str(out)]
+        for i in range(0, len(bad), 2):
+            k = args.index(bad[i]) if bad[i] in args else None
+            if k is None:
+                args += bad[i : i + 2]
+            else:
+                args[k + 1] = bad[i + 1]
+        assert main(args) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and flag in err[0], err
