@@ -17,8 +17,8 @@ from tbgcontrol import (
     plan,
     wrap_angle,
 )
-from tbgcontrol.simulation import simulate_loop
 from tbgcontrol.robot.limits import clamp
+from tbgcontrol.simulation import simulate_loop
 
 SIGMA_XY = 1e-3  # m
 SIGMA_TH = math.radians(0.5)

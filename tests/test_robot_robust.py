@@ -15,7 +15,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from tbgcontrol import DifferentialDrive, Limits, LimitWarning, TBGRobotController, plan
+from tbgcontrol import (
+    DifferentialDrive,
+    Limits,
+    LimitWarning,
+    TBGInputError,
+    TBGRobotController,
+    plan,
+)
 from tbgcontrol.geometry import wrap
 from tbgcontrol.plant import arc
 from tbgcontrol.robot.sampled_law import FAILED, final_arc, solve_arc
@@ -99,8 +106,10 @@ def test_first_arcs_of_a_run_are_exact() -> None:
     # rho - 1 = 1e-13: the end point differs from the start by 2e-13 m, yet it is on target
     x, y, th = -2.0, 1.0, 0.3
     v, w, _ = solve_arc(x, y, th, -1e-13, wrap(th - 2 * math.atan2(y, x)), 0.02, -1e-13, 1.0)
-    x1, y1, th1 = arc(x, y, th, v, w, 0.02)
-    assert math.hypot(x1, y1) - math.hypot(x, y) == pytest.approx(-1e-13 * math.hypot(x, y), rel=1e-3)
+    x1, y1, _th1 = arc(x, y, th, v, w, 0.02)
+    assert math.hypot(x1, y1) - math.hypot(x, y) == pytest.approx(
+        -1e-13 * math.hypot(x, y), rel=1e-3
+    )
 
 
 def test_final_arc_enters_the_goal() -> None:
@@ -113,7 +122,9 @@ def test_final_arc_enters_the_goal() -> None:
 def test_issue_example_no_longer_absurd() -> None:
     c = TBGRobotController(5, 0.75)
     c.start(0, (-2.000007152557373, 1.0000003576278687, -1.36235e-06))
-    v, w = c.sample_command(4.96, (-0.014538085088133812, -0.017447922378778458, -0.9069443581382431), 0.02)
+    v, w = c.sample_command(
+        4.96, (-0.014538085088133812, -0.017447922378778458, -0.9069443581382431), 0.02
+    )
     assert math.isfinite(v) and math.isfinite(w)
     # the clean run's commands are below 1 m/s and 2 rad/s; this is a pose far off the design
     assert abs(v) < 2.0 and abs(w) < 60.0
@@ -154,7 +165,7 @@ def test_slip_gains_are_learned() -> None:
     # a skid steer: it turns at 0.4 of the geometric rate and drives at 0.9 of the speed
     start = (-2.0, 1.0, 0.0)
     ctl = TBGRobotController(6.0, 0.75)
-    poses, cmds, t = run_plant(ctl, start, gains=(0.9, 0.4))
+    poses, _cmds, t = run_plant(ctl, start, gains=(0.9, 0.4))
     assert ctl.kw == pytest.approx(0.4, rel=0.02)
     assert ctl.kv == pytest.approx(0.9, rel=0.02)
     e1, h1 = errors_at(poses, t, ctl.tf + 2 * H)
@@ -169,12 +180,12 @@ def test_odometry_feeds_the_estimator() -> None:
     start = (-2.0, 1.0, 0.0)
     noise = (0.01, math.radians(1.0))
     ctl = TBGRobotController(6.0, 0.75, robot=robot, noise=noise)
-    poses, cmds, t = run_plant(ctl, start, odometry=True)
+    poses, _cmds, t = run_plant(ctl, start, odometry=True)
     e1, h1 = errors_at(poses, t, ctl.tf + 1.0)
     assert e1 <= 1e-3 and h1 <= math.radians(0.1)  # clean poses, declared noise: no harm
-    with pytest.raises(Exception, match="wheels"):
-        c = TBGRobotController(6.0, 0.75)
-        c.start(0.0, start)
+    c = TBGRobotController(6.0, 0.75)
+    c.start(0.0, start)
+    with pytest.raises(TBGInputError, match="wheels"):
         c.sample_command(0.0, start, H, wheels=(1.0, 1.0))
 
 
@@ -226,14 +237,16 @@ def test_every_command_within_the_limits(r, phi, psi, tf) -> None:  # type: igno
     ctl = TBGRobotController(tf, 0.75, robot=ROBOT, limits=LIM)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LimitWarning)
-        poses, cmds, t = run_plant(ctl, start, gains=(1.05, 0.9))
+        _poses, cmds, _t = run_plant(ctl, start, gains=(1.05, 0.9))
     check_limits(cmds, H)
     assert ctl.stats["fallback"] == 0
 
 
 def test_plan_stretches_for_friction_and_wheel_acceleration() -> None:
     start = (-2.0, 1.0, 0.0)
-    p = plan(start, beta=0.75, lateral_accel_max=0.5, wheel_accel_max=40.0, wheel_radius=0.05, track=0.3)
+    p = plan(
+        start, beta=0.75, lateral_accel_max=0.5, wheel_accel_max=40.0, wheel_radius=0.05, track=0.3
+    )
     assert p.binding in ("lateral_accel_max", "wheel_accel_max")
     # the run of law (19) at that tf, sampled finely (an independent integration)
     from tbgcontrol import TBGController, simulate
@@ -255,4 +268,6 @@ def test_wheel_speeds_are_the_sampled_commands() -> None:
     twin.start(0.0, (-1.0, 0.5, 0.2))
     right, left = ctl.wheel_speeds(1.0, (-0.9, 0.45, 0.25), H)
     v, w = twin.sample_command(1.0, (-0.9, 0.45, 0.25), H)
-    assert right == pytest.approx((v + 0.15 * w) / 0.05) and left == pytest.approx((v - 0.15 * w) / 0.05)
+    assert right == pytest.approx((v + 0.15 * w) / 0.05) and left == pytest.approx(
+        (v - 0.15 * w) / 0.05
+    )

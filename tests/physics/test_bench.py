@@ -12,11 +12,11 @@ pytest.importorskip(
     "pybullet", reason="the physics extra is not installed (pip install 'tbgcontrol[physics]')"
 )
 
-from tbgcontrol import TBGInputError  # noqa: E402
-from tbgcontrol.cli import main  # noqa: E402
-from tbgcontrol.physics import DIFFBOT, Bench, diffbot  # noqa: E402
-from tbgcontrol.physics.laws import bench_controller  # noqa: E402
-from tbgcontrol.physics.robots import shipped_urdf  # noqa: E402
+from tbgcontrol import TBGInputError
+from tbgcontrol.cli import main
+from tbgcontrol.physics import DIFFBOT, Bench, diffbot
+from tbgcontrol.physics.laws import bench_controller
+from tbgcontrol.physics.robots import shipped_urdf
 
 
 def test_shipped_diffbot_has_the_inertia_of_its_solid_parts() -> None:

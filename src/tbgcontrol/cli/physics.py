@@ -45,9 +45,15 @@ def run(args: argparse.Namespace) -> int:
     from ..physics.robots import ROBOTS
 
     if args.robot not in ROBOTS:
-        raise TBGInputError(f"--robot {args.robot!r} is unknown; choose one of: {', '.join(ROBOTS)}")
+        raise TBGInputError(
+            f"--robot {args.robot!r} is unknown; choose one of: {', '.join(ROBOTS)}"
+        )
     start = tuple(finite_float(a, "--start") for a in args.start)
-    goal = (0.0, 0.0, 0.0) if args.goal is None else tuple(finite_float(a, "--goal") for a in args.goal)
+    goal = (
+        (0.0, 0.0, 0.0)
+        if args.goal is None
+        else tuple(finite_float(a, "--goal") for a in args.goal)
+    )
     tf = positive_float(args.tf, "--tf")
     beta = open_unit(args.beta, "--beta")
     rate = positive_float(args.rate, "--rate")
@@ -69,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise TBGInputError(f"--out {args.out!r}: its folder {str(out.parent)!r} does not exist")
     try:
-        import pybullet  # noqa: F401
+        import pybullet  # type: ignore[import-not-found,import-untyped,unused-ignore]  # noqa: F401
     except ImportError:
         raise TBGInputError(
             "tbg physics needs PyBullet: pip install 'tbgcontrol[physics]'"
@@ -78,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..physics.bench import Bench
     from ..physics.figure import run_figure
-    from ..physics.laws import bench_controller
+    from ..physics.laws import bench_controller, time_budget
     from ..robot import LimitWarning
 
     spec = ROBOTS[args.robot]()
@@ -97,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
                 latency=args.latency,
                 noise=noise,
                 seed=args.seed,
+                t_end=time_budget(spec, start, goal, tf, beta),
                 odometry=args.odometry and args.controller in ("tbg", "tbg-robot"),
             )
     for w in caught:

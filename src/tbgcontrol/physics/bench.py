@@ -9,8 +9,10 @@ One run (:meth:`Bench.run`): physics at ``physics_hz`` (1 kHz by default); every
 ``1/rate`` s the bench reads the true pose of the axle centre (the base frame), adds
 Gaussian noise if asked (seeded), asks the controller for a command, turns it into wheel
 speeds with the geometric radius and track and sends them to the wheel motors through a
-FIFO of ``latency`` ticks. It records the true pose, the measurement, the command, the
-commanded and measured wheel speeds and roll and pitch at every tick.
+FIFO of ``latency`` ticks; the motor driver clips them to the robot's ``wheel_speed_max``
+(for every law; the record keeps what was commanded). It records the true pose, the
+measurement, the command, the commanded and measured wheel speeds and roll and pitch at
+every tick.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -38,7 +41,7 @@ COLUMNS = (
 def require_pybullet() -> Any:
     """Import pybullet, or raise ImportError saying how to get it."""
     try:
-        import pybullet
+        import pybullet  # type: ignore[import-not-found,import-untyped,unused-ignore]
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError(
             "the physics bench needs PyBullet: pip install 'tbgcontrol[physics]'"
@@ -146,7 +149,7 @@ class RunResult:
 
     def write_csv(self, path: str | os.PathLike[str]) -> None:
         """Write :meth:`table` as CSV, atomically."""
-        write_csv(path, COLUMNS, self.table())
+        write_csv(Path(path), COLUMNS, self.table())
 
 
 class Bench:
@@ -168,7 +171,7 @@ class Bench:
         self, spec: RobotSpec, physics_hz: float = 1000.0, lateral_friction: float = 1.0
     ) -> None:
         p = require_pybullet()
-        import pybullet_data
+        import pybullet_data  # type: ignore[import-untyped,unused-ignore]
 
         self.p = p
         self.spec = spec
@@ -291,7 +294,8 @@ class Bench:
         odometry : bool
             Give a TBG controller the measured wheel speeds (``wheels=``).
         t_end : float, optional
-            Length of the run before ``t_after`` for laws without ``tf``, s.
+            Length of the run before ``t_after`` for laws without ``tf`` (their time
+            budget), s; a TBG controller's own ``tf`` takes precedence.
         """
         s0 = single_pose(start, "start")
         g = single_pose(goal, "goal")
@@ -300,7 +304,10 @@ class Bench:
         if isinstance(latency, bool) or not isinstance(latency, (int, np.integer)) or latency < 0:
             raise TBGInputError(f"latency must be a whole number of ticks >= 0, got {latency!r}")
         if noise is not None:
-            noise = (nonnegative_float(noise[0], "sigma_xy"), nonnegative_float(noise[1], "sigma_theta"))
+            noise = (
+                nonnegative_float(noise[0], "sigma_xy"),
+                nonnegative_float(noise[1], "sigma_theta"),
+            )
         h = 1.0 / rate
         sub = round(self.physics_hz * h)
         if sub < 1 or abs(sub - self.physics_hz * h) > 1e-6 * sub:
@@ -320,7 +327,7 @@ class Bench:
             if t_end is None:
                 raise TBGInputError("a law without tf needs t_end=")
             tf = positive_float(t_end, "t_end")
-        n = int(math.floor((tf + t_after) * rate + 1e-9)) + 1
+        n = math.floor((tf + t_after) * rate + 1e-9) + 1
         sampled = getattr(controller, "sample_command", None)
         tbg = hasattr(controller, "finished")
         fifo: list[tuple[float, float]] = [(0.0, 0.0)] * latency
@@ -344,6 +351,9 @@ class Bench:
             ar, al = fifo.pop(0)
             if not (math.isfinite(ar) and math.isfinite(al)):
                 ar = al = 0.0  # the bench never sends NaN; the record keeps what was asked
+            top = self.spec.wheel_speed_max  # the motor driver's own limit, for every law
+            ar = -top if ar < -top else top if ar > top else ar
+            al = -top if al < -top else top if al > top else al
             self._drive(ar, al)
             rec["t"].append(t)
             rec["p"].append(pose)

@@ -41,6 +41,7 @@ def time_to_fraction(ctl: Controller, start: ArrayLike, fraction: float = BUDGET
     while t_end <= 600.0:
         run = simulate(ctl, p0, t_end=t_end, dt=t_end / 4000.0)
         pg = run.pose_goal
+        assert pg is not None
         r = np.hypot(pg[:, 0], pg[:, 1])
         out = np.flatnonzero(r > fraction * r0)
         if out.size == 0:
@@ -82,8 +83,8 @@ def bench_controller(
     ``law`` ``"tbg"`` is :class:`TBGRobotController` told the robot's geometric radius and
     track, ``Limits(wheel_speed_max=spec.wheel_speed_max)`` with ``headroom=HEADROOM``,
     ``latency`` (ticks) as seconds and the declared ``noise``; ``**tbg`` are further
-    keywords of it. Any other name of
-    :data:`~tbgcontrol.CONTROLLERS` is that baseline with the same time budget.
+    keywords of it. Any other name of :data:`~tbgcontrol.CONTROLLERS` is that baseline
+    with the same time budget: the TBG run's ``tf`` (stretched as the TBG's would be).
     """
     if law in ("tbg", "tbg-robot"):
         return TBGRobotController(
@@ -99,4 +100,14 @@ def bench_controller(
     if law not in CONTROLLERS:
         known = ", ".join(["tbg", *sorted(k for k in CONTROLLERS if k not in ("tbg", "tbg-robot"))])
         raise TBGInputError(f"--controller {law!r} is unknown; choose one of: {known}")
-    return budgeted(law, start, goal, tf)
+    return budgeted(law, start, goal, time_budget(spec, start, goal, tf, beta))
+
+
+def time_budget(
+    spec: RobotSpec, start: ArrayLike, goal: ArrayLike, tf: float, beta: float
+) -> float:
+    """The TBG run's ``tf`` (s): ``tf``, stretched by ``plan`` to the robot's wheel limit
+    (with the bench's headroom) as :class:`TBGRobotController` stretches it."""
+    lim = Limits(wheel_speed_max=spec.wheel_speed_max).scaled(HEADROOM)
+    robot = DifferentialDrive(spec.wheel_radius, spec.track)
+    return max(positive_float(tf, "tf"), lim.shortest_tf(start, goal, beta, robot))

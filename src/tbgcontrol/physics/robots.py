@@ -174,7 +174,9 @@ def diffbot(
     """
     unknown = set(geometry) - set(DIFFBOT)
     if unknown:
-        raise TBGInputError(f"unknown diffbot parameter(s) {sorted(unknown)}; known: {sorted(DIFFBOT)}")
+        raise TBGInputError(
+            f"unknown diffbot parameter(s) {sorted(unknown)}; known: {sorted(DIFFBOT)}"
+        )
     geo = {k: positive_float(v, k) if k != "com_offset" else float(v) for k, v in geometry.items()}
     full = {**DIFFBOT, **geo}
     if geo and any(geo[k] != DIFFBOT[k] for k in geo):
@@ -200,7 +202,7 @@ def diffbot(
 
 def husky(max_torque: float = 40.0, wheel_speed_max: float = 6.0) -> RobotSpec:
     """Clearpath's Husky from ``pybullet_data``, as shipped (needs pybullet)."""
-    import pybullet_data
+    import pybullet_data  # type: ignore[import-untyped,unused-ignore]
 
     return RobotSpec(
         name="husky",

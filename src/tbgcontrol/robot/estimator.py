@@ -17,7 +17,6 @@ Everything is plain Python floats: it runs on every tick of the loop.
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
 from collections import deque
 
 from .sampled_law import arc, wrap

@@ -33,7 +33,6 @@ class LimitWarning(UserWarning):
     """A requested ``tf`` violated the limits and was stretched."""
 
 
-
 @dataclass(frozen=True)
 class Limits:
     """Limits of a robot; ``None`` is no limit.
@@ -97,7 +96,7 @@ class Limits:
 class Clamp:
     """:func:`clamp` compiled for one robot: limits as floats (``inf`` for none)."""
 
-    __slots__ = ("v", "w", "a", "al", "ws", "lat", "wa", "r", "half", "track", "rates")
+    __slots__ = ("a", "al", "half", "lat", "r", "rates", "track", "v", "w", "wa", "ws")
 
     def __init__(self, lim: Limits, radius: float, track: float) -> None:
         inf = math.inf
@@ -105,8 +104,11 @@ class Clamp:
         def f(x: float | None) -> float:
             return inf if x is None else float(x)
 
-        self.v, self.w, self.a, self.al = f(lim.v_max), f(lim.omega_max), f(lim.a_max), f(
-            lim.alpha_max
+        self.v, self.w, self.a, self.al = (
+            f(lim.v_max),
+            f(lim.omega_max),
+            f(lim.a_max),
+            f(lim.alpha_max),
         )
         self.ws, self.lat, self.wa = (
             f(lim.wheel_speed_max),
@@ -114,8 +116,8 @@ class Clamp:
             f(lim.wheel_accel_max),
         )
         self.r, self.half, self.track = radius, 0.5 * track, track
-        self.rates = lim.a_max is not None or lim.alpha_max is not None or (
-            lim.wheel_accel_max is not None
+        self.rates = (
+            lim.a_max is not None or lim.alpha_max is not None or (lim.wheel_accel_max is not None)
         )
 
     def __call__(

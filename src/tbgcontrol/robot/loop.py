@@ -48,7 +48,7 @@ from .limits import Clamp, Limits, LimitWarning
 from .planning import unit_peaks
 from .sampled_law import FAILED, PI, SCANNED, final_arc, solve_arc
 
-__all__ = ["LimitWarning", "TBGRobotController"]
+__all__ = ["LimitWarning", "TBGRobotController", "arc"]  # arc: re-exported for simulation
 
 _EPS = B1_TIE_TOL
 #: no command exceeds this many times the designed run's peak speeds (``stats["bounded"]``)
@@ -281,7 +281,9 @@ class TBGRobotController(Controller):
         pk = unit_peaks((x, y, th), (0.0, 0.0, 0.0), self.beta)
         pv, pw = pk.v / tf, pk.omega / tf
         self._cap_v = SANITY * max(pv, r / tf) if math.isfinite(pv) else math.inf
-        self._cap_w = SANITY * max(pw, abs(self.alpha0) / tf, 1.0 / tf) if math.isfinite(pw) else math.inf
+        self._cap_w = (
+            SANITY * max(pw, abs(self.alpha0) / tf, 1.0 / tf) if math.isfinite(pw) else math.inf
+        )
         self._ref: tuple[float, float, float] | None = None
         self._holding = False  # aligned (or out of time): hold until a push re-triggers
         self._prev = (0.0, 0.0)
@@ -432,7 +434,7 @@ class TBGRobotController(Controller):
                 v, w = self._align(e, h, tau - tf)
         else:
             if not terminal:
-                xi, om = self._xi(tau)
+                xi, _om = self._xi(tau)
                 if (
                     self.noise is not None
                     or self.r0 * xi < self._r_term()
@@ -482,7 +484,9 @@ class TBGRobotController(Controller):
             try:
                 right, left = float(wheels[0]), float(wheels[1])
             except (TypeError, ValueError, IndexError):
-                raise TBGInputError(f"wheels must be (right, left) in rad/s, got {wheels!r}") from None
+                raise TBGInputError(
+                    f"wheels must be (right, left) in rad/s, got {wheels!r}"
+                ) from None
             v = 0.5 * self._radius * (right + left)
             w = self._radius * (right - left) / self._track * est.kw
         else:

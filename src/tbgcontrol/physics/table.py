@@ -1,0 +1,279 @@
+"""The bench's table for ``docs/physics.md``: robot x start x tf x rate x latency x law.
+
+:func:`build` runs every case on the bench, writes the Markdown table (final errors,
+arrival time, peak wheel command, tip angle, and whether the issue's targets hold) and its
+figures. ``python docs/physics_table.py`` regenerates the docs; ``quick=True`` is the
+small form the tests run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..io import write_text
+from ..robot import LimitWarning
+from .bench import Bench, RunResult
+from .figure import run_figure
+from .laws import HEADROOM, bench_controller, time_budget
+from .robots import RobotSpec, diffbot, husky
+
+PI = math.pi
+#: the issue's targets (section 3)
+POS_TOL_MM, HEAD_TOL_DEG = 5.0, 0.5
+STARTS = {
+    "generic (-2, 1, 0)": (-2.0, 1.0, 0.0),
+    "b1 = 0, alpha0 = -pi (0, 2, 0)": (0.0, 2.0, 0.0),
+    "0.3 m behind, facing away (-0.3, 0, pi)": (-0.3, 0.0, PI),
+    "(1.5, -1, 2)": (1.5, -1.0, 2.0),
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of the table."""
+
+    robot: str
+    start: str
+    tf: float
+    rate: float
+    latency: int
+    law: str
+    noise: tuple[float, float] | None = None
+    seed: int | None = None
+
+
+def meets(s: dict[str, float], wheel_max: float) -> bool:
+    """Whether one noise-free run meets the issue's targets."""
+    return (
+        s["pos_tf2"] <= POS_TOL_MM
+        and s["head_tf2"] <= HEAD_TOL_DEG
+        and s["pos_end"] <= POS_TOL_MM
+        and s["head_end"] <= HEAD_TOL_DEG
+        and s["arrival"] <= 0.1
+        and s["finite"] == 1.0
+        and s["peak_wheel"] <= wheel_max + 1e-9
+        and s["tip"] < 10.0
+    )
+
+
+def run_case(case: Case, spec: RobotSpec, bench: Bench) -> RunResult:
+    """Run one case (``LimitWarning`` of a stretched ``tf`` is expected and silenced)."""
+    start = STARTS[case.start]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        ctl = bench_controller(
+            case.law,
+            spec,
+            start,
+            (0.0, 0.0, 0.0),
+            case.tf,
+            0.75,
+            rate=case.rate,
+            latency=case.latency,
+            noise=case.noise,
+        )
+        return bench.run(
+            ctl,
+            start,
+            case.rate,
+            latency=case.latency,
+            noise=case.noise,
+            seed=case.seed,
+            t_end=time_budget(spec, start, (0.0, 0.0, 0.0), case.tf, 0.75),
+        )
+
+
+def _robots(quick: bool) -> dict[str, RobotSpec]:
+    robots = {"diffbot": diffbot()}
+    if not quick:
+        robots.update(
+            {
+                "diffbot heavy (20 kg, 4 N m)": diffbot(name="heavy", mass=20.0, max_torque=4.0),
+                "diffbot big wheels (r 8 cm, track 0.4 m)": diffbot(
+                    name="bigwheel", wheel_radius=0.08, track=0.4, wheel_speed_max=20.0
+                ),
+                "diffbot narrow (5 kg, track 0.2 m, 1 N m)": diffbot(
+                    name="narrow", track=0.2, mass=5.0, max_torque=1.0
+                ),
+                "diffbot weak motors (0.6 N m)": diffbot(name="weak", max_torque=0.6),
+                "husky": husky(),
+            }
+        )
+    return robots
+
+
+def cases(quick: bool) -> list[Case]:
+    """The table's runs."""
+    s3 = list(STARTS)[:3]
+    if quick:
+        return [
+            Case("diffbot", s3[0], 3.0, 50.0, 0, "tbg"),
+            Case("diffbot", s3[0], 3.0, 50.0, 1, "tbg"),
+            Case("diffbot", s3[0], 3.0, 50.0, 0, "aicardi"),
+        ]
+    out = [
+        Case("diffbot", s, tf, rate, lat, "tbg")
+        for s in s3
+        for tf in (4.0, 10.0)
+        for rate in (50.0, 20.0)
+        for lat in (0, 1, 2)
+    ]
+    out += [
+        Case("diffbot", s, tf, rate, 0, law)
+        for law in ("aicardi", "polar")
+        for s in s3
+        for tf in (4.0, 10.0)
+        for rate in (50.0, 20.0)
+    ]
+    for robot in list(_robots(False))[1:5]:
+        out += [Case(robot, s, 4.0, 50.0, lat, "tbg") for s in s3 for lat in (0, 2)]
+    out += [
+        Case("husky", s, 8.0, 50.0, 0, law)
+        for law in ("tbg", "aicardi", "polar")
+        for s in (next(iter(STARTS)), list(STARTS)[3])
+    ]
+    return out
+
+
+def noise_cases(quick: bool) -> list[list[Case]]:
+    """Groups of seeds: pose noise 1 cm / 1 deg, declared."""
+    noise = (0.01, math.radians(1.0))
+    seeds = range(3) if quick else range(20)
+    groups = [
+        ("diffbot", s, tf, rate)
+        for s in list(STARTS)[:3]
+        for tf, rate in ((4.0, 50.0), (10.0, 20.0))
+    ]
+    if quick:
+        groups = groups[:1]
+    return [
+        [Case(r, s, tf, rate, 0, "tbg", noise, seed) for seed in seeds] for r, s, tf, rate in groups
+    ]
+
+
+FIGURES = {
+    ("diffbot", list(STARTS)[1], 4.0, 50.0, 2, "tbg"): "physics-diffbot-b1zero-tbg.png",
+    ("diffbot", list(STARTS)[1], 4.0, 50.0, 0, "aicardi"): "physics-diffbot-b1zero-aicardi.png",
+    ("diffbot", list(STARTS)[2], 4.0, 20.0, 2, "tbg"): "physics-diffbot-behind-tbg.png",
+    ("husky", next(iter(STARTS)), 8.0, 50.0, 0, "tbg"): "physics-husky-tbg.png",
+    ("diffbot", next(iter(STARTS)), 3.0, 50.0, 0, "tbg"): "physics-quick.png",
+}
+
+
+def _fmt(x: float, digits: int = 2) -> str:
+    return "inf" if not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def build(md: Path, img: Path, quick: bool = False) -> dict[str, Any]:
+    """Run the table's cases; write ``md`` and the figures into ``img``; return a summary."""
+    t0 = time.perf_counter()
+    robots = _robots(quick)
+    img.mkdir(parents=True, exist_ok=True)
+    benches = {name: Bench(spec) for name, spec in robots.items()}
+    rows: list[tuple[Case, dict[str, float], bool]] = []
+    try:
+        for case in cases(quick):
+            spec = robots[case.robot]
+            res = run_case(case, spec, benches[case.robot])
+            s = res.summary()
+            s["tf_run"] = res.tf
+            rows.append((case, s, meets(s, spec.wheel_speed_max)))
+            key = (case.robot, case.start, case.tf, case.rate, case.latency, case.law)
+            if key in FIGURES:
+                fig = run_figure(res, spec.track, f"{case.law} on {spec.name}: {case.start}")
+                fig.savefig(img / FIGURES[key], dpi=90)
+        noise_rows = []
+        for group in noise_cases(quick):
+            sums = [run_case(c, robots[c.robot], benches[c.robot]).summary() for c in group]
+            pos = np.array([s["pos_end"] for s in sums])
+            head = np.array([s["head_end"] for s in sums])
+            noise_rows.append((group[0], len(group), pos, head))
+    finally:
+        for b in benches.values():
+            b.close()
+    text = _markdown(rows, noise_rows, time.perf_counter() - t0, quick)
+    write_text(md, text)
+    tbg = [ok for c, _, ok in rows if c.law == "tbg"]
+    return {"runs": len(rows), "tbg_met": sum(tbg), "tbg_runs": len(tbg), "rows": rows}
+
+
+def _markdown(
+    rows: list[tuple[Case, dict[str, float], bool]],
+    noise_rows: list[tuple[Case, int, Any, Any]],
+    seconds: float,
+    quick: bool,
+) -> str:
+    head = (
+        "| robot | start | tf [s] (run) | rate [Hz] | latency [ticks] | law | pos @tf+2T [mm] "
+        "| head @tf+2T [deg] | pos @tf+1s [mm] | head @tf+1s [deg] | within 1 cm/1 deg "
+        "from tf + [s] | peak wheel [rad/s] | tip [deg] | targets |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    body = ""
+    for c, s, ok in rows:
+        body += (
+            f"| {c.robot} | {c.start} | {c.tf:g} ({s['tf_run']:.2f}) | {c.rate:g} | {c.latency} "
+            f"| {c.law} | {_fmt(s['pos_tf2'], 3)} | {_fmt(s['head_tf2'], 3)} "
+            f"| {_fmt(s['pos_end'], 3)} | {_fmt(s['head_end'], 3)} | {_fmt(s['arrival'])} "
+            f"| {_fmt(s['peak_wheel'], 1)} | {_fmt(s['tip'])} | {'yes' if ok else 'no'} |\n"
+        )
+    tbg = [(c, ok) for c, _, ok in rows if c.law == "tbg"]
+    by_robot: dict[str, list[bool]] = {}
+    for c, ok in tbg:
+        by_robot.setdefault(c.robot, []).append(ok)
+    met = "; ".join(f"{r}: {sum(v)}/{len(v)}" for r, v in by_robot.items())
+    noise = (
+        "| start | tf [s] | rate [Hz] | seeds | median pos [mm] | worst pos [mm] "
+        "| median head [deg] | worst head [deg] | targets (median <= 1 sigma, worst <= 3) |\n"
+        "|---|---|---|---|---|---|---|---|---|\n"
+    )
+    for c, n, pos, hd in noise_rows:
+        ok = (
+            np.median(pos) <= 10.0
+            and pos.max() <= 30.0
+            and np.median(hd) <= 1.0
+            and hd.max() <= 3.0
+        )
+        noise += (
+            f"| {c.start} | {c.tf:g} | {c.rate:g} | {n} | {np.median(pos):.2f} | {pos.max():.2f} "
+            f"| {np.median(hd):.3f} | {hd.max():.3f} | {'yes' if ok else 'no'} |\n"
+        )
+    figs = "\n".join(
+        f"![{name}](img/{name})" for key, name in FIGURES.items() if (key[2] == 3.0) == quick
+    )
+    return f"""# The physics bench
+
+Generated by `python docs/physics_table.py`{" --quick" if quick else ""} ({len(rows)} runs and
+{sum(n for _, n, _, _ in noise_rows)} noisy runs in {seconds:.0f} s). Do not edit by hand.
+
+PyBullet, physics at 1 kHz, torque-limited velocity motors on every driven wheel, the
+axle centre's true pose read at the control rate. The TBG controller
+(`TBGRobotController.sample_command`, beta = 0.75) is told only the geometric wheel radius
+and track, `Limits(wheel_speed_max=...)` of the robot with `headroom={HEADROOM}`, the
+latency in seconds and, in the noise rows, the noise. A `tf` too short for the wheel limit
+is stretched by `plan` ("tf (run)"). Baselines (Aicardi et al., the polar law) get the same
+time budget: their gains are scaled so that on the ideal unicycle they reach 1% of r0 at
+the requested tf; they are held over each period. "targets": at tf + 2 periods and at tf +
+1 s within 5 mm and 0.5 deg, within 1 cm / 1 deg no later than tf + 0.1 s and staying,
+every command finite and within the wheel limit, roll and pitch below 10 deg (issue 10,
+section 3).
+
+TBG runs meeting every target: {met}.
+
+## Noise-free runs
+
+{head}{body}
+## Pose noise sigma = 1 cm / 1 deg, declared (final errors at tf + 1 s)
+
+{noise}
+## Figures
+
+{figs}
+"""

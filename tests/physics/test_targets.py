@@ -1,0 +1,98 @@
+"""Issue 10's targets on the physics bench (slow: a real engine, many runs).
+
+Two-wheel robot with torque-limited motors and Limits(wheel_speed_max=...), beta 0.75, tf 4
+and 10 s, 50 and 20 Hz, starts incl. b1 = 0 with alpha0 = -pi and 0.3 m behind the goal
+facing away, 0/1/2 ticks of declared latency; pose noise 1 cm / 1 deg over 20 seeds;
+robots the controller was not tuned on.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip(
+    "pybullet", reason="the physics extra is not installed (pip install 'tbgcontrol[physics]')"
+)
+
+from tbgcontrol.physics import Bench, RobotSpec, diffbot
+from tbgcontrol.physics.table import STARTS, Case, run_case
+
+pytestmark = pytest.mark.slow
+THREE = list(STARTS)[:3]
+
+
+def check_targets(s: dict[str, float], spec: RobotSpec) -> None:
+    assert s["finite"] == 1.0
+    assert s["pos_tf2"] <= 5.0 and s["head_tf2"] <= 0.5, s
+    assert s["pos_end"] <= 5.0 and s["head_end"] <= 0.5, s
+    assert s["arrival"] <= 0.1, s
+    assert s["peak_wheel"] <= spec.wheel_speed_max + 1e-9, s
+    assert s["tip"] < 10.0, s
+
+
+@pytest.fixture(scope="module")
+def two_wheel() -> tuple[RobotSpec, Bench]:
+    spec = diffbot()
+    bench = Bench(spec)
+    yield spec, bench  # type: ignore[misc]
+    bench.close()
+
+
+@pytest.mark.parametrize("latency", [0, 1, 2])
+@pytest.mark.parametrize("rate", [50.0, 20.0])
+@pytest.mark.parametrize("tf", [4.0, 10.0])
+@pytest.mark.parametrize("start", THREE)
+def test_two_wheel_targets(two_wheel, start, tf, rate, latency) -> None:  # type: ignore[no-untyped-def]
+    spec, bench = two_wheel
+    res = run_case(Case("diffbot", start, tf, rate, latency, "tbg"), spec, bench)
+    check_targets(res.summary(), spec)
+    assert res.extra["stats"]["fallback"] == 0
+
+
+@pytest.mark.parametrize(("tf", "rate"), [(4.0, 50.0), (10.0, 20.0)])
+@pytest.mark.parametrize("start", THREE)
+def test_two_wheel_noise_targets(two_wheel, start, tf, rate) -> None:  # type: ignore[no-untyped-def]
+    spec, bench = two_wheel
+    sigma = (0.01, math.radians(1.0))
+    sums = [
+        run_case(Case("diffbot", start, tf, rate, 0, "tbg", sigma, seed), spec, bench).summary()
+        for seed in range(20)
+    ]
+    pos = np.array([s["pos_end"] for s in sums]) * 1e-3
+    head = np.radians([s["head_end"] for s in sums])
+    assert np.median(pos) <= sigma[0] and pos.max() <= 3 * sigma[0]
+    assert np.median(head) <= sigma[1] and head.max() <= 3 * sigma[1]
+    assert all(s["finite"] == 1.0 and s["peak_wheel"] <= spec.wheel_speed_max + 1e-9 for s in sums)
+    assert all(s["tip"] < 10.0 for s in sums)
+
+
+OTHER = {
+    "heavy": dict(mass=20.0, max_torque=4.0),
+    "bigwheel": dict(wheel_radius=0.08, track=0.4, wheel_speed_max=20.0),
+    "narrow": dict(track=0.2, mass=5.0, max_torque=1.0),
+    "weak": dict(max_torque=0.6),
+}
+
+
+@pytest.mark.parametrize("latency", [0, 2])
+@pytest.mark.parametrize("start", THREE)
+@pytest.mark.parametrize("name", list(OTHER))
+def test_robots_not_tuned_on(name, start, latency) -> None:  # type: ignore[no-untyped-def]
+    spec = diffbot(name=name, **OTHER[name])  # type: ignore[arg-type]
+    with Bench(spec) as bench:
+        res = run_case(Case(name, start, 4.0, 50.0, latency, "tbg"), spec, bench)
+    check_targets(res.summary(), spec)
+
+
+@pytest.mark.parametrize("start", THREE[:2])
+def test_baselines_on_the_same_bench(two_wheel, start) -> None:  # type: ignore[no-untyped-def]
+    # with the same time budget the asymptotic laws end centimetres and degrees off
+    spec, bench = two_wheel
+    tbg = run_case(Case("diffbot", start, 4.0, 50.0, 0, "tbg"), spec, bench).summary()
+    for law in ("aicardi", "polar"):
+        s = run_case(Case("diffbot", start, 4.0, 50.0, 0, law), spec, bench).summary()
+        assert s["finite"] == 1.0
+        assert s["pos_tf2"] > 10 * tbg["pos_tf2"] or s["head_tf2"] > 10 * tbg["head_tf2"]
