@@ -236,7 +236,11 @@ def _write_robots(path, rows) -> None:  # type: ignore[no-untyped-def]
 
 
 def test_cli_fleet_files(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
-    rows = [["a", -4, 0, 0, 4, 0, 0], ["b", 4, 0.5, math.pi, -4, 0.5, math.pi], ["c", 0, 3, 0, 1, 4, 1]]
+    rows = [
+        ["a", -4, 0, 0, 4, 0, 0],
+        ["b", 4, 0.5, math.pi, -4, 0.5, math.pi],
+        ["c", 0, 3, 0, 1, 4, 1],
+    ]
     _write_robots(tmp_path / "r.csv", rows)
     out = tmp_path / "out"
     argv = ["fleet", "--robots", str(tmp_path / "r.csv"), "--beta", "0.75", "--radius", "0.3"]

@@ -47,6 +47,7 @@ SUBCOMMANDS = (
     "schedule",
     "ros",
     "ros_sim",
+    "physics",
 )
 
 #: Per subcommand: Python parameter name -> the flag that sets it (for library messages).
