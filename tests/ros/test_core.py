@@ -289,7 +289,10 @@ def test_zero_stamp_means_now_plus_tf() -> None:
     assert b.core.run is not None and b.core.run.arrival == pytest.approx(now + 3.0, abs=1e-12)
 
 
-@pytest.mark.parametrize("stamp", [-3600.0, 0.2, 1.0])
+@pytest.mark.parametrize(
+    "stamp",
+    [-3600.0, pytest.param(0.2, marks=pytest.mark.slow), pytest.param(1.0, marks=pytest.mark.slow)],
+)
 def test_an_arrival_too_early_for_the_limits_is_stretched_to_the_earliest_feasible(
     stamp: float,
 ) -> None:

@@ -63,17 +63,16 @@ def _check_bad(env, cases) -> None:
 
 
 def test_bad_parameters_give_one_line_and_a_non_zero_exit(ros_domain, tmp_path) -> None:
-    from ._probe import NODE_CMD, SIM_CMD, ros_env
+    from ._probe import NODE_CMD, ros_env
 
-    cases = [(NODE_CMD, *BAD_NODE[0]), (SIM_CMD, *BAD_SIM[0])]
-    _check_bad(ros_env(ros_domain, tmp_path), cases)
+    _check_bad(ros_env(ros_domain, tmp_path), [(NODE_CMD, *BAD_NODE[0])])
 
 
 @pytest.mark.slow
 def test_every_kind_of_bad_parameter_gives_one_line(ros_domain, tmp_path) -> None:
     from ._probe import NODE_CMD, SIM_CMD, ros_env
 
-    cases = [(NODE_CMD, *c) for c in BAD_NODE[1:]] + [(SIM_CMD, *c) for c in BAD_SIM[1:]]
+    cases = [(NODE_CMD, *c) for c in BAD_NODE[1:]] + [(SIM_CMD, *c) for c in BAD_SIM]
     _check_bad(ros_env(ros_domain, tmp_path), cases)
 
 
