@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import subprocess
 import sys
 from pathlib import Path
 
@@ -36,6 +37,7 @@ def check_arrival(
     tol_deg: float = 1.0,
     start_tol: float = 1e-3,
     r_tol: float = 0.01,
+    noisy: bool = False,
 ) -> None:
     """The run to ``goal`` arrives at ``stamp`` (ns): status, pose, commands, TBG timing."""
     from ._probe import STATUS, to_ns, wrap
@@ -60,9 +62,14 @@ def check_arrival(
     # the run's motion ends at the stamp: after it the robot holds (or the library's final
     # alignment closes the last fraction of a millimetre), it does not move on
     after = [(x, y, th) for ts, x, y, th in probe.odom_poses() if ts >= stamp]
-    travel = sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(after))
-    turn = sum(abs(wrap(b[2] - a[2])) for a, b in itertools.pairwise(after))
-    assert len(after) > 10 and travel < 2e-3 and turn < math.radians(0.5)
+    assert len(after) > 20
+    if not noisy:  # the path length and the total turn after the stamp
+        travel = sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(after))
+        turn = sum(abs(wrap(b[2] - a[2])) for a, b in itertools.pairwise(after))
+    else:  # noisy odometry: the drift between the means of the first and last ten
+        a, b = np.mean(after[:10], axis=0), np.mean(after[-10:], axis=0)
+        travel, turn = math.hypot(*(b[:2] - a[:2])), abs(wrap(b[2] - a[2]))
+    assert travel < 2e-3 and turn < math.radians(0.5)
     assert max(abs(v) for t, v, _ in probe.commands() if t < stamp) > 0.05  # it did drive
 
     # and the way there keeps the TBG's clock: r(t) = r0 xi(t - t0) (eq. 23), t0 the plan's
@@ -115,3 +122,45 @@ def test_twist_stamped_and_another_rate(ros_system) -> None:
     check_arrival(probe, start, goal, stamp, rate=20.0, beta=0.6)
     msg = probe.cmd[-1].msg
     assert msg.header.frame_id == "base_link" and msg.header.stamp.sec > 0
+
+
+@pytest.mark.slow
+def test_noisy_odometry_still_arrives(ros_system) -> None:
+    start, goal = (-1.5, -1.0, 0.5), (0.0, 0.0, 0.0)
+    noise = {"noise_xy": 1e-3, "noise_theta": 5e-3}
+    probe, _, _ = ros_system(
+        node=noise, sim={"x": start[0], "y": start[1], "theta": start[2], "seed": 7, **noise}
+    )
+    stamp = probe.node_now() + 4_000_000_000
+    probe.send_goal(*goal, stamp)
+    # the odometry itself is noisy (1 mm, 0.3 deg): judged on it, with room for that noise
+    check_arrival(probe, start, goal, stamp, tol_xy=0.01, tol_deg=1.5, start_tol=0.006, noisy=True)
+
+
+@pytest.mark.slow
+def test_command_latency_is_compensated_or_refused(ros_system, ros_domain, tmp_path) -> None:
+    """A robot that acts 40 ms after each command: with a tbgcontrol whose robot loop
+    compensates latency the node arrives on time; with one that cannot, it refuses to start."""
+    from tbgcontrol.ros._core import library_support
+
+    from ._probe import NODE_CMD, ros_env
+
+    if not library_support()["latency"]:
+        r = subprocess.run(
+            [*NODE_CMD, "--ros-args", "-p", "latency:=0.04"],
+            capture_output=True,
+            text=True,
+            env=ros_env(ros_domain, tmp_path),
+            timeout=120,
+        )
+        lines = [ln for ln in (r.stdout + r.stderr).splitlines() if ln.strip()]
+        assert r.returncode == 2 and len(lines) == 1 and "latency" in lines[0]
+        return
+    start, goal = (-2.0, 1.0, 0.3), (0.0, 0.0, 0.0)
+    probe, _, _ = ros_system(
+        node={"latency": 0.04},
+        sim={"x": start[0], "y": start[1], "theta": start[2], "latency": 0.04},
+    )
+    stamp = probe.node_now() + 4_000_000_000
+    probe.send_goal(*goal, stamp)
+    check_arrival(probe, start, goal, stamp, r_tol=0.03)
