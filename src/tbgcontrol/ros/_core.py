@@ -509,7 +509,7 @@ class ControllerCore:
             )
             return
         want = c.tf if g.stamp is None else g.stamp - now
-        reason = ""
+        reason = "the earliest arrival the limits allow"
         if want < 2.0 * c.period:  # the sampled-data law needs two samples
             if c.has_limits:
                 want = 2.0 * c.period
@@ -527,10 +527,8 @@ class ControllerCore:
                     self._set(ABORTED, out)
                     out.logs.append(("error", "the running goal is aborted: zero velocity"))
                 return
-        for wmsg in caught:
-            if issubclass(wmsg.category, LimitWarning):
-                reason = str(wmsg.message)
-            else:  # not ours to swallow
+        for wmsg in caught:  # the stretch is reported below, from ctl.tf; others go on
+            if not issubclass(wmsg.category, LimitWarning):
                 warnings.warn_explicit(wmsg.message, wmsg.category, wmsg.filename, wmsg.lineno)
         self._adopt(ctl)
         t0 = float(ctl.t0 if ctl.t0 is not None else now)
@@ -547,7 +545,7 @@ class ControllerCore:
                     "warn",
                     f"goal {_fmt(g.pose)}: the arrival asked for is {when} "
                     f"({requested - now:+.3f} s from now); stretched to {arrival - now:.3f} s "
-                    f"from now, {arrival - requested:.3f} s late ({reason})",
+                    f"from now, {arrival - requested:.3f} s late: {reason}",
                 )
             )
         out.logs.append(

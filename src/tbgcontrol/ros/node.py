@@ -48,6 +48,7 @@ from ._geometry import planar_pose, quaternion_from_yaw
 from ._params import (
     CONTROLLER_PARAMS,
     CONTROLLER_USAGE,
+    LIMIT_KEYWORDS,
     ControllerConfig,
     Param,
     controller_config,
@@ -137,8 +138,9 @@ class TBGControllerNode(Node):
         return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
     def _limits_text(self) -> str:
-        lim = self.cfg.limits()
-        return ", ".join(f"{k} {v:g}" for k, v in lim.items()) if lim else "none"
+        c = self.cfg
+        parts = [f"{p} {getattr(c, p):g}" for p, _ in LIMIT_KEYWORDS if getattr(c, p) > 0.0]
+        return ", ".join(parts) if parts else "none"
 
     # -- callbacks -------------------------------------------------------------------------
     def _log(self, logs: list[tuple[str, str]]) -> None:
