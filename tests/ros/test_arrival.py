@@ -106,7 +106,9 @@ def test_ticks_delayed_at_random_by_up_to_half_a_period_still_arrive(ros_system)
     probe, _, _ = ros_system(sim={"x": start[0], "y": start[1], "theta": start[2]}, node_cmd=jitter)
     stamp = probe.node_now() + 4_000_000_000
     probe.send_goal(*goal, stamp)
-    check_arrival(probe, start, goal, stamp)
+    # a tick late by d holds the previous command d longer: between ticks the robot strays
+    # from r0 xi(t) by up to about v d (1.5 m/s x 10 ms, more when the machine is busy)
+    check_arrival(probe, start, goal, stamp, r_tol=0.03)
 
 
 @pytest.mark.slow
