@@ -475,3 +475,17 @@ def test_a_command_acts_from_when_it_was_sent() -> None:
     assert np.allclose(core.pose_at(10.01), (0.006, 0.0, 0.0), atol=1e-12)
     core.sent(10.001)  # never earlier than recorded
     assert np.allclose(core.pose_at(10.01), (0.006, 0.0, 0.0), atol=1e-12)
+
+
+def test_the_same_goal_sent_again_does_not_restart_the_run() -> None:
+    b = Bench()
+    b.goal((0.0, 0.0, 0.0), 4.0)
+    first = b.core.run
+    for t in (0.5, 1.0, 1.5):  # a tool re-publishing the goal at 2 Hz
+        b.run_until(t)
+        b.goal((0.0, 0.0, 0.0), 4.0)
+    assert b.core.run is first and b.core.goal_seq == 1
+    b.goal((0.0, 0.0, 0.0), 4.5)  # the same pose at another time is a new goal
+    assert b.core.run is not first and b.core.run.arrival == 4.5
+    b.run_until(4.6)
+    assert b.core.state == ARRIVED and math.hypot(*b.pose[:2]) < 1e-3

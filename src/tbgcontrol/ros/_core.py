@@ -186,6 +186,7 @@ class ControllerCore:
         self._cmd_t: list[float] = []  # when each command took effect (sent + latency), s
         self._cmd_vw: list[tuple[float, float]] = []
         self._pending: _Goal | None = None
+        self._last_goal: _Goal | None = None
         self._last_tick: float | None = None
         self.counts: dict[str, int] = {}
 
@@ -287,7 +288,19 @@ class ControllerCore:
                     "not transform poses",
                 )
             ]
-        self._pending = _Goal(stamp, pose, frame, now)
+        last = self._last_goal
+        if (
+            last is not None
+            and self.state in (RUNNING, ARRIVED)
+            and last.stamp == stamp
+            and all(abs(a - b) <= 1e-9 for a, b in zip(last.pose, pose, strict=True))
+        ):
+            # the same goal again (a planner or a tool re-publishing it): restarting the run
+            # would restart the bell-shaped profile from rest, each time
+            if self._count("goal_repeated") == 1:
+                return [("info", f"goal {_fmt(pose)} repeated: ignored (same pose and stamp)")]
+            return []
+        self._pending = self._last_goal = _Goal(stamp, pose, frame, now)
         return []
 
     # -- the tick --------------------------------------------------------------------------
