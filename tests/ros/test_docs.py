@@ -58,7 +58,7 @@ def test_the_python_goal_publisher_works_as_written(ros_system, tmp_path) -> Non
     script = tmp_path / "send_goal.py"
     script.write_text(code, encoding="utf-8")
     probe, _, _ = ros_system(
-        node={"v_max": 1.5, "w_max": 2.0, "a_max": 2.0}, sim={"x": -2.0, "y": 1.0, "theta": 0.3}
+        node={"v_max": 2.0, "w_max": 2.0, "a_max": 2.0}, sim={"x": -2.0, "y": 1.0, "theta": 0.3}
     )
     sent = probe.node_now()
     # in the probe's namespace, as if the doc's lines ran inside the robot's namespace
