@@ -186,6 +186,7 @@ class ControllerCore:
         self._cmd_t: list[float] = []  # when each command took effect (sent + latency), s
         self._cmd_vw: list[tuple[float, float]] = []
         self._pending: _Goal | None = None
+        self._last_goal: _Goal | None = None
         self._last_tick: float | None = None
         self.counts: dict[str, int] = {}
 
@@ -287,7 +288,19 @@ class ControllerCore:
                     "not transform poses",
                 )
             ]
-        self._pending = _Goal(stamp, pose, frame, now)
+        last = self._last_goal
+        if (
+            last is not None
+            and self.state in (RUNNING, ARRIVED)
+            and last.stamp == stamp
+            and all(abs(a - b) <= 1e-9 for a, b in zip(last.pose, pose, strict=True))
+        ):
+            # the same goal again (a planner or a tool re-publishing it): restarting the run
+            # would restart the bell-shaped profile from rest, each time
+            if self._count("goal_repeated") == 1:
+                return [("info", f"goal {_fmt(pose)} repeated: ignored (same pose and stamp)")]
+            return []
+        self._pending = self._last_goal = _Goal(stamp, pose, frame, now)
         return []
 
     # -- the tick --------------------------------------------------------------------------
@@ -509,7 +522,7 @@ class ControllerCore:
             )
             return
         want = c.tf if g.stamp is None else g.stamp - now
-        reason = ""
+        reason = "the earliest arrival the limits allow"
         if want < 2.0 * c.period:  # the sampled-data law needs two samples
             if c.has_limits:
                 want = 2.0 * c.period
@@ -527,10 +540,8 @@ class ControllerCore:
                     self._set(ABORTED, out)
                     out.logs.append(("error", "the running goal is aborted: zero velocity"))
                 return
-        for wmsg in caught:
-            if issubclass(wmsg.category, LimitWarning):
-                reason = str(wmsg.message)
-            else:  # not ours to swallow
+        for wmsg in caught:  # the stretch is reported below, from ctl.tf; others go on
+            if not issubclass(wmsg.category, LimitWarning):
                 warnings.warn_explicit(wmsg.message, wmsg.category, wmsg.filename, wmsg.lineno)
         self._adopt(ctl)
         t0 = float(ctl.t0 if ctl.t0 is not None else now)
@@ -547,7 +558,7 @@ class ControllerCore:
                     "warn",
                     f"goal {_fmt(g.pose)}: the arrival asked for is {when} "
                     f"({requested - now:+.3f} s from now); stretched to {arrival - now:.3f} s "
-                    f"from now, {arrival - requested:.3f} s late ({reason})",
+                    f"from now, {arrival - requested:.3f} s late: {reason}",
                 )
             )
         out.logs.append(
