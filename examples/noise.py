@@ -1,9 +1,10 @@
 """Why the TBG law needs a terminal phase under pose noise, in one figure.
 
 50 Hz, tf = 5 s, pose noise sigma_xy = 1 mm and sigma_theta = 0.5 deg. Left: the turn rate
-commanded by the sampled-data law fed raw measurements, and by the same law with the
-noise-robust terminal phase (``noise=`` on the controller). Right: final errors over 200
-seeds, in units of sigma.
+commanded by law (19) held over each sample and fed raw measurements (its gain xi'/xi grows
+without bound, and so do the commands), and by the sampled-data law of TBGRobotController with
+the noise declared (``noise=``), whose terminal phase adapts to it. Right: final errors over
+200 seeds, in units of sigma.
 
 Run: python examples/noise.py [OUTPUT_DIR [SEEDS]]
 """
@@ -17,7 +18,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from tbgcontrol import TBGRobotController, simulate, wrap_angle
+from tbgcontrol import TBGController, TBGRobotController, simulate, wrap_angle
 from tbgcontrol.viz.plotting import save_figure
 
 SIGMA = (1e-3, math.radians(0.5))
@@ -26,7 +27,8 @@ START, TF, RATE = (-1.0, 1.0, 0.0), 5.0, 50.0
 
 def main(out: Path, seeds: int = 200) -> None:
     clean = simulate(TBGRobotController(TF, 0.75), START, rate=RATE)
-    raw = simulate(TBGRobotController(TF, 0.75), START, rate=RATE, noise=SIGMA, seed=0)
+    held = TBGController(tf=TF, beta=0.75)  # law (19) held: its gain xi'/xi amplifies noise
+    raw = simulate(held, START, rate=RATE, sampled_law="naive", noise=SIGMA, seed=0)
     robust = simulate(
         TBGRobotController(TF, 0.75, noise=SIGMA), START, rate=RATE, noise=SIGMA, seed=0
     )
@@ -40,8 +42,8 @@ def main(out: Path, seeds: int = 200) -> None:
         head.append(abs(float(wrap_angle(p[2]))) / SIGMA[1])
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     for run, label, style in (
-        (raw, "raw measurements", "C3"),
-        (robust, "with the terminal phase", "C0"),
+        (raw, "law (19) held, raw measurements", "C3"),
+        (robust, "sampled-data law with its terminal phase", "C0"),
         (clean, "no noise", "k--"),
     ):
         ax1.semilogy(run.t, np.abs(run.u[:, 1]) + 1e-6, style, label=label, lw=1.2)

@@ -4,10 +4,12 @@ Each tick the loop measures the pose (with noise), asks the controller for (v, o
 converts them to wheel speeds and holds them for one period; the plant moves along the exact
 arc. Three loops are compared:
 
-1. law (19) held over each sample (the *naive* sampled law): the heading misses at tf;
-2. the sampled-data TBG law (``sample_command``): exact at the samples, arrives at tf;
-3. the same with a noisy pose, speed limits and a push after arrival: the terminal phase
-   keeps the commands bounded, and the push starts a new run planned for the limits.
+1. law (19) held over each sample (``TBGController.command``, the *naive* sampled law): the
+   heading misses at tf, and with a noisy pose the unbounded gain ``xi'/xi`` amplifies the noise;
+2. the sampled-data TBG law (``TBGRobotController.sample_command``): exact at the samples,
+   arrives at tf; with a noisy pose its terminal phase (always on) keeps the commands bounded;
+3. the same with speed limits and a push after arrival: the push starts a new run planned for
+   the limits.
 
 Run: python examples/own_loop.py
 """
@@ -18,12 +20,12 @@ import math
 import random
 import warnings
 
-from tbgcontrol import DifferentialDrive, Limits, LimitWarning, TBGRobotController
+from tbgcontrol import DifferentialDrive, Limits, LimitWarning, TBGController, TBGRobotController
 from tbgcontrol.plant import arc
 
 
 def drive(
-    ctl: TBGRobotController,
+    ctl: TBGController | TBGRobotController,
     pose: tuple[float, float, float],
     rate: float,
     t_end: float,
@@ -33,7 +35,7 @@ def drive(
 ) -> tuple[tuple[float, float, float], float]:
     """Run the loop from ``pose`` for ``t_end`` s; returns the final pose and peak wheel speed."""
     rng = random.Random(1)
-    robot = ctl.robot or DifferentialDrive(0.05, 0.30)
+    robot = getattr(ctl, "robot", None) or DifferentialDrive(0.05, 0.30)
     period = 1.0 / rate
     ctl.start(0.0, pose)
     peak_wheel = 0.0
@@ -69,13 +71,13 @@ def main() -> None:
     tf, rate, start = 5.0, 50.0, (2.0, 1.5, -0.5)
     robot = DifferentialDrive(wheel_radius=0.05, track=0.30)
     slow = 10.0  # 50 samples per tf
-    report(
-        "10 Hz, naive (law 19 held)", *drive(TBGRobotController(tf, 0.75), start, slow, tf, True)
-    )
+    law19 = TBGController(tf=tf, beta=0.75)
+    report("10 Hz, naive (law 19 held)", *drive(law19, start, slow, tf, True))
     report("10 Hz, sampled-data TBG law", *drive(TBGRobotController(tf, 0.75), start, slow, tf))
     noise = (1e-3, math.radians(0.5))
-    raw = TBGRobotController(tf, 0.75, robot=robot)
-    report("50 Hz, noisy pose, no terminal phase", *drive(raw, start, rate, tf, noise=noise))
+    report("50 Hz, noisy pose, law 19 held", *drive(law19, start, rate, tf, True, noise=noise))
+    safe = TBGRobotController(tf, 0.75, robot=robot)  # noise not declared: still bounded
+    report("50 Hz, noisy pose, sampled-data law", *drive(safe, start, rate, tf, noise=noise))
     ctl = TBGRobotController(
         tf,
         0.75,

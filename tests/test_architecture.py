@@ -150,7 +150,7 @@ def test_core_never_imports_an_extra() -> None:
                 names = [node.module]
             bad += [f"{path.name}: {n}" for n in names if n.split(".")[0] in EXTRAS]
     # the compiled kernel is optional: it may be imported only inside a try/except fallback
-    bad = [b for b in bad if "numba" not in b or "_kernel" in b]
+    bad = [b for b in bad if not ("numba" in b and "_kernel" in b)]
     assert not bad, bad
 
 

@@ -39,7 +39,9 @@ def test_own_loop() -> None:
 
     assert errors("10 Hz, naive (law 19 held)")[1] > 0.1
     assert max(errors("10 Hz, sampled-data TBG law")) < 1e-9
-    assert errors("50 Hz, noisy pose, no terminal phase")[1] > 0.1
+    assert errors("50 Hz, noisy pose, law 19 held")[1] > 0.1
+    pos, head = errors("50 Hz, noisy pose, sampled-data law")
+    assert pos < 5e-3 and head < 0.05  # bounded without declaring the noise (issue #10)
     pos, head = errors("50 Hz, noisy, limits, push at 7 s")
     assert pos < 5e-3 and head < 0.05
     assert "runs: 2" in out.stdout

@@ -39,7 +39,6 @@ from ._clirun import (
     assert_at_goal,
     assert_clean,
     assert_usage_error,
-    heading_error,
     limit_child,
     no_temp_left,
     read_only_dir,

@@ -47,8 +47,11 @@ def test_cli_reproduce_subset(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     table = (tmp_path / "r" / "checks.md").read_text()
     assert "| fig7 |" in table
     n = table.count("| pass |")
+    facts = table.count("| fact |")
+    assert n > 0 and facts > 0
     assert capsys.readouterr().out.splitlines() == [  # a summary, not the table (issue #13)
-        f"{n} of {n} checks pass; the table: {tmp_path / 'r'}/checks.md"
+        f"{n} of {n} checks pass ({facts} facts that hold by construction shown apart); "
+        f"the table: {tmp_path / 'r'}/checks.md"
     ]
     assert main(["reproduce", "--out", str(tmp_path / "no" / "r")]) == 2
     assert main(["reproduce", "--out", str(tmp_path / "r"), "--figure", "fig99"]) == 2

@@ -176,7 +176,7 @@ def test_registry_builds_the_tbg_law_from_tf_and_beta() -> None:
 def test_every_registered_name_builds_and_follows_the_protocol() -> None:
     """Every law in the registry: start, one-pose call, command, sample_command, finished."""
     for name in CONTROLLERS:
-        kw = {"tf": 2.0, "beta": 0.75} if name in ("tbg", "tbg-robot") else {}
+        kw = {"tf": 2.0, "beta": 0.75} if name in ("tbg", "tbg-robot", "dock") else {}
         ctrl = make_controller(name, goal=(1.0, 2.0, 0.5), **kw)
         ctrl.start(0.0, (4.0, -1.0, 2.0))
         v, w = ctrl.command(0.3, (4.0, -1.0, 2.0))
@@ -184,4 +184,4 @@ def test_every_registered_name_builds_and_follows_the_protocol() -> None:
         assert math.isfinite(v) and math.isfinite(w)
         hv, hw = ctrl.sample_command(0.3, (4.0, -1.0, 2.0), 0.02)
         assert math.isfinite(hv) and math.isfinite(hw)
-        assert ctrl.finished(10.0) == (ctrl.timebase is not None)
+        assert ctrl.finished(10.0) == (name in ("tbg", "tbg-robot", "dock"))  # prescribed time

@@ -11,6 +11,7 @@ intervals of ``z``, fitted at Chebyshev nodes to :func:`betaincinv`. Relative er
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -22,6 +23,25 @@ from .timebase import XI_ASYMPTOTIC, beta_constant, gain_from_pair, inverse_ibet
 
 _INTERVALS = 32
 _DEGREE = 8
+
+
+@functools.lru_cache(maxsize=256)
+def _table(beta: float) -> tuple[float, tuple[tuple[float, ...], ...]]:
+    """The interval width in ``z`` and the polynomial coefficients of ``rho`` for ``beta``.
+
+    ``W(u) = 1 - xi(u tf)`` does not depend on ``tf``, so neither does the table.
+    """
+    a = 1.0 - beta
+    ab = a * beta_constant(beta)
+    h = (ab * 0.5) ** (1.0 / a) * (1.0 + 1e-9) / _INTERVALS
+    nodes = np.cos(np.pi * (np.arange(_DEGREE + 1) + 0.5) / (_DEGREE + 1))
+    table = []
+    for i in range(_INTERVALS):
+        z = h * (i + (nodes + 1.0) / 2.0)
+        w = inverse_ibeta_symmetric(a, z**a / ab)
+        rho = w / z
+        table.append(tuple(float(c) for c in cheb.cheb2poly(cheb.chebfit(nodes, rho, _DEGREE))))
+    return h, tuple(table)
 
 
 class FastClock:
@@ -44,17 +64,8 @@ class FastClock:
         self.gamma = big_b / self.tf
         self._ab = a * big_b
         self._inv_a = 1.0 / a
-        z_half = (self._ab * 0.5) ** self._inv_a * (1.0 + 1e-9)
-        self._h = z_half / _INTERVALS
-        nodes = np.cos(np.pi * (np.arange(_DEGREE + 1) + 0.5) / (_DEGREE + 1))
-        table = []
-        for i in range(_INTERVALS):
-            z = self._h * (i + (nodes + 1.0) / 2.0)
-            w = inverse_ibeta_symmetric(a, z**a / self._ab)
-            rho = w / z
-            table.append(tuple(float(c) for c in cheb.cheb2poly(cheb.chebfit(nodes, rho, _DEGREE))))
-        self._table = table
-        self._coef = np.array(table)  # (intervals, degree + 1), for pair_array
+        self._h, self._table = _table(self.beta)  # depends on beta only: built once per beta
+        self._coef = np.array(self._table)  # (intervals, degree + 1), for pair_array
 
     def pair_array(self, t: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """:meth:`pair` for an array of times (s): the same table, evaluated with numpy."""

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..plant import DifferentialDrive
-from .fleet import (
+from ._fleet_core import (
     FleetPlan,
     IntArray,
     ReducedPaths,

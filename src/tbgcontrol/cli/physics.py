@@ -74,8 +74,10 @@ def run(args: argparse.Namespace) -> int:
         raise TBGInputError(f"--out {args.out!r} is a file, not a folder")
     if not out.parent.is_dir():
         raise TBGInputError(f"--out {args.out!r}: its folder {str(out.parent)!r} does not exist")
+    from ..physics.bench import require_pybullet
+
     try:
-        import pybullet  # type: ignore[import-not-found,import-untyped,unused-ignore]  # noqa: F401
+        require_pybullet()
     except ImportError:
         raise TBGInputError(
             "tbg physics needs PyBullet: pip install 'tbgcontrol[physics]'"

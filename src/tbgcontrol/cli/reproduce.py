@@ -52,7 +52,13 @@ def run(args: argparse.Namespace) -> int:
 
         checks = reproduce(staged.folder(out), fast=args.fast, figures=names, progress=step)
     failed = [c for c in checks if not c.passed]
-    print(f"{len(checks) - len(failed)} of {len(checks)} checks pass; the table: {out}/checks.md")
+    real = [c for c in checks if c.kind == "check"]
+    facts = len(checks) - len(real)
+    print(
+        f"{sum(c.passed for c in real)} of {len(real)} checks pass"
+        + (f" ({facts} facts that hold by construction shown apart)" if facts else "")
+        + f"; the table: {out}/checks.md"
+    )
     for c in failed:
         print(f"FAIL {c.figure}: {c.claim}: {c.value:.3g} (must be {c.relation} {c.tolerance:.3g})")
     sys.stdout.flush()

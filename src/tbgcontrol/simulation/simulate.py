@@ -129,8 +129,10 @@ def simulate(
     Notes
     -----
     The start heading is used modulo 2 pi relative to the goal heading (``theta - goal``
-    is wrapped into ``[-pi, pi)`` first), so the first row's ``theta`` may differ from the
-    given one by a multiple of 2 pi; the column is continuous from there.
+    is wrapped into ``[-pi, pi)`` before anything else, so that a heading of 1e17 rad is a
+    heading, not a loss of precision); the ``theta`` column is then continuous from the
+    given start, and the errors (:meth:`SimulationResult.pose_error`) come from the wrapped
+    goal-frame run.
 
     Examples
     --------
@@ -185,6 +187,7 @@ def simulate(
             raise TBGInputError("method is for continuous runs of law (19), not with rate")
         return _simulate_sampled(
             controller,
+            p_in,
             p0,
             t_end,
             positive_float(rate, "rate"),
@@ -231,8 +234,9 @@ def simulate(
         how = "DOP853 in t"
     pose_goal = pose_at(times)
     pose = from_goal_frame(pose_goal, controller.goal)
+    pose[:, 2] += p_in[2] - p0[2]  # the user's turns back: theta continuous from the start
     if times[0] == 0.0:
-        pose[0] = p0  # the exact start, not its round trip through the goal frame
+        pose[0] = p_in  # the exact start, not its round trip through the goal frame
     if how.startswith("reduced"):
         assert isinstance(controller, TBGController)
         # the reduced form is law (19) exactly: its commands, without the robot's b1 floor
@@ -244,7 +248,7 @@ def simulate(
         pose=pose,
         u=np.column_stack([v, w]),
         controller=controller,
-        start=p0,
+        start=p_in,
         goal=controller.goal.copy(),
         method=how,
         success=bool(info["success"]),
@@ -256,6 +260,7 @@ def simulate(
 
 def _simulate_sampled(
     controller: Controller,
+    p_in: FloatArray,
     p0: FloatArray,
     t_end: float,
     rate: float,
@@ -343,8 +348,9 @@ def _simulate_sampled(
         push_spec(push),
     )
     pose = from_goal_frame(out_pose, controller.goal)
+    pose[:, 2] += p_in[2] - p0[2]  # the user's turns back: theta continuous from the start
     if rows_t[0] == 0.0:
-        pose[0] = p0
+        pose[0] = p_in
     extra: dict[str, Any] = {"rate": rate, "sampled_law": law}
     if noise is not None:
         extra.update(noise=[float(c) for c in noise], seed=seed)
@@ -355,7 +361,7 @@ def _simulate_sampled(
         pose=pose,
         u=out_u,
         controller=runner,
-        start=p0,
+        start=p_in,
         goal=controller.goal.copy(),
         method=f"zero-order hold at {rate:g} Hz, exact arcs; {law} sampled law",
         message="sampled-data run",
