@@ -28,7 +28,7 @@ if TYPE_CHECKING:
         TBGController,
         make_controller,
     )
-    from .errors import TBGInputError
+    from .errors import SingularPoseWarning, SteepTimeBaseWarning, TBGInputError, TBGWarning
     from .geometry import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
     from .plant import DifferentialDrive, nonholonomic_residual, unicycle_rates
     from .robot import Limits, LimitWarning, Peaks, Plan, TBGRobotController, plan
@@ -62,6 +62,9 @@ _EXPORTS = {
     "SimulationResult": "tbgcontrol.simulation",
     "TBGController": "tbgcontrol.controllers",
     "TBGInputError": "tbgcontrol.errors",
+    "TBGWarning": "tbgcontrol.errors",
+    "SingularPoseWarning": "tbgcontrol.errors",
+    "SteepTimeBaseWarning": "tbgcontrol.errors",
     "TBGRobotController": "tbgcontrol.robot",
     "TimeBaseGenerator": "tbgcontrol.timebase",
     "compute_atlas": "tbgcontrol.analysis.atlas",
@@ -120,9 +123,12 @@ __all__ = [
     "SamsonController",
     "Schedule",
     "SimulationResult",
+    "SingularPoseWarning",
+    "SteepTimeBaseWarning",
     "TBGController",
     "TBGInputError",
     "TBGRobotController",
+    "TBGWarning",
     "TimeBaseGenerator",
     "__version__",
     "compute_atlas",

@@ -14,13 +14,17 @@ that both ``xi`` and ``1 - xi`` keep full relative precision at either end.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validate import FloatArray, open_unit, positive_float
-from .errors import TBGInputError
+from .errors import SteepTimeBaseWarning, TBGInputError
+
+#: A peak ``|xi'|`` above this (in 1/tf; 1.4 at beta = 0.5, 50 at beta = 0.99) is warned of.
+STEEP_PEAK = 100.0
 
 #: Below this xi the asymptotic gain -1/((1-beta)(tf-t)) is exact to double precision.
 XI_ASYMPTOTIC = 1e-200
@@ -142,6 +146,14 @@ class TimeBaseGenerator:
         object.__setattr__(self, "tf", positive_float(self.tf, "tf"))
         object.__setattr__(self, "beta", open_unit(self.beta, "beta"))
         object.__setattr__(self, "gamma", beta_constant(self.beta) / self.tf)
+        steep = self.gamma * self.tf * 4.0**-self.beta  # peak |xi'| in units of 1/tf
+        if steep > STEEP_PEAK:
+            warnings.warn(
+                f"beta = {self.beta!r} is close to 1: the TBG's peak rate is {steep:.3g}/tf, so "
+                f"speeds peak near {steep:.3g} r0/tf (a 5 m run in 1 s: {5 * steep:.3g} m/s)",
+                SteepTimeBaseWarning,
+                stacklevel=3,
+            )
 
     # -- the closed form ---------------------------------------------------------------
 

@@ -44,6 +44,7 @@ import math
 import os
 import shutil
 import sys
+import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -51,7 +52,7 @@ from typing import Any, NoReturn
 from .._progress import Progress
 from .._validate import finite_float, positive_float
 from ..controllers import CONTROLLERS, Controller, TBGController, make_controller
-from ..errors import TBGInputError
+from ..errors import SteepTimeBaseWarning, TBGInputError
 from ..io import check_output_file, check_output_folder
 
 EXIT_OK = 0
@@ -160,11 +161,6 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-end", type=float, dest="t_end", help="last output time [s] (default tf)")
 
 
-#: A warning when a straight run would peak above this many times distance / tf: the
-#: factor ``B(1-beta, 1-beta) 4^-beta`` grows like ``2 / (1 - beta)`` (100 at beta ~ 0.995).
-PEAK_FACTOR_WARN = 100.0
-
-
 def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
     """The controller and the run's last time (s) named by ``--controller`` and its options."""
     goal = pose_of(args, "--goal") or (0.0, 0.0, 0.0)
@@ -178,14 +174,14 @@ def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
         beta = finite_float(args.beta, "--beta")
         if not 0.0 < beta < 1.0:
             raise TBGInputError(f"--beta must lie in the open interval (0, 1), got {beta!r}")
-        factor = math.exp(2.0 * math.lgamma(1.0 - beta) - math.lgamma(2.0 - 2.0 * beta))
-        factor *= 4.0**-beta
-        if factor > PEAK_FACTOR_WARN:
-            warn(
-                f"--beta {beta:g} is close to 1: a straight run peaks at {factor:.3g} x "
-                "distance / tf"
-            )
-        ctrl: Controller = TBGController(tf=tf, beta=beta, goal=goal)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SteepTimeBaseWarning)
+            ctrl: Controller = TBGController(tf=tf, beta=beta, goal=goal)
+        for w in caught:  # the library's own warning, naming the flag the user typed
+            if issubclass(w.category, SteepTimeBaseWarning):
+                warn(str(w.message).replace(f"beta = {beta!r}", f"--beta {beta:g}"))
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         t_end = tf if args.t_end is None else args.t_end
     else:
         not_with(args, f"--controller {args.controller} (it has no tf)", "--tf", "--beta")

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 from numpy.typing import ArrayLike
 
 from .._validate import FloatArray, positive_float
 from ..clock import FastClock
-from ..errors import TBGInputError
+from ..errors import SingularPoseWarning, TBGInputError
 from ..law import B1_FLOOR, law19, law19_scalar
 from ..timebase import TimeBaseGenerator
 from .base import Controller, register
@@ -152,4 +153,16 @@ class TBGController(Controller):
             return 0.0, 0.0
         gx, gy, gth, c, s = self._g
         dx, dy = x - gx, y - gy
-        return law19_scalar(gain, c * dx + s * dy, -s * dx + c * dy, th - gth, self.b1_floor)
+        lx, ly, lth = c * dx + s * dy, -s * dx + c * dy, th - gth
+        r = math.hypot(lx, ly)
+        if r > 0.0 and abs(lx * math.cos(lth) + ly * math.sin(lth)) < self.b1_floor * r:
+            b1 = (lx * math.cos(lth) + ly * math.sin(lth)) / r
+            warnings.warn(
+                f"b1 = {b1:.3g} at pose {(x, y, th)!r} (heading perpendicular to the line to "
+                f"the goal): law (19)'s command is bounded by b1_floor = {self.b1_floor:g} "
+                "there (v = r xi'/(b1_floor xi)); a run leaves such poses at once, a robot "
+                "should start on TBGRobotController's latched branch",
+                SingularPoseWarning,
+                stacklevel=2,
+            )
+        return law19_scalar(gain, lx, ly, lth, self.b1_floor)

@@ -26,6 +26,9 @@ from .result import SimulationResult, _output_times
 from .sampled import Disturbance, disturbance_fn, push_spec, sample_bounds, zero_order_hold
 
 SAMPLED_LAWS = ("exact", "naive")
+#: Start headings up to this (rad) keep their turns in the theta column (its resolution there
+#: is 1e-10 rad); beyond, the column starts from the heading reduced modulo 2 pi.
+_TURNS_KEPT = 1e6
 #: ``|b1|`` floor of the reduced form's commands: none in effect (b1 = 0 only at t = 0,
 #: where xi' = 0 and the command is 0).
 _EXACT_FLOOR = 1e-300
@@ -130,9 +133,10 @@ def simulate(
     -----
     The start heading is used modulo 2 pi relative to the goal heading (``theta - goal``
     is wrapped into ``[-pi, pi)`` before anything else, so that a heading of 1e17 rad is a
-    heading, not a loss of precision); the ``theta`` column is then continuous from the
-    given start, and the errors (:meth:`SimulationResult.pose_error`) come from the wrapped
-    goal-frame run.
+    heading, not a loss of precision). The ``theta`` column is continuous from the given
+    start for ``|theta| <= 1e6`` rad, and from the reduced one beyond (a float of 1e17 rad
+    has a resolution of 16 rad); the errors (:meth:`SimulationResult.pose_error`) always come
+    from the wrapped goal-frame run.
 
     Examples
     --------
@@ -154,6 +158,8 @@ def simulate(
     # headings modulo 2 pi relative to the goal, first: theta = 1e17 is a heading, not a number
     p0 = p_in.copy()
     p0[2] = controller.goal[2] + wrap(float(p_in[2] - controller.goal[2]))
+    if abs(p_in[2]) > _TURNS_KEPT:  # a float there cannot resolve the core accuracy (1e-7 rad)
+        p_in = p0
     controller.start(0.0, p0)  # may stretch a robot controller's tf to its limits
     tb = controller.timebase
     if t_eval is not None:
