@@ -39,7 +39,6 @@ from ._clirun import (
     assert_at_goal,
     assert_clean,
     assert_usage_error,
-    heading_error,
     limit_child,
     no_temp_left,
     read_only_dir,
@@ -177,7 +176,7 @@ def test_xi_nan_is_clean() -> None:
         try:
             out = tb.xi(t)
         except TBGInputError as exc:
-            assert "t" in str(exc) and "integer" not in str(exc)
+            assert "t" in str(exc) and "integer" not in str(exc)  # noqa: PT017
         else:
             assert np.isnan(out)
     assert float(tb.xi(math.inf)) == 0.0 and float(tb.xi(-math.inf)) == 1.0
@@ -193,8 +192,8 @@ def test_simulate_t_eval_errors_name_t_eval(t_eval: list[float]) -> None:
     try:
         run = simulate(ctrl, (3.0, 4.0, 2.0), t_eval=t_eval)
     except TBGInputError as exc:
-        assert "t_eval" in str(exc), exc
-        assert "t_end" not in str(exc), exc
+        assert "t_eval" in str(exc), exc  # noqa: PT017
+        assert "t_end" not in str(exc), exc  # noqa: PT017
     else:  # accepted: then exactly those rows
         np.testing.assert_array_equal(run.t, np.ravel(t_eval))
 
@@ -216,7 +215,7 @@ def test_beta_near_one_api_warns() -> None:
         try:
             simulate(TBGController.from_params(1.0, 0.999999), (3.0, 4.0, 2.0))
         except TBGInputError as exc:
-            assert "beta" in str(exc)
+            assert "beta" in str(exc)  # noqa: PT017
             return
     assert seen, "beta = 0.999999 ran without a warning"
 
@@ -710,13 +709,13 @@ def test_simulate_api_takes_what_readme_says() -> None:
         try:
             runs = simulate(ctrl, start)
         except TBGInputError as exc:
-            assert "start" in str(exc)
+            assert "start" in str(exc)  # noqa: PT017
         else:
             for s, run in zip(start, runs if isinstance(runs, list) else [runs], strict=False):
                 assert_at_goal(s, run.pose[-1])
     try:
         run = simulate(lambda t, pose: (0.0, 0.0), (3.0, 4.0, 2.0), t_end=1.0)  # type: ignore[arg-type]
     except TBGInputError as exc:
-        assert "controller" in str(exc)
+        assert "controller" in str(exc)  # noqa: PT017
     else:
         np.testing.assert_array_equal(run.pose[-1], [3.0, 4.0, 2.0])  # (0, 0): it stays put
