@@ -29,7 +29,8 @@ def sample_bounds(t_end: float, h: float, tf: float | None) -> FloatArray:
     if tf is not None and tf < t_end:
         marks.append(tf)
     bounds: FloatArray = np.unique(np.array(marks, dtype=float))
-    keep = np.concatenate([[True], np.diff(bounds) > 1e-12 * h])
+    # a sample period longer than the run (rate < 1/t_end) must not drop the row at t_end
+    keep = np.concatenate([[True], np.diff(bounds) > 1e-12 * min(h, t_end)])
     out: FloatArray = bounds[keep]
     return out
 

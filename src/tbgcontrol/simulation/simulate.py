@@ -289,7 +289,7 @@ def _simulate_sampled(
         rows_t = np.union1d(bounds, _output_times(t_end, dt, tf_run))
     else:
         rows_t = bounds
-    rows_t = _dedupe(rows_t, h)
+    rows_t = _dedupe(rows_t, min(h, t_end))
     measure = None
     if noise is not None:
         try:
