@@ -63,7 +63,7 @@ def final_row(text: str) -> np.ndarray:
 
 
 # -- wrong or hanging results -----------------------------------------------------------
-@pytest.mark.parametrize("theta", ["1e10", "1e17"])
+@pytest.mark.parametrize("theta", ["1e10", "1e17", "-1e300"])
 def test_simulate_huge_heading_ends_at_goal(theta: str) -> None:
     res = run_cli([*SIM, "--start", "3", "4", theta])
     assert res.rc == OK, res.err

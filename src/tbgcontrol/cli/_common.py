@@ -42,6 +42,7 @@ import argparse
 import contextlib
 import math
 import os
+import re
 import shutil
 import sys
 from collections.abc import Iterator, Sequence
@@ -60,8 +61,17 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
 
+#: What counts as a negative number, not an option: argparse's own pattern misses ``-1e300``
+#: and ``-inf`` (so ``--start 3 4 -1e300`` was "expected 3 arguments").
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.I)
+
+
 class Parser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line naming the bad value."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> NoReturn:
         raise TBGInputError(f"{self.prog}: {message}")
