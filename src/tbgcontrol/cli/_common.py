@@ -142,13 +142,41 @@ def pose_arg(parser: argparse.ArgumentParser, flag: str, required: bool, help: s
     )
 
 
+#: Headings beyond this (rad) are reduced to (-pi, pi] as directions first: a float there
+#: is coarser than 1e-10 rad, and a run's theta column carried on from it could not say
+#: where the robot points at the end (``theta = 1e17`` has a resolution of 16 rad).
+HEADING_REDUCE = 1e6
+
+
 def pose_of(args: argparse.Namespace, flag: str) -> tuple[float, float, float] | None:
-    """The pose given by ``flag`` as three finite floats (named by the flag), or ``None``."""
+    """The pose given by ``flag`` as three finite floats (named by the flag), or ``None``.
+
+    A heading of magnitude above :data:`HEADING_REDUCE` is replaced by the same direction
+    in (-pi, pi] (``atan2(sin, cos)``, which reduces exactly).
+    """
     raw = getattr(args, flag.lstrip("-").replace("-", "_"))
     if raw is None:
         return None
     x, y, th = (finite_float(c, flag) for c in raw)
+    if abs(th) > HEADING_REDUCE:
+        th = math.atan2(math.sin(th), math.cos(th))
     return x, y, th
+
+
+#: Arrival times the CLI accepts (s): outside, the gains xi'/xi ~ 1/tf and the commands
+#: ~ distance/tf leave the float range for ordinary distances; change the time unit instead.
+TF_MIN, TF_MAX = 1e-9, 1e9
+
+
+def tf_of(args: argparse.Namespace, flag: str = "--tf") -> float:
+    """``--tf`` checked finite and within [TF_MIN, TF_MAX] s."""
+    tf = positive_float(getattr(args, flag.lstrip("-").replace("-", "_")), flag)
+    if not TF_MIN <= tf <= TF_MAX:
+        raise TBGInputError(
+            f"{flag} must be between {TF_MIN:g} and {TF_MAX:g} s, got {tf!r} (the gains "
+            "xi'/xi ~ 1/tf would leave the float range; change the time unit)"
+        )
+    return tf
 
 
 def start_of(args: argparse.Namespace) -> tuple[float, float, float]:
@@ -184,7 +212,7 @@ def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
     if args.controller == "tbg":
         if args.tf is None or args.beta is None:
             raise TBGInputError("--controller tbg needs --tf and --beta")
-        tf = positive_float(args.tf, "--tf")
+        tf = tf_of(args)
         beta = finite_float(args.beta, "--beta")
         if not 0.0 < beta < 1.0:
             raise TBGInputError(f"--beta must lie in the open interval (0, 1), got {beta!r}")

@@ -18,6 +18,7 @@ from ._common import (
     output_folder,
     positive,
     progress,
+    tf_of,
     workers,
 )
 
@@ -71,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     from ..viz.compare import write_outputs
 
     names = _controllers(args.controllers)
-    tf = positive(args, "tf")
+    tf = tf_of(args)
     open_unit(args.beta, "--beta")
     horizon = positive(args, "horizon")
     n_workers = workers(args)
@@ -90,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         seconds=runs * SECONDS_PER_RUN / min(n_workers, runs),
         unit="rows",
     )
-    assert tf is not None and horizon is not None
+    assert horizon is not None
     with progress(args, len(starts) * len(names), "runs", "compare") as bar:
         result = compare(
             starts,

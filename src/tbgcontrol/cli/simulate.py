@@ -130,6 +130,8 @@ def _check_budget(
         seconds = samples * SECONDS_PER_SAMPLE + rows * SECONDS_PER_ROW
     else:
         step = dt if dt is not None else (tf if tf is not None else t_end) / 1000.0
+        if not step > 0.0:
+            raise TBGInputError(f"--t-end {t_end:g} is too short: its output step underflows")
         rows = t_end / step + 3.0
         seconds = rows * SECONDS_PER_ROW
     if not math.isfinite(rows):
