@@ -27,18 +27,21 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
 
 from tbgcontrol import TBGController, TBGInputError, TimeBaseGenerator, simulate
 
 from ._clirun import OK, USAGE, assert_at_goal, assert_clean, heading_error, read_rows, run_cli
 
+#: CI: few derandomised examples and no shrinking (a failure is reported as drawn, at once:
+#: shrinking re-runs runs that may each take seconds).
 FAST = settings(
     max_examples=12,
     derandomize=True,
     deadline=None,
     database=None,
+    phases=[Phase.explicit, Phase.generate],
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 LONG = settings(

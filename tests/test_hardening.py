@@ -719,3 +719,52 @@ def test_simulate_api_takes_what_readme_says() -> None:
         assert "controller" in str(exc)  # noqa: PT017
     else:
         np.testing.assert_array_equal(run.pose[-1], [3.0, 4.0, 2.0])  # (0, 0): it stays put
+
+
+# -- the CSV reader every command uses (tbgcontrol.io.read_csv) ----------------------------
+def _read(path: Path) -> list[tuple[int, list[str]]]:
+    from tbgcontrol.io import read_csv
+
+    with read_csv(path, ("x", "y", "theta"), "--starts") as rows:
+        return list(rows)
+
+
+def test_read_csv_bom_gzip_crlf_blank_lines(tmp_path: Path) -> None:
+    body = "id, theta ,x,y\r\n\r\n7,0.5,1,2\r\n   \r\n8,1.5,3,4\r\n\r\n"
+    expected = [(3, ["1", "2", "0.5"]), (5, ["3", "4", "1.5"])]
+    for name, data in (
+        ("plain.csv", body.encode()),
+        ("bom.csv", b"\xef\xbb\xbf" + body.encode()),
+        ("g.csv.gz", gzip.compress(b"\xef\xbb\xbf" + body.encode())),
+        ("gz-named.csv", gzip.compress(body.encode())),
+    ):
+        (tmp_path / name).write_bytes(data)
+        assert _read(tmp_path / name) == expected, name
+
+
+@pytest.mark.parametrize(
+    ("what", "said"),
+    [
+        ("folder", "is a folder"),
+        ("missing", "no such file"),
+        ("binary", "not UTF-8"),
+        ("no-header", "needs a header with x,y,theta"),
+        ("empty", "needs a header"),
+        ("bad-gzip", "--starts"),
+    ],
+)
+def test_read_csv_refuses_in_one_line(tmp_path: Path, what: str, said: str) -> None:
+    path = tmp_path / "f.csv"
+    if what == "folder":
+        path.mkdir()
+    elif what == "binary":
+        path.write_bytes(b"x,y,theta\n" + bytes(range(128, 256)) * 8)
+    elif what == "no-header":
+        path.write_text("a,b,c\n1,2,3\n")
+    elif what == "empty":
+        path.write_text("\n\n")
+    elif what == "bad-gzip":
+        path.write_bytes(gzip.compress(b"x,y,theta\n1,2,3\n" * 100)[:40])
+    with pytest.raises(TBGInputError, match=said) as info:
+        _read(path)
+    assert "--starts" in str(info.value) and "\n" not in str(info.value)
