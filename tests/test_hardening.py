@@ -354,8 +354,8 @@ def test_progress_helper(monkeypatch: pytest.MonkeyPatch) -> None:
         with progress(argparse.Namespace(quiet=quiet), 3, "runs") as bar:
             assert (bar is not None) == drawn
             for k in range(1, 4):
-                time.sleep(0.25)  # past the bar's half-second delay
                 if bar is not None:
+                    time.sleep(0.25)  # past the bar's half-second delay
                     bar(k, 3)
         assert ("3/3" in err.getvalue()) == drawn, err.getvalue()
 

@@ -9,6 +9,7 @@ interrupted by Ctrl-C (one line, no output written).
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import importlib
 import os
@@ -130,22 +131,51 @@ def _flagify(message: str, command: str | None) -> str:
 
 @contextlib.contextmanager
 def _interrupts() -> Iterator[None]:
-    """SIGINT -> KeyboardInterrupt here; forked pool workers that inherit it exit silently."""
+    """SIGINT -> KeyboardInterrupt here; forked pool workers that inherit it exit silently.
+
+    After a Ctrl-C, errors that threads and finalizers raise while the job is torn down (a
+    process pool's manager thread finding its workers gone) are not printed: the one line
+    ``tbg: interrupted`` says it all.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     main_pid = os.getpid()
+    interrupted = False
 
     def on_sigint(_sig: int, _frame: Any) -> None:
+        nonlocal interrupted
         if os.getpid() != main_pid:
             os._exit(EXIT_INTERRUPTED)
+        interrupted = True
         raise KeyboardInterrupt
 
+    old_thread_hook, old_unraisable = threading.excepthook, sys.unraisablehook
+
+    def thread_hook(info: Any) -> None:
+        if not interrupted:
+            old_thread_hook(info)
+
+    def unraisable_hook(info: Any) -> None:
+        if not interrupted:
+            old_unraisable(info)
+
     old = signal.signal(signal.SIGINT, on_sigint)
+    threading.excepthook = thread_hook
+    sys.unraisablehook = unraisable_hook
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, old)
+        if interrupted:  # the pool's threads may still be winding down: keep them quiet
+            atexit.register(_quiet_exit)
+        else:
+            threading.excepthook, sys.unraisablehook = old_thread_hook, old_unraisable
+
+
+def _quiet_exit() -> None:
+    threading.excepthook = lambda info: None
+    sys.unraisablehook = lambda info: None
 
 
 @contextlib.contextmanager
