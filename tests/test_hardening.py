@@ -63,7 +63,7 @@ def final_row(text: str) -> np.ndarray:
 
 
 # -- wrong or hanging results -----------------------------------------------------------
-@pytest.mark.parametrize("theta", ["1e10", "1e17"])
+@pytest.mark.parametrize("theta", ["1e10", "1e17", "-1e300"])
 def test_simulate_huge_heading_ends_at_goal(theta: str) -> None:
     res = run_cli([*SIM, "--start", "3", "4", theta])
     assert res.rc == OK, res.err
@@ -176,7 +176,7 @@ def test_xi_nan_is_clean() -> None:
         try:
             out = tb.xi(t)
         except TBGInputError as exc:
-            assert "t" in str(exc) and "integer" not in str(exc)
+            assert "t" in str(exc) and "integer" not in str(exc)  # noqa: PT017
         else:
             assert np.isnan(out)
     assert float(tb.xi(math.inf)) == 0.0 and float(tb.xi(-math.inf)) == 1.0
@@ -192,8 +192,8 @@ def test_simulate_t_eval_errors_name_t_eval(t_eval: list[float]) -> None:
     try:
         run = simulate(ctrl, (3.0, 4.0, 2.0), t_eval=t_eval)
     except TBGInputError as exc:
-        assert "t_eval" in str(exc), exc
-        assert "t_end" not in str(exc), exc
+        assert "t_eval" in str(exc), exc  # noqa: PT017
+        assert "t_end" not in str(exc), exc  # noqa: PT017
     else:  # accepted: then exactly those rows
         np.testing.assert_array_equal(run.t, np.ravel(t_eval))
 
@@ -215,7 +215,7 @@ def test_beta_near_one_api_warns() -> None:
         try:
             simulate(TBGController.from_params(1.0, 0.999999), (3.0, 4.0, 2.0))
         except TBGInputError as exc:
-            assert "beta" in str(exc)
+            assert "beta" in str(exc)  # noqa: PT017
             return
     assert seen, "beta = 0.999999 ran without a warning"
 
@@ -354,8 +354,8 @@ def test_progress_helper(monkeypatch: pytest.MonkeyPatch) -> None:
         with progress(argparse.Namespace(quiet=quiet), 3, "runs") as bar:
             assert (bar is not None) == drawn
             for k in range(1, 4):
-                time.sleep(0.25)  # past the bar's half-second delay
                 if bar is not None:
+                    time.sleep(0.25)  # past the bar's half-second delay
                     bar(k, 3)
         assert ("3/3" in err.getvalue()) == drawn, err.getvalue()
 
@@ -709,13 +709,62 @@ def test_simulate_api_takes_what_readme_says() -> None:
         try:
             runs = simulate(ctrl, start)
         except TBGInputError as exc:
-            assert "start" in str(exc)
+            assert "start" in str(exc)  # noqa: PT017
         else:
             for s, run in zip(start, runs if isinstance(runs, list) else [runs], strict=False):
                 assert_at_goal(s, run.pose[-1])
     try:
         run = simulate(lambda t, pose: (0.0, 0.0), (3.0, 4.0, 2.0), t_end=1.0)  # type: ignore[arg-type]
     except TBGInputError as exc:
-        assert "controller" in str(exc)
+        assert "controller" in str(exc)  # noqa: PT017
     else:
         np.testing.assert_array_equal(run.pose[-1], [3.0, 4.0, 2.0])  # (0, 0): it stays put
+
+
+# -- the CSV reader every command uses (tbgcontrol.io.read_csv) ----------------------------
+def _read(path: Path) -> list[tuple[int, list[str]]]:
+    from tbgcontrol.io import read_csv
+
+    with read_csv(path, ("x", "y", "theta"), "--starts") as rows:
+        return list(rows)
+
+
+def test_read_csv_bom_gzip_crlf_blank_lines(tmp_path: Path) -> None:
+    body = "id, theta ,x,y\r\n\r\n7,0.5,1,2\r\n   \r\n8,1.5,3,4\r\n\r\n"
+    expected = [(3, ["1", "2", "0.5"]), (5, ["3", "4", "1.5"])]
+    for name, data in (
+        ("plain.csv", body.encode()),
+        ("bom.csv", b"\xef\xbb\xbf" + body.encode()),
+        ("g.csv.gz", gzip.compress(b"\xef\xbb\xbf" + body.encode())),
+        ("gz-named.csv", gzip.compress(body.encode())),
+    ):
+        (tmp_path / name).write_bytes(data)
+        assert _read(tmp_path / name) == expected, name
+
+
+@pytest.mark.parametrize(
+    ("what", "said"),
+    [
+        ("folder", "is a folder"),
+        ("missing", "no such file"),
+        ("binary", "not UTF-8"),
+        ("no-header", "needs a header with x,y,theta"),
+        ("empty", "needs a header"),
+        ("bad-gzip", "--starts"),
+    ],
+)
+def test_read_csv_refuses_in_one_line(tmp_path: Path, what: str, said: str) -> None:
+    path = tmp_path / "f.csv"
+    if what == "folder":
+        path.mkdir()
+    elif what == "binary":
+        path.write_bytes(b"x,y,theta\n" + bytes(range(128, 256)) * 8)
+    elif what == "no-header":
+        path.write_text("a,b,c\n1,2,3\n")
+    elif what == "empty":
+        path.write_text("\n\n")
+    elif what == "bad-gzip":
+        path.write_bytes(gzip.compress(b"x,y,theta\n1,2,3\n" * 100)[:40])
+    with pytest.raises(TBGInputError, match=said) as info:
+        _read(path)
+    assert "--starts" in str(info.value) and "\n" not in str(info.value)
