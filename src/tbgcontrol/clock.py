@@ -18,8 +18,14 @@ import numpy as np
 from numpy.polynomial import chebyshev as cheb
 from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, open_unit, positive_float
-from .timebase import XI_ASYMPTOTIC, beta_constant, gain_from_pair, inverse_ibeta_symmetric
+from ._validate import FloatArray, open_unit
+from .timebase import (
+    XI_ASYMPTOTIC,
+    beta_constant,
+    check_tf,
+    gain_from_pair,
+    inverse_ibeta_symmetric,
+)
 
 _INTERVALS = 32
 _DEGREE = 8
@@ -56,7 +62,7 @@ class FastClock:
     """
 
     def __init__(self, tf: float, beta: float) -> None:
-        self.tf = positive_float(tf, "tf")
+        self.tf = check_tf(tf, "tf")
         self.beta = open_unit(beta, "beta")
         a = 1.0 - self.beta
         self._a = a

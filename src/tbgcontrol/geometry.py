@@ -20,6 +20,8 @@ TWO_PI = 2.0 * math.pi
 #: Angles within this of +pi are taken as -pi, so that the tie-break at the
 #: discontinuity alpha = +-pi does not depend on the last bit of a rounding.
 PI_TIE_TOL = 1e-12
+#: Angles beyond this (rad) are reduced as directions (``atan2(sin, cos)``), not by ``fmod``.
+_BIG_ANGLE = 1e6
 #: ``|b1|`` at or below this is an exact tie on the singular set (resolved forward).
 B1_TIE_TOL = 1e-12
 
@@ -38,7 +40,11 @@ def wrap_angle(angle: ArrayLike) -> FloatArray:
         Wrapped angles in rad, same shape.
     """
     a = np.asarray(angle, dtype=np.float64)
-    w = np.mod(a + np.pi, TWO_PI) - np.pi
+    w = np.fmod(a, TWO_PI)
+    # beyond 1e6 rad the float 2 pi is too far from 2 pi: reduce as a direction (libm's sin and
+    # cos reduce exactly)
+    w = np.where(np.abs(a) > _BIG_ANGLE, np.arctan2(np.sin(a), np.cos(a)), w)
+    w = np.where(w < -np.pi, w + TWO_PI, w)
     return np.where(w >= np.pi - PI_TIE_TOL, w - TWO_PI, w)
 
 
@@ -47,7 +53,12 @@ def wrap(angle: float) -> float:
 
     The robot loop's hot path uses it; it is cross-tested against :func:`wrap_angle`.
     """
-    w = (angle + math.pi) % TWO_PI - math.pi
+    if abs(angle) > _BIG_ANGLE:  # as a direction: libm's sin and cos reduce exactly
+        w = math.atan2(math.sin(angle), math.cos(angle))
+    else:
+        w = math.fmod(angle, TWO_PI)
+    if w < -math.pi:
+        w += TWO_PI
     return w - TWO_PI if w >= math.pi - PI_TIE_TOL else w
 
 

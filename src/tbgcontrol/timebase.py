@@ -23,6 +23,19 @@ from numpy.typing import ArrayLike
 from ._validate import FloatArray, open_unit, positive_float
 from .errors import SteepTimeBaseWarning, TBGInputError
 
+#: The range of ``tf`` (s) the package accepts: a nanosecond to 30 years. Outside it the
+#: commands (``r0 / tf``, ``r0 / tf^2``) over- or underflow for ordinary distances.
+TF_MIN, TF_MAX = 1e-9, 1e9
+
+
+def check_tf(value: object, name: str = "tf") -> float:
+    """``value`` as a float in ``[TF_MIN, TF_MAX]`` s, or a :class:`TBGInputError` naming it."""
+    tf = positive_float(value, name)
+    if not TF_MIN <= tf <= TF_MAX:
+        raise TBGInputError(f"{name} must lie in [{TF_MIN:g}, {TF_MAX:g}] s, got {tf!r}")
+    return tf
+
+
 #: A peak ``|xi'|`` above this (in 1/tf; 1.4 at beta = 0.5, 50 at beta = 0.99) is warned of.
 STEEP_PEAK = 100.0
 
@@ -115,7 +128,7 @@ class TimeBaseGenerator:
     Parameters
     ----------
     tf : float
-        Convergence time in s; ``xi(tf) = 0``. Must be finite and > 0.
+        Convergence time in s; ``xi(tf) = 0``. In ``[1e-9, 1e9]`` s.
     beta : float
         Power parameter of eq. (4), dimensionless, in the open interval (0, 1).
 
@@ -143,7 +156,7 @@ class TimeBaseGenerator:
     gamma: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "tf", positive_float(self.tf, "tf"))
+        object.__setattr__(self, "tf", check_tf(self.tf, "tf"))
         object.__setattr__(self, "beta", open_unit(self.beta, "beta"))
         object.__setattr__(self, "gamma", beta_constant(self.beta) / self.tf)
         steep = self.gamma * self.tf * 4.0**-self.beta  # peak |xi'| in units of 1/tf

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 
 from .._validate import FloatArray, poses, single_pose
 from ..errors import TBGInputError
-from ..geometry import to_goal_frame
+from ..geometry import to_goal_frame, wrap
 from ..timebase import TimeBaseGenerator
 
 CONTROLLERS: dict[str, type[Controller]] = {}
@@ -60,7 +60,9 @@ class Controller(ABC):
     reference: ClassVar[str] = ""
 
     def __init__(self, goal: ArrayLike = (0.0, 0.0, 0.0)) -> None:
-        self.goal = single_pose(goal, "goal")
+        self.goal = single_pose(goal, "goal").copy()
+        if abs(self.goal[2]) > 1e6:  # a heading, not a float that cannot resolve 1e-7 rad
+            self.goal[2] = wrap(float(self.goal[2]))
 
     @property
     def timebase(self) -> TimeBaseGenerator | None:
