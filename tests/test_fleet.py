@@ -149,6 +149,7 @@ def test_clearance_against_brute_force_and_never_clear_when_not() -> None:
     assert fp.clear == (not conflicting and not c.undecided)
 
 
+@pytest.mark.slow
 @given(
     st.floats(0.3, 3.0, **finite),
     st.floats(-1.5, 1.5, **finite),
@@ -236,7 +237,11 @@ def _write_robots(path, rows) -> None:  # type: ignore[no-untyped-def]
 
 
 def test_cli_fleet_files(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
-    rows = [["a", -4, 0, 0, 4, 0, 0], ["b", 4, 0.5, math.pi, -4, 0.5, math.pi], ["c", 0, 3, 0, 1, 4, 1]]
+    rows = [
+        ["a", -4, 0, 0, 4, 0, 0],
+        ["b", 4, 0.5, math.pi, -4, 0.5, math.pi],
+        ["c", 0, 3, 0, 1, 4, 1],
+    ]
     _write_robots(tmp_path / "r.csv", rows)
     out = tmp_path / "out"
     argv = ["fleet", "--robots", str(tmp_path / "r.csv"), "--beta", "0.75", "--radius", "0.3"]

@@ -12,7 +12,8 @@ boundary, so that the whole motion still arrives at the goal at ``t0 + tf``:
    ``|b1| >= 1/2`` on the right side, the one of a few candidates that needs the least time;
 2. **run** to the target: the goal, or with ``approach = d`` the *pre-dock pose* ``P``, ``d``
    metres before the goal along the goal heading (behind it for ``"reverse"``), with the goal
-   heading;
+   heading (``"any"`` with an approach takes the direction in which law (19) drives toward the
+   forward pre-dock pose, and keeps it);
 3. **approach** (``d > 0``): from ``P`` law (19) drives the straight line into the goal
    (``alpha0 = 0`` and ``psi0 = pi`` or 0 make ``d psi/ds = 0``: the last ``d`` metres are
    straight along the goal heading).
@@ -229,13 +230,13 @@ class DockingController(Controller):
         p0 = single_pose(pose0, "pose0")
         g = (float(self.goal[0]), float(self.goal[1]), float(self.goal[2]))
         phases: list[tuple[str, tuple[float, float, float], float]] = []
-        target = g
-        if self.approach > 0.0:
-            back = -1.0 if self.direction != "reverse" else 1.0
-            d = self.approach * back
-            target = (g[0] + d * math.cos(g[2]), g[1] + d * math.sin(g[2]), g[2])
         here = (float(p0[0]), float(p0[1]), float(p0[2]))
         want = {"forward": 1.0, "reverse": -1.0}.get(self.direction, 0.0)
+        target = g
+        if self.approach > 0.0:
+            if want == 0.0:  # "any": the way law (19) drives toward the forward pre-dock pose
+                want = _v_sign(here, _pre_dock(g, self.approach, 1.0)) or 1.0
+            target = _pre_dock(g, self.approach, want)
         sign = _v_sign(here, target)
         if sign != 0.0 and want != 0.0 and sign != want:
             heading = self._turn_target(here, target, want)
@@ -246,7 +247,7 @@ class DockingController(Controller):
             phases.append(("run", target, sign))
             here = target
         if self.approach > 0.0:
-            phases.append(("approach", g, want if want != 0.0 else 1.0))
+            phases.append(("approach", g, want))
         if not phases:
             phases.append(("run", g, 0.0))  # already docked: a run that holds still
         starts = [(float(p0[0]), float(p0[1]), float(p0[2]))]
@@ -370,9 +371,13 @@ class DockingController(Controller):
         v, w = ph.ctl.sample_command(t, p, min(h, remaining))
         v, w = self._directed(ph, v, w, p, h)
         if 0.0 < abs(v) < self.v_min:  # the start-up: scale up, curvature kept
-            s = self.v_min / abs(v)
-            v, w = v * s, w * s
-        return self._saturate(v, w)
+            w *= self.v_min / abs(v)
+            v = math.copysign(self.v_min, v)  # exactly v_min, not a rounding below it
+        v, w = self._saturate(v, w)
+        if 0.0 < abs(v) < self.v_min:  # the limits cut it below the deadband: stop
+            self.fallbacks += 1
+            return 0.0, 0.0
+        return v, w
 
     def _creep_now(self, ph: Phase, t: float, length: float, h: float) -> bool:
         """Whether the speed that finishes on time would fall below ``v_min`` by the next
@@ -507,6 +512,12 @@ def _v_sign(here: tuple[float, float, float], target: tuple[float, float, float]
         return 0.0
     b1 = (float(q[0]) * math.cos(float(q[2])) + float(q[1]) * math.sin(float(q[2]))) / r
     return 1.0 if b1 <= B1_TIE_TOL else -1.0  # v = r g / b1, g < 0; the tie drives forward
+
+
+def _pre_dock(g: tuple[float, float, float], d: float, sign: float) -> tuple[float, float, float]:
+    """The pose ``d`` m before the dock ``g`` along its heading (behind it if ``sign < 0``)."""
+    back = -d if sign > 0 else d
+    return (g[0] + back * math.cos(g[2]), g[1] + back * math.sin(g[2]), g[2])
 
 
 def _heading_error(a: tuple[float, float, float], b: tuple[float, float, float]) -> float:

@@ -1,0 +1,213 @@
+"""DockingController: no wrong-way motion, a straight final approach, no command in the deadband,
+arrival at tf, in a sampled loop whose plant (exact arcs under a zero-order hold) is written
+here, independently of the library's simulator."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from tbgcontrol import (
+    CONTROLLERS,
+    DockingController,
+    Limits,
+    LimitWarning,
+    TBGInputError,
+    make_controller,
+    to_goal_frame,
+)
+
+from .conftest import angles, finite
+
+
+def _arc(x: float, y: float, th: float, v: float, w: float, dt: float):  # type: ignore[no-untyped-def]
+    """Exact unicycle motion under constant (v, w)."""
+    if abs(w) < 1e-12:
+        return x + v * dt * math.cos(th), y + v * dt * math.sin(th), th
+    r = v / w
+    return (
+        x + r * (math.sin(th + w * dt) - math.sin(th)),
+        y - r * (math.cos(th + w * dt) - math.cos(th)),
+        th + w * dt,
+    )
+
+
+def _loop(ctl: DockingController, start, rate: float, overtime: float = 5.0):  # type: ignore[no-untyped-def]
+    """Samples at k h from 0 and at t0 + tf; returns rows (t, x, y, theta, v, omega)."""
+    h = 1.0 / rate
+    x, y, th = (float(c) for c in start)
+    ctl.start(0.0, (x, y, th))
+    tf = ctl.tf
+    times = [k * h for k in range(math.floor(tf / h * (1 + 1e-12)) + 1)]
+    if tf - times[-1] > 1e-9 * h:
+        times.append(tf)
+    rows = []
+    k = 0
+    t = 0.0
+    while True:
+        t = times[k] if k < len(times) else t + h
+        v, w = ctl.sample_command(t, (x, y, th), h)
+        rows.append((t, x, y, th, v, w))
+        if k + 1 >= len(times) and (ctl.finished(t) or t > tf + overtime):
+            break
+        dt = times[k + 1] - t if k + 1 < len(times) else h
+        x, y, th = _arc(x, y, th, v, w, dt)
+        k += 1
+    return np.array(rows)
+
+
+GOAL = (2.0, 1.0, 0.3)
+LIM = Limits(v_max=0.6, omega_max=1.2)
+
+
+def _final_error(rows: np.ndarray, goal) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    q = to_goal_frame(rows[-1, 1:4], goal)
+    return math.hypot(q[0], q[1]), abs(math.remainder(q[2], 2 * math.pi))
+
+
+def _arrival(rows: np.ndarray) -> float:
+    moving = np.flatnonzero((rows[:, 4] != 0.0) | (rows[:, 5] != 0.0))
+    return float(rows[moving[-1] + 1, 0]) if moving.size else 0.0
+
+
+def test_registered_under_dock() -> None:
+    assert CONTROLLERS["dock"] is DockingController
+    ctl = make_controller("dock", tf=5.0, beta=0.75, goal=GOAL, direction="forward")
+    assert isinstance(ctl, DockingController)
+
+
+@pytest.mark.parametrize("direction", ["forward", "reverse"])
+@pytest.mark.parametrize("start", [(0.0, 0.0, 0.3), (0.0, 0.0, math.pi), (4.0, 3.0, -2.0)])
+def test_direction_is_kept_with_a_planned_turn_and_arrival_at_tf(direction, start) -> None:  # type: ignore[no-untyped-def]
+    ctl = DockingController(tf=30.0, beta=0.75, goal=GOAL, direction=direction, limits=LIM)
+    rows = _loop(ctl, start, 20.0)
+    v = rows[:, 4]
+    want = 1.0 if direction == "forward" else -1.0
+    assert np.all(v * want >= 0.0)  # no wrong-way motion, ever
+    assert ctl.fallbacks == 0
+    turns = [p for p in ctl.phases if p.kind == "turn"]
+    # law (19)'s sign is -sign(b1): a turn is planned exactly when the start drives the wrong way
+    q = to_goal_frame(np.asarray(start), GOAL)
+    b1 = (q[0] * math.cos(q[2]) + q[1] * math.sin(q[2])) / math.hypot(q[0], q[1])
+    assert bool(turns) == ((b1 < 0) != (want > 0))
+    for p in turns:  # the turn is on the spot: v = 0 and the position does not move
+        inside = (rows[:, 0] >= p.t_start) & (rows[:, 0] < p.t_end)
+        assert np.all(v[inside] == 0.0)
+        assert np.all(rows[inside, 1:3] == rows[inside][0, 1:3])
+    assert ctl.tf == 30.0
+    pos, head = _final_error(rows, GOAL)
+    assert pos < 1e-6 and head < 1e-3
+    assert _arrival(rows) == pytest.approx(30.0, abs=1e-9)
+    assert np.all(np.abs(v) <= 0.6 * (1 + 1e-9))
+    assert np.all(np.abs(rows[:, 5]) <= 1.2 * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("direction", ["forward", "reverse"])
+def test_straight_final_approach_along_the_goal_heading(direction: str) -> None:
+    d = 0.5
+    ctl = DockingController(
+        tf=40.0, beta=0.75, goal=GOAL, direction=direction, approach=d, limits=LIM
+    )
+    rows = _loop(ctl, (0.0, -1.0, 1.0), 25.0)
+    (appr,) = [p for p in ctl.phases if p.kind == "approach"]
+    last = rows[rows[:, 0] >= appr.t_start]
+    q = to_goal_frame(last[:, 1:4], GOAL)
+    side = -1.0 if direction == "forward" else 1.0
+    # the last d metres: on the goal's axis, heading along it, from x = -d (or +d) to 0
+    np.testing.assert_allclose(q[:, 1], 0.0, atol=1e-6)
+    np.testing.assert_allclose(np.remainder(q[:, 2] + math.pi, 2 * math.pi) - math.pi, 0, atol=1e-5)
+    assert q[0, 0] == pytest.approx(side * d, abs=1e-9)
+    assert np.all(np.diff(q[:, 0]) * -side >= -1e-12)  # monotone into the dock
+    pos, head = _final_error(rows, GOAL)
+    assert pos < 1e-9 and head < 1e-5
+    assert _arrival(rows) == pytest.approx(40.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("approach", [0.0, 0.4])
+@pytest.mark.parametrize("v_min", [0.03, 0.1])
+def test_no_command_in_the_deadband_and_arrival_on_time(approach: float, v_min: float) -> None:
+    rate = 20.0
+    ctl = DockingController(
+        tf=20.0,
+        beta=0.75,
+        goal=GOAL,
+        direction="forward",
+        approach=approach,
+        v_min=v_min,
+        limits=LIM,
+    )
+    rows = _loop(ctl, (0.0, 0.0, math.pi), rate)
+    v = np.abs(rows[:, 4])
+    assert not np.any((v > 0.0) & (v < v_min))  # nothing inside (0, v_min)
+    assert np.all(rows[:, 4] >= 0.0)
+    # on the design the creep ends exactly at tf: the arrival delay is 0, never positive
+    assert _arrival(rows) <= 20.0 + 1e-9
+    pos, head = _final_error(rows, GOAL)
+    assert pos <= 0.5 * v_min / rate + 1e-9  # the stated deadband bound, v_min h / 2
+    assert head < (1e-6 if approach > 0 else 0.02)
+    assert ctl.finished(rows[-1, 0])
+
+
+def test_start_up_boost_keeps_the_curvature() -> None:
+    ctl = DockingController(tf=20.0, beta=0.75, goal=GOAL, v_min=0.05)
+    rows = _loop(ctl, (0.0, 0.0, 0.3), 20.0)
+    moving = np.abs(rows[:, 4]) > 0
+    assert np.abs(rows[moving, 4]).min() >= 0.05
+    assert _final_error(rows, GOAL)[0] <= 0.5 * 0.05 / 20.0 + 1e-9
+
+
+def test_too_short_tf_is_stretched_with_a_warning() -> None:
+    ctl = DockingController(tf=1.0, beta=0.75, goal=GOAL, direction="forward", limits=LIM)
+    with pytest.warns(LimitWarning, match="stretched"):
+        ctl.start(0.0, (0.0, 0.0, math.pi))
+    assert ctl.delay == pytest.approx(ctl.tf - 1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        rows = _loop(ctl, (0.0, 0.0, math.pi), 20.0)
+    assert np.all(np.abs(rows[:, 4]) <= 0.6 * (1 + 1e-9))
+    assert _final_error(rows, GOAL)[0] < 1e-6
+
+
+@pytest.mark.slow
+@given(
+    st.floats(-5.0, 5.0, **finite),
+    st.floats(-5.0, 5.0, **finite),
+    angles,
+    st.sampled_from(["forward", "reverse", "any"]),
+    st.sampled_from([0.0, 0.3]),
+    st.sampled_from([0.0, 0.04]),
+)
+def test_random_docks(x, y, th, direction, approach, v_min) -> None:  # type: ignore[no-untyped-def]
+    if math.hypot(x - GOAL[0], y - GOAL[1]) < 0.2:
+        x += 1.0
+    ctl = DockingController(
+        beta=0.75, goal=GOAL, direction=direction, approach=approach, v_min=v_min, limits=LIM
+    )
+    rows = _loop(ctl, (x, y, th), 20.0)
+    v = rows[:, 4]
+    if direction != "any":
+        want = 1.0 if direction == "forward" else -1.0
+        assert np.all(v * want >= 0.0)
+    else:  # law (19)'s own sign, fixed for the whole run
+        assert np.all(v >= 0.0) or np.all(v <= 0.0)
+    assert not np.any((np.abs(v) > 0) & (np.abs(v) < v_min))
+    assert np.all(np.isfinite(rows))
+    pos, _ = _final_error(rows, GOAL)
+    assert pos <= 0.5 * v_min / 20.0 + 1e-6
+    assert _arrival(rows) <= ctl.tf + 1e-9
+
+
+def test_bad_parameters() -> None:
+    with pytest.raises(TBGInputError, match="direction"):
+        DockingController(tf=5.0, direction="sideways")
+    with pytest.raises(TBGInputError, match="tf or limits"):
+        DockingController()
+    with pytest.raises(TBGInputError, match="v_min"):
+        DockingController(tf=5.0, v_min=1.0, limits=Limits(v_max=0.5))
+    with pytest.raises(TBGInputError, match="approach"):
+        DockingController(tf=5.0, approach=-1.0)
