@@ -336,16 +336,17 @@ class _Timing:
 
 
 @functools.lru_cache(maxsize=64)
-def _clock(tf: float, beta: float) -> FastClock:
-    return FastClock(tf, beta)
+def _clock(beta: float) -> tuple[FastClock, FloatArray]:
+    """The clock at ``tf = 1 s`` (its table depends on ``beta`` only) and its table."""
+    clock = FastClock(1.0, beta)
+    return clock, np.asarray(clock._table)  # (intervals, degree + 1), ascending powers
 
 
 def xi_pair_fast(tf: float, beta: float, t: FloatArray) -> tuple[FloatArray, FloatArray]:
     """``(xi(t), 1 - xi(t))`` for an array of times, from :class:`~tbgcontrol.clock.FastClock`'s
     table (vectorised; about 1e-14 relative, like the scalar clock, 50x faster than the
     closed form's ``betaincinv``)."""
-    clock = _clock(tf, beta)
-    table = np.asarray(clock._table)  # (intervals, degree + 1), ascending powers
+    clock, table = _clock(beta)
     t = np.asarray(t, dtype=np.float64)
     u = t / tf
     early = u <= 0.5

@@ -41,6 +41,8 @@ from .fleet import (
 BETAS = (0.5, 0.6, 0.7, 0.8, 0.9)
 DELAY_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 SEARCH_INTERVALS = 256
+#: Robots whose timing options are weighed in one round of the repair.
+CANDIDATES = 6
 
 
 def _coarse_cost(
@@ -88,12 +90,13 @@ def _repair(
     tried: set[tuple[int, int]] = set()
     while rounds < max_rounds:
         dmin = _grid_min(xy)
-        worst = np.unravel_index(np.argmin(dmin), dmin.shape)
-        if dmin[worst] >= thr:
+        count = (dmin < thr).sum(axis=1)
+        if not count.any():
             break
-        a, b = int(worst[0]), int(worst[1])
+        # the robots in most conflicts first (at most CANDIDATES of them a round)
+        cand = [int(i) for i in np.argsort(-count, kind="stable")[:CANDIDATES] if count[i] > 0]
         best_gain, best = 0.0, None
-        for i in (a, b):
+        for i in cand:
             o = opts[i]
             ob = np.array([p[0] for p in o])
             od = np.array([p[1] for p in o])
@@ -105,9 +108,12 @@ def _repair(
             score = -(d < thr).sum(axis=1) * 1e9 + np.minimum(d, thr * 4).min(axis=1)
             cur_d = dmin[i, others]
             cur = -(cur_d < thr).sum() * 1e9 + np.minimum(cur_d, thr * 4).min()
-            k = int(np.argmax(score))
+            order = np.argsort(-score, kind="stable")
+            k = next((int(k) for k in order if (i, int(k)) not in tried), None)
+            if k is None:
+                continue
             gain = float(score[k] - cur)
-            if gain > best_gain and (i, k) not in tried:
+            if gain > best_gain:
                 best_gain, best = gain, (i, k, pi[:, k])
         if best is None:
             break
@@ -171,7 +177,7 @@ def resolve_fleet(
     for name, start in (("timing", fp), ("reassign + timing", base)):
         if "timing" not in levers or (name == "reassign + timing" and start is fp):
             continue
-        beta, delay, rounds = _repair(start, table, robots, max_rounds=4 * start.n)
+        beta, delay, rounds = _repair(start, table, robots, max_rounds=3 * start.n)
         assert start._paths is not None
         unit = _shortest(start._paths, beta, table, robots)
         tf_min, limiting, peaks_unit = unit
