@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from tbgcontrol import (
     CONTROLLERS,
+    DifferentialDrive,
     DockingController,
     Limits,
     LimitWarning,
@@ -211,3 +212,39 @@ def test_bad_parameters() -> None:
         DockingController(tf=5.0, v_min=1.0, limits=Limits(v_max=0.5))
     with pytest.raises(TBGInputError, match="approach"):
         DockingController(tf=5.0, approach=-1.0)
+
+
+@pytest.mark.slow
+def test_docking_on_the_physics_bench_meets_the_bench_targets() -> None:
+    """The two-wheel robot of the physics bench (torque-limited motors, a caster), docking
+    forward with a straight approach and a motor deadband, ends within the bench's targets:
+    5 mm and 0.5 deg at tf + 2 periods and at tf + 1 s, within 1 cm / 1 deg by tf + 0.1 s."""
+    pytest.importorskip("pybullet", reason="the physics extra is not installed")
+    from tbgcontrol.physics import Bench, diffbot
+
+    spec = diffbot()
+    robot = DifferentialDrive(spec.wheel_radius, spec.track)
+    goal = (1.0, 0.5, 0.4)
+    lim = Limits(wheel_speed_max=0.8 * spec.wheel_speed_max, v_max=0.5, omega_max=2.0)
+    for start in [(0.0, 0.0, math.pi), (0.2, -0.4, 1.0)]:
+        ctl = DockingController(
+            tf=12.0,
+            beta=0.75,
+            goal=goal,
+            direction="forward",
+            approach=0.3,
+            v_min=0.05,
+            limits=lim,
+            robot=robot,
+        )
+        with Bench(spec) as bench:
+            res = bench.run(ctl, start, 50.0, 1.0, goal=goal)
+        s = res.summary()
+        assert s["finite"] == 1.0
+        assert s["pos_tf2"] <= 5.0 and s["head_tf2"] <= 0.5, s
+        assert s["pos_end"] <= 5.0 and s["head_end"] <= 0.5, s
+        assert s["arrival"] <= 0.1, s
+        assert s["peak_wheel"] <= spec.wheel_speed_max + 1e-9, s
+        v = res.cmd[:, 0]
+        assert np.all(v >= 0.0)  # forward only
+        assert not np.any((np.abs(v) > 0.0) & (np.abs(v) < 0.05))  # nothing in the deadband

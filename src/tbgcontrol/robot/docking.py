@@ -50,6 +50,12 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
   ``v_min`` at ``tf``. The heading error at arrival is ``alpha`` at the switch,
   ``alpha0 xi(t_switch)`` on the design (0 on the straight approach).
 
+**Final alignment.** After the last phase lands (on the design: at ``tf``), a residual
+heading error larger than ``ALIGN_TOL`` (1 mrad) is turned out on the spot (``v = 0``, half
+the error per sample), for at most ``ALIGN_TIME`` (1 s) past ``tf``: on a physical robot,
+motor lag leaves the creep's arc with a heading error of a degree or so. In the kinematic
+model the residual is below the tolerance and nothing is added.
+
 The direction is enforced on every command: a command of the wrong sign (the sampled law's
 final arc backs up if the target lies behind) is replaced by a turn on the spot and counted
 in :attr:`fallbacks`.
@@ -76,6 +82,11 @@ from .loop import TBGRobotController
 from .planning import plan
 
 DIRECTIONS = ("forward", "reverse", "any")
+#: Final alignment on the spot: heading tolerance (rad), position within which it runs (m),
+#: and the most time it may take past ``tf`` (s).
+ALIGN_TOL = 1e-3
+ALIGN_RADIUS = 0.02
+ALIGN_TIME = 1.0
 #: Turn targets: heading relative to the line from the target to the robot is pi + delta
 #: (forward) or delta (reverse), delta in these (rad): |b1| = cos(delta) >= 1/2.
 _TURN_OFFSETS = (
@@ -187,6 +198,8 @@ class DockingController(Controller):
         self._period: float | None = None
         self._k = 0
         self._arrived = False
+        self._aligned = False
+        self._align_t = 0.0
 
     # -- Controller protocol ---------------------------------------------------------------
     @property
@@ -286,6 +299,8 @@ class DockingController(Controller):
         self._period = None
         self._k = 0
         self._arrived = False
+        self._aligned = False
+        self._align_t = 0.0
         self.fallbacks = 0
         self._begin_phase(0, p0, continuous=True)
         for k in range(1, len(self.phases)):  # the design: each phase from the last's target
@@ -296,7 +311,11 @@ class DockingController(Controller):
         if self.t0 is None:
             raise TBGInputError("call start(t0, pose0) before using the controller")
         last = self.phases[-1]
-        return t >= self.t0 + self.tf and (not last.creep or self._arrived)
+        return (
+            t >= self.t0 + self.tf
+            and (not last.creep or self._arrived)
+            and (self._aligned or self._period is None)
+        )
 
     def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
         """The composed continuous law for one pose (see :meth:`law`), plain floats."""
@@ -320,6 +339,10 @@ class DockingController(Controller):
             self._k = k
             self._begin_phase(k, p, continuous=False)
         last = k == len(self.phases) - 1
+        if last and (self._arrived or t >= ph.t_end - 1e-9 * h) and not self._aligned:
+            align = self._align(p, h)
+            if align is not None:
+                return align
         if t >= ph.t_end - 1e-9 * h and not (last and ph.creep and not self._arrived):
             return 0.0, 0.0
         assert ph.ctl is not None
@@ -335,6 +358,20 @@ class DockingController(Controller):
         return self._directed(ph, v, w, p, h)
 
     # -- internals --------------------------------------------------------------------------
+    def _align(self, p: FloatArray, h: float) -> tuple[float, float] | None:
+        """At the dock position after arrival: turn on the spot (``v = 0``) onto the dock
+        heading, half the error per sample (robust to a sample of actuator lag), until it is
+        within ``ALIGN_TOL``; at most ``ALIGN_TIME`` s past ``tf``. None when nothing to do."""
+        assert self.t0 is not None
+        q = to_goal_frame(p, self.goal)
+        err = wrap(float(q[2]))
+        near = math.hypot(float(q[0]), float(q[1])) <= max(0.5 * self.v_min * h, ALIGN_RADIUS)
+        if abs(err) <= ALIGN_TOL or not near or self._align_t >= ALIGN_TIME:
+            self._aligned = abs(err) <= ALIGN_TOL or self._align_t >= ALIGN_TIME or not near
+            return None
+        self._align_t += h
+        return self._saturate(0.0, -0.5 * err / h)
+
     def _deadband(
         self, ph: Phase, t: float, p: FloatArray, h: float, last: bool
     ) -> tuple[float, float]:
