@@ -83,6 +83,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="if pairs conflict, reassign goals and retime robots (same arrival time)",
     )
     p.add_argument(
+        "--keep-goals",
+        action="store_true",
+        dest="keep_goals",
+        help="with --resolve: robots keep their goals (retime only: per-robot beta, start delay)",
+    )
+    p.add_argument(
         "--assignment",
         choices=("sum", "max"),
         default="sum",
@@ -188,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
         t_arrive=args.t_arrive,
         resolve=args.resolve,
         assignment=args.assignment,
+        levers=("timing",) if args.keep_goals else ("assign", "timing"),
     )
     out.mkdir(exist_ok=True)
     sched = [
@@ -234,4 +241,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"resolution: applied {res['applied']!r}; clear: {res['clear']}")
         for step in res["tried"]:
             print(f"  tried {step['step']}: clear {step['clear']}, {step['conflicts']} conflicts")
+        for i in range(fp.n):
+            if fp.delay[i] > 0.0 or fp.beta[i] != args.beta:
+                print(
+                    f"  {ids[i]}: beta {fp.beta[i]:g}, starts at t = {fp.delay[i]:.6g} s "
+                    f"(run of {fp.tf[i]:.6g} s)"
+                )
+            if fp.assignment[i] != i:
+                print(f"  {ids[i]}: goal of {ids[int(fp.assignment[i])]}")
     return 0
