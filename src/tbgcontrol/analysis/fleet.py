@@ -583,8 +583,10 @@ def _shortest(
     tf_min = np.where(has, np.nanmax(np.where(np.isfinite(bounds), bounds, -1.0), axis=1), 0.0)
     tf_min = np.maximum(tf_min, 0.0)
     limiting = [
-        LIMIT_NAMES[int(np.nanargmax(np.where(np.isfinite(b), b, -1.0)))] if h else ""
-        for b, h in zip(bounds, [bool(x) for x in np.asarray(has).ravel()], strict=True)
+        LIMIT_NAMES[int(np.nanargmax(np.where(np.isfinite(b), b, -1.0)))] if h and m > 0 else ""
+        for b, h, m in zip(
+            bounds, [bool(x) for x in np.asarray(has).ravel()], tf_min.tolist(), strict=True
+        )
     ]
     return tf_min, limiting, unit
 
