@@ -28,7 +28,10 @@ threshold ``2 radius``: between two grid times ``d(t) >= (d_k + d_k+1 - L dt) / 
 ``L = peak_v_a + peak_v_b`` (a bound on the relative speed), and every interval where that
 bound falls below ``2 radius`` while the grid distances do not is subdivided with exact
 positions until the bound clears it or a sample conflicts. So "clear" is never reported
-for a fleet that is not.
+for a fleet that is not (to the accuracy of the positions, about 1e-7 m: the peaks carry a
+1e-6 relative margin, the positions match :func:`~tbgcontrol.simulate` to ~1e-8 m). What the
+subdivision cannot settle within ``MAX_DEPTH`` levels is reported as *undecided*, and counts
+as not clear.
 """
 
 from __future__ import annotations
@@ -786,7 +789,7 @@ def check_clearance(
     v, _ = _commands(paths, timing, t)
     xy = pose[..., :2]
     vel = np.stack([v * np.cos(pose[..., 2]), v * np.sin(pose[..., 2])], axis=-1)
-    lip = peak_v[ia] + peak_v[ib]
+    lip = (peak_v[ia] + peak_v[ib]) * (1.0 + 1e-6)  # a margin over the peaks' accuracy
     npair = ia.size
     xs = np.ascontiguousarray(xy[..., 0])
     ys = np.ascontiguousarray(xy[..., 1])
