@@ -20,6 +20,8 @@ from tbgcontrol import (
     LimitWarning,
     TBGInputError,
     make_controller,
+    plan,
+    plan_dock,
     to_goal_frame,
 )
 
@@ -201,6 +203,20 @@ def test_random_docks(x, y, th, direction, approach, v_min) -> None:  # type: ig
     pos, _ = _final_error(rows, GOAL)
     assert pos <= 0.5 * v_min / 20.0 + 1e-6
     assert _arrival(rows) <= ctl.tf + 1e-9
+
+
+def test_plan_dock_sums_the_phases_shortest_times() -> None:
+    start = (0.0, 0.0, math.pi)
+    tf, phases = plan_dock(start, GOAL, 0.75, limits=LIM, direction="forward", approach=0.4)
+    assert [k for k, _, _ in phases] == ["turn", "run", "approach"]
+    # each phase's time is plan()'s for its own start and target, and they add up to tf
+    a = start
+    for _, target, dur in phases:
+        assert dur == pytest.approx(plan(a, target, 0.75, v_max=0.6, omega_max=1.2).tf, rel=1e-9)
+        a = target
+    assert tf == pytest.approx(sum(d for _, _, d in phases), rel=1e-12)
+    # the approach is 0.4 m straight along the dock heading
+    assert phases[-1][2] == pytest.approx(plan(phases[1][1], GOAL, 0.75, v_max=0.6).tf)
 
 
 def test_bad_parameters() -> None:

@@ -28,7 +28,7 @@ from .errors import TBGInputError
 from .geometry import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
 from .plant import DifferentialDrive, nonholonomic_residual, unicycle_rates
 from .robot import Limits, LimitWarning, Peaks, Plan, TBGRobotController, plan
-from .robot.docking import DockingController
+from .robot.docking import DockingController, plan_dock
 from .simulation import SimulationResult, simulate
 from .timebase import TimeBaseGenerator
 
@@ -65,6 +65,7 @@ __all__ = [
     "make_controller",
     "nonholonomic_residual",
     "plan",
+    "plan_dock",
     "plan_fleet",
     "plan_schedule",
     "polar_state",

@@ -583,4 +583,34 @@ def _from_goal(pose: FloatArray, goal: FloatArray) -> FloatArray:
     )
 
 
-__all__ = ["DIRECTIONS", "DockingController", "Phase"]
+def plan_dock(
+    start: ArrayLike,
+    goal: ArrayLike,
+    beta: float = 0.75,
+    *,
+    limits: Limits,
+    direction: str = "any",
+    approach: float = 0.0,
+    robot: DifferentialDrive | None = None,
+) -> tuple[float, list[tuple[str, tuple[float, float, float], float]]]:
+    """The shortest feasible total time of a docking motion, and its phases.
+
+    :func:`~tbgcontrol.plan` for a dock: ``direction`` and ``approach`` as in
+    :class:`DockingController` (a wrong-way start gets its turn on the spot, an approach its
+    pre-dock pose), each phase at its own shortest feasible ``tf`` under ``limits``.
+
+    Returns
+    -------
+    tf : float
+        Shortest total time, s.
+    phases : list of (kind, target pose, duration [s])
+        ``kind`` in ``"turn"``, ``"run"``, ``"approach"``.
+    """
+    ctl = DockingController(
+        None, beta, goal, direction=direction, approach=approach, limits=limits, robot=robot
+    )
+    ctl.start(0.0, start)
+    return ctl.tf, [(p.kind, p.goal, p.t_end - p.t_start) for p in ctl.phases]
+
+
+__all__ = ["DIRECTIONS", "DockingController", "Phase", "plan_dock"]
