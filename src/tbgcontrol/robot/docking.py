@@ -41,14 +41,15 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
   law (within the limits the law respects) and, since ``L / (T_end - t)`` stays constant
   along the arc, it ends **exactly at** ``T_end``: the arrival delay is 0 on the design (in
   the kinematic model), never positive. Ahead of the design (a disturbance, the start-up
-  boost) it runs at ``v_min`` and arrives early, then stops: the robot reaches the target at
-  most ``L / v_min`` early and then holds ``v = 0``; if the last step would be shorter than
+  boost) it runs at ``v_min`` and arrives early (by less than the time left when the creep
+  began), then holds ``v = 0``; if the last step would be shorter than
   one sample at ``v_min``, the command whose end is nearer the target is taken (``v_min`` or
   0), so the final position error from the deadband is at most ``v_min h / 2``. Behind the
   design (an obstacle, a slipping wheel) the final creep continues past ``tf`` at ``v_min``
   until the target is within ``v_min h / 2``: the delay is the remaining arc length over
-  ``v_min`` at ``tf``. The heading error at arrival is ``alpha`` at the switch,
-  ``alpha0 xi(t_switch)`` on the design (0 on the straight approach).
+  ``v_min`` at ``tf``. The creep follows law (19)'s path, whose ``alpha`` shrinks with ``r``,
+  and lands along the circle arc of the last sample, so the heading error at arrival is the
+  ``alpha`` left at the last sample (0 on the straight approach).
 
 **Final alignment.** After the last phase lands (on the design: at ``tf``), a residual
 heading error larger than ``ALIGN_TOL`` (1 mrad) is turned out on the spot (``v = 0``, half
