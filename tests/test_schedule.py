@@ -26,6 +26,7 @@ def test_waypoints_reached_exactly_at_their_times_and_stopped(rate: float | None
     tab = s.run(rate=rate)
     t = tab[:, 0]
     assert np.all(np.diff(t) > 0)
+    assert np.abs(np.diff(tab[:, 3])).max() < 1.0  # theta continuous, no 2 pi jumps
     for tk, wp in zip(TIMES, WPS, strict=True):
         (rows,) = np.nonzero(t == tk)  # the time itself, not a rounding of it
         assert rows.size == 1

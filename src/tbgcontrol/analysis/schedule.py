@@ -134,6 +134,8 @@ class Schedule:
                 local[-1] = tf
                 run = simulate(ctl, a, t_eval=local)
                 block = np.column_stack([t_abs, run.pose, run.u])
+            # simulate takes the start heading modulo 2 pi: continue the column from here
+            block[:, 3] += 2.0 * math.pi * round((heading - float(run.start[2])) / (2.0 * math.pi))
             heading = float(block[-1, 3])
             out.append(block)
         return np.vstack(out)
