@@ -149,6 +149,7 @@ def test_clearance_against_brute_force_and_never_clear_when_not() -> None:
     assert fp.clear == (not conflicting and not c.undecided)
 
 
+@pytest.mark.slow
 @given(
     st.floats(0.3, 3.0, **finite),
     st.floats(-1.5, 1.5, **finite),

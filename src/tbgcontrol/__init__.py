@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from .geometry import PolarState, from_goal_frame, polar_state, to_goal_frame, wrap_angle
     from .plant import DifferentialDrive, nonholonomic_residual, unicycle_rates
     from .robot import Limits, LimitWarning, Peaks, Plan, TBGRobotController, plan
-    from .robot.docking import DockingController
+    from .robot.docking import DockingController, plan_dock
     from .simulation import SimulationResult, simulate
     from .timebase import TimeBaseGenerator
 
@@ -47,6 +47,7 @@ _EXPORTS = {
     "Controller": "tbgcontrol.controllers",
     "DifferentialDrive": "tbgcontrol.plant",
     "DockingController": "tbgcontrol.robot.docking",
+    "plan_dock": "tbgcontrol.robot.docking",
     "FleetPlan": "tbgcontrol.analysis.fleet",
     "Schedule": "tbgcontrol.analysis.schedule",
     "plan_fleet": "tbgcontrol.analysis.fleet",
@@ -137,6 +138,7 @@ __all__ = [
     "make_controller",
     "nonholonomic_residual",
     "plan",
+    "plan_dock",
     "plan_fleet",
     "plan_schedule",
     "polar_state",

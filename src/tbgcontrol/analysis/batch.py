@@ -445,6 +445,39 @@ class BatchResult:
     cusps: NDArrayInt
 
 
+#: Headings (start or goal, rad) beyond this are used as directions: the start heading is
+#: reduced relative to the goal's with ``atan2(sin, cos)`` (libm reduces exactly), and the final
+#: heading is the goal's plus the run's turn. Below it ``theta_f`` is continuous from
+#: ``theta0`` (a float of 1e6 rad still resolves 1e-10 rad; one of 1e17 rad only 16 rad).
+HEADING_REDUCE = 1e6
+
+
+def _goal_frame_starts(p: FloatArray, g: FloatArray) -> FloatArray:
+    """Starts ``(N, 3)`` in the goal frame; a huge heading is reduced as a direction first.
+
+    ``theta0 - goal_theta`` is kept as it is where both are within :data:`HEADING_REDUCE`
+    (the heading column stays continuous from the start); otherwise it is replaced by the
+    angle from the goal heading to the start heading in ``[-pi, pi]``, computed from their
+    sines and cosines (exact for any finite floats, where a difference or ``fmod`` of 1e17
+    is not).
+    """
+    th = p[:, 2]
+    big = np.abs(th) > HEADING_REDUCE
+    if abs(g[2]) > HEADING_REDUCE:
+        big[:] = True
+    if not big.any():
+        return to_goal_frame(p, g)
+    flat = p.copy()
+    flat[:, 2] = g[2]  # the headings are set below, without a difference of huge numbers
+    q = to_goal_frame(flat, g)
+    q[:, 2] = th - g[2] if not big.all() else 0.0
+    tb = th[big]
+    c, s = np.cos(tb), np.sin(tb)
+    cg, sg = math.cos(g[2]), math.sin(g[2])
+    q[big, 2] = np.arctan2(s * cg - c * sg, c * cg + s * sg)
+    return q
+
+
 def simulate_batch(
     starts: ArrayLike,
     goal: ArrayLike = (0.0, 0.0, 0.0),
@@ -477,7 +510,7 @@ def simulate_batch(
     p = poses(starts, "starts").reshape(-1, 3)
     g = single_pose(goal, "goal")
     tf = positive_float(tf, "tf")
-    q = to_goal_frame(p, g)
+    q = _goal_frame_starts(p, g)
     r0, phi0, psi0, a0 = reduced_start(q)
     red = integrate_reduced(psi0, a0, beta, workers=workers, engine=engine)
     xi_end = math.exp(S_END)

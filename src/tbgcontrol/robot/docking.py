@@ -12,7 +12,8 @@ boundary, so that the whole motion still arrives at the goal at ``t0 + tf``:
    ``|b1| >= 1/2`` on the right side, the one of a few candidates that needs the least time;
 2. **run** to the target: the goal, or with ``approach = d`` the *pre-dock pose* ``P``, ``d``
    metres before the goal along the goal heading (behind it for ``"reverse"``), with the goal
-   heading;
+   heading (``"any"`` with an approach takes the direction in which law (19) drives toward the
+   forward pre-dock pose, and keeps it);
 3. **approach** (``d > 0``): from ``P`` law (19) drives the straight line into the goal
    (``alpha0 = 0`` and ``psi0 = pi`` or 0 make ``d psi/ds = 0``: the last ``d`` metres are
    straight along the goal heading).
@@ -40,14 +41,21 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
   law (within the limits the law respects) and, since ``L / (T_end - t)`` stays constant
   along the arc, it ends **exactly at** ``T_end``: the arrival delay is 0 on the design (in
   the kinematic model), never positive. Ahead of the design (a disturbance, the start-up
-  boost) it runs at ``v_min`` and arrives early, then stops: the robot reaches the target at
-  most ``L / v_min`` early and then holds ``v = 0``; if the last step would be shorter than
+  boost) it runs at ``v_min`` and arrives early (by less than the time left when the creep
+  began), then holds ``v = 0``; if the last step would be shorter than
   one sample at ``v_min``, the command whose end is nearer the target is taken (``v_min`` or
   0), so the final position error from the deadband is at most ``v_min h / 2``. Behind the
   design (an obstacle, a slipping wheel) the final creep continues past ``tf`` at ``v_min``
   until the target is within ``v_min h / 2``: the delay is the remaining arc length over
-  ``v_min`` at ``tf``. The heading error at arrival is ``alpha`` at the switch,
-  ``alpha0 xi(t_switch)`` on the design (0 on the straight approach).
+  ``v_min`` at ``tf``. The creep follows law (19)'s path, whose ``alpha`` shrinks with ``r``,
+  and lands along the circle arc of the last sample, so the heading error at arrival is the
+  ``alpha`` left at the last sample (0 on the straight approach).
+
+**Final alignment.** After the last phase lands (on the design: at ``tf``), a residual
+heading error larger than ``ALIGN_TOL`` (1 mrad) is turned out on the spot (``v = 0``, half
+the error per sample), for at most ``ALIGN_TIME`` (1 s) past ``tf``: on a physical robot,
+motor lag leaves the creep's arc with a heading error of a degree or so. In the kinematic
+model the residual is below the tolerance and nothing is added.
 
 The direction is enforced on every command: a command of the wrong sign (the sampled law's
 final arc backs up if the target lies behind) is replaced by a turn on the spot and counted
@@ -75,6 +83,11 @@ from .loop import TBGRobotController
 from .planning import plan
 
 DIRECTIONS = ("forward", "reverse", "any")
+#: Final alignment on the spot: heading tolerance (rad), position within which it runs (m),
+#: and the most time it may take past ``tf`` (s).
+ALIGN_TOL = 1e-3
+ALIGN_RADIUS = 0.02
+ALIGN_TIME = 1.0
 #: Turn targets: heading relative to the line from the target to the robot is pi + delta
 #: (forward) or delta (reverse), delta in these (rad): |b1| = cos(delta) >= 1/2.
 _TURN_OFFSETS = (
@@ -186,6 +199,8 @@ class DockingController(Controller):
         self._period: float | None = None
         self._k = 0
         self._arrived = False
+        self._aligned = False
+        self._align_t = 0.0
 
     # -- Controller protocol ---------------------------------------------------------------
     @property
@@ -229,13 +244,13 @@ class DockingController(Controller):
         p0 = single_pose(pose0, "pose0")
         g = (float(self.goal[0]), float(self.goal[1]), float(self.goal[2]))
         phases: list[tuple[str, tuple[float, float, float], float]] = []
-        target = g
-        if self.approach > 0.0:
-            back = -1.0 if self.direction != "reverse" else 1.0
-            d = self.approach * back
-            target = (g[0] + d * math.cos(g[2]), g[1] + d * math.sin(g[2]), g[2])
         here = (float(p0[0]), float(p0[1]), float(p0[2]))
         want = {"forward": 1.0, "reverse": -1.0}.get(self.direction, 0.0)
+        target = g
+        if self.approach > 0.0:
+            if want == 0.0:  # "any": the way law (19) drives toward the forward pre-dock pose
+                want = _v_sign(here, _pre_dock(g, self.approach, 1.0)) or 1.0
+            target = _pre_dock(g, self.approach, want)
         sign = _v_sign(here, target)
         if sign != 0.0 and want != 0.0 and sign != want:
             heading = self._turn_target(here, target, want)
@@ -246,7 +261,7 @@ class DockingController(Controller):
             phases.append(("run", target, sign))
             here = target
         if self.approach > 0.0:
-            phases.append(("approach", g, want if want != 0.0 else 1.0))
+            phases.append(("approach", g, want))
         if not phases:
             phases.append(("run", g, 0.0))  # already docked: a run that holds still
         starts = [(float(p0[0]), float(p0[1]), float(p0[2]))]
@@ -285,6 +300,8 @@ class DockingController(Controller):
         self._period = None
         self._k = 0
         self._arrived = False
+        self._aligned = False
+        self._align_t = 0.0
         self.fallbacks = 0
         self._begin_phase(0, p0, continuous=True)
         for k in range(1, len(self.phases)):  # the design: each phase from the last's target
@@ -295,7 +312,11 @@ class DockingController(Controller):
         if self.t0 is None:
             raise TBGInputError("call start(t0, pose0) before using the controller")
         last = self.phases[-1]
-        return t >= self.t0 + self.tf and (not last.creep or self._arrived)
+        return (
+            t >= self.t0 + self.tf
+            and (not last.creep or self._arrived)
+            and (self._aligned or self._period is None)
+        )
 
     def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
         """The composed continuous law for one pose (see :meth:`law`), plain floats."""
@@ -319,6 +340,10 @@ class DockingController(Controller):
             self._k = k
             self._begin_phase(k, p, continuous=False)
         last = k == len(self.phases) - 1
+        if last and (self._arrived or t >= ph.t_end - 1e-9 * h) and not self._aligned:
+            align = self._align(p, h)
+            if align is not None:
+                return align
         if t >= ph.t_end - 1e-9 * h and not (last and ph.creep and not self._arrived):
             return 0.0, 0.0
         assert ph.ctl is not None
@@ -334,6 +359,20 @@ class DockingController(Controller):
         return self._directed(ph, v, w, p, h)
 
     # -- internals --------------------------------------------------------------------------
+    def _align(self, p: FloatArray, h: float) -> tuple[float, float] | None:
+        """At the dock position after arrival: turn on the spot (``v = 0``) onto the dock
+        heading, half the error per sample (robust to a sample of actuator lag), until it is
+        within ``ALIGN_TOL``; at most ``ALIGN_TIME`` s past ``tf``. None when nothing to do."""
+        assert self.t0 is not None
+        q = to_goal_frame(p, self.goal)
+        err = wrap(float(q[2]))
+        near = math.hypot(float(q[0]), float(q[1])) <= max(0.5 * self.v_min * h, ALIGN_RADIUS)
+        if abs(err) <= ALIGN_TOL or not near or self._align_t >= ALIGN_TIME:
+            self._aligned = abs(err) <= ALIGN_TOL or self._align_t >= ALIGN_TIME or not near
+            return None
+        self._align_t += h
+        return self._saturate(0.0, -0.5 * err / h)
+
     def _deadband(
         self, ph: Phase, t: float, p: FloatArray, h: float, last: bool
     ) -> tuple[float, float]:
@@ -370,9 +409,13 @@ class DockingController(Controller):
         v, w = ph.ctl.sample_command(t, p, min(h, remaining))
         v, w = self._directed(ph, v, w, p, h)
         if 0.0 < abs(v) < self.v_min:  # the start-up: scale up, curvature kept
-            s = self.v_min / abs(v)
-            v, w = v * s, w * s
-        return self._saturate(v, w)
+            w *= self.v_min / abs(v)
+            v = math.copysign(self.v_min, v)  # exactly v_min, not a rounding below it
+        v, w = self._saturate(v, w)
+        if 0.0 < abs(v) < self.v_min:  # the limits cut it below the deadband: stop
+            self.fallbacks += 1
+            return 0.0, 0.0
+        return v, w
 
     def _creep_now(self, ph: Phase, t: float, length: float, h: float) -> bool:
         """Whether the speed that finishes on time would fall below ``v_min`` by the next
@@ -509,6 +552,12 @@ def _v_sign(here: tuple[float, float, float], target: tuple[float, float, float]
     return 1.0 if b1 <= B1_TIE_TOL else -1.0  # v = r g / b1, g < 0; the tie drives forward
 
 
+def _pre_dock(g: tuple[float, float, float], d: float, sign: float) -> tuple[float, float, float]:
+    """The pose ``d`` m before the dock ``g`` along its heading (behind it if ``sign < 0``)."""
+    back = -d if sign > 0 else d
+    return (g[0] + back * math.cos(g[2]), g[1] + back * math.sin(g[2]), g[2])
+
+
 def _heading_error(a: tuple[float, float, float], b: tuple[float, float, float]) -> float:
     return abs(wrap(a[2] - b[2]))
 
@@ -535,4 +584,34 @@ def _from_goal(pose: FloatArray, goal: FloatArray) -> FloatArray:
     )
 
 
-__all__ = ["DIRECTIONS", "DockingController", "Phase"]
+def plan_dock(
+    start: ArrayLike,
+    goal: ArrayLike,
+    beta: float = 0.75,
+    *,
+    limits: Limits,
+    direction: str = "any",
+    approach: float = 0.0,
+    robot: DifferentialDrive | None = None,
+) -> tuple[float, list[tuple[str, tuple[float, float, float], float]]]:
+    """The shortest feasible total time of a docking motion, and its phases.
+
+    :func:`~tbgcontrol.plan` for a dock: ``direction`` and ``approach`` as in
+    :class:`DockingController` (a wrong-way start gets its turn on the spot, an approach its
+    pre-dock pose), each phase at its own shortest feasible ``tf`` under ``limits``.
+
+    Returns
+    -------
+    tf : float
+        Shortest total time, s.
+    phases : list of (kind, target pose, duration [s])
+        ``kind`` in ``"turn"``, ``"run"``, ``"approach"``.
+    """
+    ctl = DockingController(
+        None, beta, goal, direction=direction, approach=approach, limits=limits, robot=robot
+    )
+    ctl.start(0.0, start)
+    return ctl.tf, [(p.kind, p.goal, p.t_end - p.t_start) for p in ctl.phases]
+
+
+__all__ = ["DIRECTIONS", "DockingController", "Phase", "plan_dock"]
