@@ -178,3 +178,19 @@ def test_simulate_checks_its_input() -> None:
         simulate(ctrl, (1, 0, 0), t_end=-1.0)
     with pytest.raises(TBGInputError, match="controller"):
         simulate(lambda t, p: (0, 0), (1, 0, 0))  # type: ignore[arg-type]
+
+
+def test_sampled_run_uses_the_controllers_own_sample_command() -> None:
+    """simulate(rate=...) holds what the controller's sample_command says (docking here: its
+    deadband rule), and takes a multi-phase controller's tf as the default t_end."""
+    from tbgcontrol import DockingController
+
+    v_min = 0.05
+    dock = DockingController(goal=(1.0, 0.5, 0.2), tf=8.0, beta=0.75, approach=0.3, v_min=v_min)
+    run = simulate(dock, (-2.0, 1.0, 0.3), rate=20.0)
+    assert "own sampled law" in run.method and run.controller is dock
+    assert run.t[-1] == 8.0
+    v = np.abs(run.u[:-1, 0])
+    assert not np.any((v > 0.0) & (v < v_min * (1 - 1e-12)))  # never inside the deadband
+    pos, head = run.pose_error()
+    assert pos < 1e-6 and head < 1e-5

@@ -431,8 +431,11 @@ def _simpson(f: FloatArray, h: float) -> FloatArray:
 class BatchResult:
     """Per-start results of :func:`simulate_batch` (arrays of shape (N,) or (N, 3)).
 
-    ``final_pose`` is the pose at ``tf`` (world frame, heading continuous from the start);
-    ``peak_v`` in m/s, ``peak_omega`` in rad/s, ``peak_accel`` in m/s^2, ``path_length`` in m.
+    ``final_pose`` is the pose at ``tf`` (world frame, heading continuous from the start;
+    where the start or goal heading exceeds :data:`HEADING_REDUCE` rad, the goal heading plus
+    the run's turn, as a direction); ``peak_v`` in m/s, ``peak_omega`` in rad/s,
+    ``peak_accel`` in m/s^2, ``path_length`` in m. ``min_abs_b1`` is NaN for a start at the
+    goal position: ``b1`` is undefined there (the run is a turn on the spot, ``v = 0``).
     """
 
     start: FloatArray
@@ -470,7 +473,7 @@ def _goal_frame_starts(p: FloatArray, g: FloatArray) -> FloatArray:
     flat = p.copy()
     flat[:, 2] = g[2]  # the headings are set below, without a difference of huge numbers
     q = to_goal_frame(flat, g)
-    q[:, 2] = th - g[2] if not big.all() else 0.0
+    q[~big, 2] = th[~big] - g[2]
     tb = th[big]
     c, s = np.cos(tb), np.sin(tb)
     cg, sg = math.cos(g[2]), math.sin(g[2])

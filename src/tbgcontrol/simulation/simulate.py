@@ -8,6 +8,7 @@ disturbances and a push. The result holds the controller that ran.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -176,6 +177,9 @@ def simulate(
             raise TBGInputError("give dt or t_eval, not both")
         if t_end is None:
             t_end = float(times[-1])
+    run_tf = getattr(controller, "tf", None)  # a multi-phase run (docking) has a tf, no TBG
+    if t_end is None and tb is None and isinstance(run_tf, float) and math.isfinite(run_tf):
+        t_end = run_tf
     if t_end is None:
         if tb is None:
             raise TBGInputError(
@@ -305,11 +309,13 @@ def _simulate_sampled(
             )
         if law is not None and law not in SAMPLED_LAWS:
             raise TBGInputError(f"sampled_law must be one of {SAMPLED_LAWS}, got {law!r}")
-        law = "naive"
+        own = type(controller).sample_command is not Controller.sample_command
+        law = "own" if own and law is None else "naive"
     h = 1.0 / rate
     if runner is not controller:
         runner.start(0.0, p0)
-    tf_run = runner.timebase.tf if runner.timebase is not None else None
+    tf_run = runner.timebase.tf if runner.timebase is not None else getattr(runner, "tf", None)
+    tf_run = tf_run if isinstance(tf_run, float) else None
     bounds = sample_bounds(t_end, h, tf_run)
     if t_eval is not None:
         rows_t = np.union1d(bounds, t_eval)
