@@ -1,17 +1,27 @@
 """``tbg batch``: run many starts at once through the batch engine.
 
-The starts CSV is read in chunks of :data:`CHUNK_LINES` lines, each parsed by numpy's columnar
-reader (a chunk it refuses is parsed row by row with ``float()``, the rule of record: a row is
-valid if its ``x``, ``y`` and ``theta`` cells are finite numbers), integrated, and written at
-once. Output floats are Python's ``repr`` (the shortest text that reads back to the same
-double); with the compiled kernel the rows are formatted by compiled code on threads.
-Invalid rows keep their place and their cells, with ``status = invalid``.
+The starts CSV (UTF-8, with or without a BOM, gzip-compressed or not whatever its name, CRLF
+or LF) is read in chunks of :data:`CHUNK_LINES` lines; blank lines are not rows. Each chunk is
+parsed by numpy's columnar reader (a chunk it refuses is parsed row by row with ``float()``,
+the rule of record: a row is valid if its ``x``, ``y`` and ``theta`` cells are finite
+numbers), integrated, and written at once. Output floats are Python's ``repr`` (the shortest
+text that reads back to the same double); with the compiled kernel the rows are formatted by
+compiled code on threads. Invalid rows keep their place and their cells, with
+``status = invalid``. A start at the goal position (a turn on the spot) has no ``b1``: its
+``min_abs_b1`` cell is empty.
+
+Like every subcommand (:mod:`tbgcontrol.cli._common`): the flags, ``--out`` and ``--starts``
+are checked and the rows counted against the budget before any work; the output is staged
+and renamed into place at the end (an error or Ctrl-C leaves none); a progress bar on a
+terminal.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import gzip
 import math
 from collections.abc import Iterator
 from pathlib import Path
@@ -19,9 +29,19 @@ from typing import IO, Any
 
 import numpy as np
 
-from .._validate import open_unit, positive_float
+from .._validate import open_unit
 from ..errors import TBGInputError
-from ._common import check_out, pose_arg
+from ..io import GZIP_MAGIC, Outputs, count_csv_rows, input_file, open_text, same_file
+from ._common import (
+    add_budget_options,
+    check_budget,
+    output_file,
+    pose_arg,
+    pose_of,
+    progress,
+    tf_of,
+    workers,
+)
 
 NAME = "batch"
 HELP = "run many starts at once through the batch engine"
@@ -42,74 +62,136 @@ BATCH_COLUMNS = (
 
 #: Lines read, integrated and written together (bounded memory: ~50 MB a chunk).
 CHUNK_LINES = 1 << 17
-#: Bytes per line assumed when estimating a file's row count from its size.
+#: Bytes per line assumed when reading a chunk (``readlines`` size hint).
 BYTES_PER_LINE = 48
+#: Budget estimates, per row: seconds (numpy engine on one loaded core; the kernel is ~3x
+#: faster) and bytes held while its chunk is in flight (text in and out, arrays).
+SECONDS_PER_ROW = 2e-5
+BYTES_PER_ROW = 600
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--starts", required=True, help="CSV with columns x,y,theta (UTF-8)")
+    p.add_argument(
+        "--starts",
+        required=True,
+        help="CSV with columns x,y,theta among others (UTF-8; a BOM, gzip and blank lines "
+        "are fine)",
+    )
     pose_arg(p, "--goal", False, "goal pose (default 0 0 0)")
     p.add_argument("--tf", type=float, required=True, help="arrival time [s]")
     p.add_argument("--beta", type=float, required=True, help="TBG power parameter in (0, 1)")
     p.add_argument(
         "--workers", type=int, default=2, help="threads (compiled kernel) or processes (2)"
     )
-    p.add_argument("--out", required=True, help="output CSV")
+    p.add_argument(
+        "--out",
+        required=True,
+        help="output CSV: " + ",".join(BATCH_COLUMNS) + " (an existing file needs --force)",
+    )
+    add_budget_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..analysis.batch import AUTO_MIN_RUNS, choose_engine, simulate_batch
-    from ..io import atomic_write
+    from ..analysis.batch import choose_engine, simulate_batch
 
-    tf = positive_float(args.tf, "--tf")
+    tf = tf_of(args)
     beta = open_unit(args.beta, "--beta")
-    if args.workers < 1:
-        raise TBGInputError(f"--workers must be >= 1, got {args.workers}")
-    out = check_out(args.out, (".csv",), "--out")
+    n_workers = workers(args)
+    goal = pose_of(args, "--goal") or (0.0, 0.0, 0.0)
+    src = input_file(args.starts, "--starts")
+    if same_file(args.out, src):
+        raise TBGInputError(f"--out {args.out!r} is the --starts file; write the results elsewhere")
+    out = output_file(args, "--out", (".csv",), inputs=[src])
     assert out is not None
-    src = Path(args.starts)
-    if not src.is_file():
-        raise TBGInputError(f"--starts {args.starts!r}: no such file")
-    goal = tuple(args.goal) if args.goal is not None else (0.0, 0.0, 0.0)
-    rows_estimate = src.stat().st_size // BYTES_PER_LINE
-    engine = choose_engine("auto", max(rows_estimate, 1) if rows_estimate >= AUTO_MIN_RUNS else 1)
-    try:
-        with src.open(encoding="utf-8-sig", newline="") as fh:
-            cols = read_header(fh, args.starts)
-
-            def write(tmp: Path) -> None:
-                with tmp.open("wb") as fo:
-                    fo.write((",".join(BATCH_COLUMNS) + "\n").encode())
-                    for lines in _chunks(fh):
-                        vals, ok, raw = parse_chunk(lines, cols)
-                        res = None
-                        if ok.any():
-                            res = simulate_batch(
-                                vals[ok], goal, tf, beta, workers=args.workers, engine=engine
-                            )
-                        fo.write(format_chunk(res, ok, raw, compiled=engine == "kernel"))
-
-            atomic_write(out, write)
-    except UnicodeDecodeError as exc:
-        raise TBGInputError(f"--starts {args.starts!r}: not UTF-8 text ({exc.reason})") from None
+    rows = count_rows(src, "--starts")
+    check_budget(
+        args,
+        f"--starts ({rows:,} rows)",
+        rows=rows,
+        memory=min(rows, CHUNK_LINES) * BYTES_PER_ROW,
+        seconds=rows * SECONDS_PER_ROW,
+    )
+    engine = choose_engine("auto", rows)
+    where = f"--starts {args.starts!r}"
+    with (
+        open_text(src, "--starts") as fh,
+        progress(args, rows, "rows", "batch") as bar,
+        Outputs() as staged,
+    ):
+        cols = read_header(fh, args.starts)
+        with staged.file(out).open("wb") as fo:
+            fo.write((",".join(BATCH_COLUMNS) + "\n").encode())
+            done = 0
+            for lines in _chunks(fh, where):
+                vals, ok, raw = parse_chunk(lines, cols)
+                res = None
+                if ok.any():
+                    res = simulate_batch(vals[ok], goal, tf, beta, workers=n_workers, engine=engine)
+                fo.write(format_chunk(res, ok, raw, compiled=engine == "kernel"))
+                done += len(lines)
+                if bar is not None:
+                    bar(done, max(rows, done))
+        if bar is not None:
+            bar(done, done)
     return 0
 
 
+def count_rows(path: Path, flag: str) -> int:
+    """Rows of the CSV file at ``path`` for the budget, before any work (an upper bound).
+
+    A plain file's line ends are counted in its bytes (fast; blank lines count too); a gzip
+    file is decompressed and its non-blank lines counted (a bad one is refused here).
+    """
+    try:
+        with path.open("rb") as fh:
+            if fh.read(2) == GZIP_MAGIC:
+                return count_csv_rows(path, flag)
+            fh.seek(0)
+            n, last = 0, b"\n"
+            while block := fh.read(1 << 20):
+                n += block.count(b"\n")
+                last = block[-1:]
+    except OSError as exc:
+        raise TBGInputError(f"{flag} {str(path)!r}: cannot read it ({exc.strerror})") from None
+    return max(n + (last != b"\n") - 1, 0)
+
+
+@contextlib.contextmanager
+def _reading(where: str) -> Iterator[None]:
+    """Errors of reading the starts file as one line naming the flag."""
+    try:
+        yield
+    except UnicodeDecodeError as exc:
+        raise TBGInputError(f"{where}: not UTF-8 text ({exc.reason})") from None
+    except (csv.Error, EOFError, gzip.BadGzipFile, OSError) as exc:
+        raise TBGInputError(f"{where}: cannot read it ({exc})") from None
+
+
 def read_header(fh: IO[str], name: str) -> list[int]:
-    """Column indices of ``x``, ``y``, ``theta`` in the header line of ``fh``."""
-    line = fh.readline()
-    header = next(csv.reader([line]), None) if line else None
+    """Column indices of ``x``, ``y``, ``theta`` in the header (the first non-blank line)."""
+    with _reading(f"--starts {name!r}"):
+        line = fh.readline()
+        while line and line.isspace():
+            line = fh.readline()
+        header = next(csv.reader([line]), None) if line else None
     names = [h.strip() for h in header] if header else []
     if not {"x", "y", "theta"} <= set(names):
-        raise TBGInputError(f"--starts {name!r}: needs a header with x,y,theta")
+        got = ",".join(names) if line else "an empty file"
+        raise TBGInputError(f"--starts {name!r}: needs a header with x,y,theta, got {got!r}")
     return [names.index(c) for c in ("x", "y", "theta")]
 
 
-def _chunks(fh: IO[str]) -> Iterator[list[str]]:
+def _chunks(fh: IO[str], where: str) -> Iterator[list[str]]:
+    """The lines after the header, in chunks, blank lines left out (they are not rows)."""
     while True:
-        lines = fh.readlines(CHUNK_LINES * BYTES_PER_LINE)
+        with _reading(where):
+            lines = fh.readlines(CHUNK_LINES * BYTES_PER_LINE)
         if not lines:
             return
+        if any(map(str.isspace, lines)):
+            lines = [ln for ln in lines if not ln.isspace()]
+            if not lines:
+                continue
         yield lines
 
 
