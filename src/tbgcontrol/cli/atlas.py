@@ -1,51 +1,93 @@
-"""``tbg atlas``: the singularity and feasibility atlas of law (19)."""
+"""``tbg atlas``: the singularity and feasibility atlas of law (19).
+
+Like every subcommand (:mod:`tbgcontrol.cli._common`): the flags and ``--out`` are checked and
+the grid (``--res`` squared points) held to the budget before any work; the files are written
+into a staged folder and moved into ``--out`` together at the end (an error or Ctrl-C leaves
+none; other files in an existing ``--out`` are left alone); a progress bar on a terminal.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 from .._validate import open_unit
 from ..errors import TBGInputError
+from ..io import Outputs
+from ._common import add_budget_options, check_budget, output_folder, progress, workers
 
 NAME = "atlas"
 HELP = "the singularity and feasibility atlas of law (19)"
+#: Files written into --out (an existing folder keeps its other files).
+OUTPUTS = ("atlas.npz", "atlas.md", "atlas.png", "atlas.svg")
+#: Budget estimates per grid point: seconds (numpy engine, one loaded core) and bytes held
+#: (the engine's inputs and outputs, the atlas's fields, the figure's images).
+SECONDS_PER_POINT = 2e-5
+BYTES_PER_POINT = 400
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--beta", type=float, required=True, help="TBG power parameter in (0, 1)")
-    p.add_argument("--res", type=int, default=256, help="points per axis (256)")
+    p.add_argument("--res", type=int, default=256, help="points per axis, >= 4 (256)")
     p.add_argument("--workers", type=int, default=2, help="threads (processes without numba) (2)")
     p.add_argument("--svg", action="store_true", help="also write atlas.svg (PNG only by default)")
     p.add_argument("--no-figure", dest="figure", action="store_false", help="no figure at all")
-    p.add_argument("--out", required=True, help="output folder (created; its parent must exist)")
+    p.add_argument(
+        "--out",
+        required=True,
+        help="output folder (created; its parent must exist): "
+        + ", ".join(OUTPUTS)
+        + " (replaced there; other files are left alone)",
+    )
+    add_budget_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..analysis.atlas import compute_atlas
-    from ..analysis.compare import progress_bar
 
     beta = open_unit(args.beta, "--beta")
     if args.res < 4:
         raise TBGInputError(f"--res must be >= 4, got {args.res}")
-    if args.workers < 1:
-        raise TBGInputError(f"--workers must be >= 1, got {args.workers}")
-    out = Path(args.out)
-    if not out.parent.is_dir():
-        raise TBGInputError(f"parent folder of --out {str(out)!r} does not exist")
-    big = args.res > 256
-    # the engines release the GIL: import matplotlib while the atlas is computed
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        job = pool.submit(
-            compute_atlas, beta, args.res, args.workers, progress_bar if big else None
-        )
-        from ..viz.atlas import write_atlas
-
-        atlas = job.result()
-    out.mkdir(exist_ok=True)
+    n_workers = workers(args)
+    out = output_folder(args, "--out", names=OUTPUTS)
+    points = args.res * args.res
+    check_budget(
+        args,
+        f"--res {args.res}",
+        rows=points,
+        memory=points * BYTES_PER_POINT,
+        seconds=points * SECONDS_PER_POINT,
+        unit="grid points",
+    )
     formats = (("png", "svg") if args.svg else ("png",)) if args.figure else ()
-    write_atlas(atlas, out, formats)
-    sys.stdout.write((out / "atlas.md").read_text())
+    stop = threading.Event()
+    with progress(args, points, "points", "atlas") as bar:
+
+        def report(done: int, total: int) -> None:
+            if stop.is_set():  # Ctrl-C or an error in the main thread: end the job early
+                raise _Stopped
+            if bar is not None:
+                bar(done, total)
+
+        # the engines release the GIL: import matplotlib while the atlas is computed
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            job = pool.submit(compute_atlas, beta, args.res, n_workers, report)
+            try:
+                from ..viz.atlas import write_atlas
+
+                atlas = job.result()
+            except BaseException:
+                stop.set()
+                raise
+    with Outputs() as staged:
+        folder = staged.folder(out)
+        write_atlas(atlas, folder, formats)
+        summary = (folder / "atlas.md").read_text()
+    sys.stdout.write(summary)
     return 0
+
+
+class _Stopped(Exception):
+    """Raised in the atlas job when the main thread has given up on it."""

@@ -259,8 +259,18 @@ def _format_python(table: np.ndarray, cusps: np.ndarray) -> bytes:
     return (text + ",ok\n").encode()
 
 
+def _undefined_b1_row(row: list[float], cusps: int) -> bytes:
+    """A valid row whose ``min_abs_b1`` is undefined (start at the goal position): cell empty."""
+    cells = [repr(v) for v in row[:8]]
+    return (",".join(cells) + f",,{cusps},ok\n").encode()
+
+
 def format_chunk(res: Any, ok: np.ndarray, raw: dict[int, str], compiled: bool = False) -> bytes:
-    """The output rows of one chunk, in input order (``res`` holds the valid rows only)."""
+    """The output rows of one chunk, in input order (``res`` holds the valid rows only).
+
+    Invalid rows get their cells and ``invalid``; valid rows whose ``min_abs_b1`` is NaN
+    (a start at the goal position, where ``b1`` is undefined) get that cell empty.
+    """
     n = ok.size
     if res is None:
         return b"".join((raw[i] + ",,,,,,,,invalid\n").encode() for i in range(n))
@@ -272,18 +282,25 @@ def format_chunk(res: Any, ok: np.ndarray, raw: dict[int, str], compiled: bool =
     else:
         text = _format_python(table, cusps)
         offsets = None
-    bad = np.flatnonzero(~ok).tolist()
-    if not bad:
+    undefined = np.flatnonzero(np.isnan(table[:, 8]))  # indices among the valid rows
+    bad = np.flatnonzero(~ok)
+    if not bad.size and not undefined.size:
         return text
     if offsets is None:  # row starts of the Python text
         ends = np.flatnonzero(np.frombuffer(text, dtype=np.uint8) == 10) + 1
         offsets = np.concatenate([[0], ends])
+    valid_before = np.cumsum(ok) - ok  # valid rows before each input row
+    special = np.union1d(bad, np.flatnonzero(ok)[undefined]).tolist()
     parts: list[bytes] = []
     done = 0  # valid rows written
-    for k, i in enumerate(bad):
-        upto = i - k  # valid rows before input row i
+    for i in special:
+        upto = int(valid_before[i])
         parts.append(text[offsets[done] : offsets[upto]])
-        parts.append((raw[i] + ",,,,,,,,invalid\n").encode())
-        done = upto
+        if ok[i]:
+            parts.append(_undefined_b1_row(table[upto].tolist(), int(cusps[upto])))
+            done = upto + 1
+        else:
+            parts.append((raw[i] + ",,,,,,,,invalid\n").encode())
+            done = upto
     parts.append(text[offsets[done] :])
     return b"".join(parts)
