@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     rows = count_rows(src, "--starts")
     check_budget(
         args,
-        f"--starts ({rows:,} rows)",
+        f"--starts ({rows:,} data lines)",
         rows=rows,
         memory=min(rows, CHUNK_LINES) * BYTES_PER_ROW,
         seconds=rows * SECONDS_PER_ROW,
