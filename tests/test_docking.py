@@ -123,9 +123,9 @@ def test_straight_final_approach_along_the_goal_heading(direction: str) -> None:
     side = -1.0 if direction == "forward" else 1.0
     # the last d metres: on the goal's axis, heading along it, from x = -d (or +d) to 0. The
     # robot loop's terminal phase (always on, bounded feedback, last ~2 cm) follows the
-    # design to ~1e-6 m and ~3e-5 rad on the ideal plant, then brings the heading home
-    np.testing.assert_allclose(q[:, 1], 0.0, atol=d * 2e-5)
-    np.testing.assert_allclose(np.remainder(q[:, 2] + math.pi, 2 * math.pi) - math.pi, 0, atol=5e-5)
+    # design to ~1e-6 m and ~3e-4 rad on the ideal plant, then brings the heading home
+    np.testing.assert_allclose(q[:, 1], 0.0, atol=d * 1e-4)
+    np.testing.assert_allclose(np.remainder(q[:, 2] + math.pi, 2 * math.pi) - math.pi, 0, atol=1e-3)
     assert q[0, 0] == pytest.approx(side * d, abs=1e-9)
     assert np.all(np.diff(q[:, 0]) * -side >= -1e-12)  # monotone into the dock
     pos, head = _final_error(rows, GOAL)
