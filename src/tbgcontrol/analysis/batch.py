@@ -44,6 +44,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._progress import worker_initializer
 from .._validate import FloatArray, open_unit, poses, positive_float, single_pose
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, from_goal_frame, reduced_start, to_goal_frame
@@ -210,7 +211,7 @@ def integrate_reduced(
     jobs = [(psi0[i:j], a0[i:j], beta) for i, j in bounds]
     parts: list[ReducedRuns] = []
     if workers > 1 and psi0.size > 8 * CHUNK:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with ProcessPoolExecutor(max_workers=workers, initializer=worker_initializer) as pool:
             for part in pool.map(_integrate_job, jobs, chunksize=4):
                 parts.append(part)
                 if progress:
