@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -46,3 +48,14 @@ def test_readme_numbers_match_the_generated_docs() -> None:
 def test_readme_points_to_the_benchmarks_instead_of_copying_them() -> None:
     readme = (ROOT / "README.md").read_text()
     assert "runs per second" not in readme and "runs/s" not in readme
+
+
+def test_readme_python_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The README's Python examples run as written (in a scratch folder), without warnings."""
+    monkeypatch.chdir(tmp_path)
+    readme = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", readme, re.S)
+    assert blocks
+    for code in blocks:
+        exec(compile(code, "README.md", "exec"), {})
+    assert (tmp_path / "run.csv").exists() and (tmp_path / "run.png").exists()
