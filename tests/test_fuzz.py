@@ -17,6 +17,7 @@ many more examples.
 from __future__ import annotations
 
 import contextlib
+import csv
 import gzip
 import json
 import math
@@ -271,9 +272,9 @@ def _csv_property(tmp: Path, doc: tuple[bytes, int, list[list[str]]], name: str)
     got = [ln.split(",") for ln in out.read_text().splitlines()[1:]]
     assert len(got) == n_rows, (got, rows)
     for raw, row in zip(rows, got, strict=True):
-        try:
-            start = [float(c) for c in raw]
-        except ValueError:
+        try:  # a cell as CSV reads it: "3" (quoted) is the number 3
+            start = [float(c) for c in next(csv.reader([",".join(raw)]))]
+        except (ValueError, StopIteration, csv.Error):
             start = [math.nan]
         if all(math.isfinite(c) for c in start) and len(start) == 3:
             assert row[-1] != "invalid", (raw, row)

@@ -318,4 +318,5 @@ def test_cli_batch_kernel_path_same_file(tmp_path: Path, monkeypatch: pytest.Mon
                      "--out", str(out)]) == 0  # fmt: skip
         outs.append(out.read_bytes())
     assert outs[0] == outs[1]
-    assert outs[0].count(b"\n") == 3001
+    rows = sum(1 for line in lines if line.strip())  # blank lines are not rows (issue #13)
+    assert outs[0].count(b"\n") == 1 + rows

@@ -46,7 +46,9 @@ def _table(beta: float) -> tuple[float, tuple[tuple[float, ...], ...]]:
         z = h * (i + (nodes + 1.0) / 2.0)
         w = inverse_ibeta_symmetric(a, z**a / ab)
         rho = w / z
-        table.append(tuple(float(c) for c in cheb.cheb2poly(cheb.chebfit(nodes, rho, _DEGREE))))
+        coef = cheb.cheb2poly(cheb.chebfit(nodes, rho, _DEGREE))
+        coef = np.pad(coef, (0, _DEGREE + 1 - coef.size))  # cheb2poly trims trailing zeros
+        table.append(tuple(float(c) for c in coef))
     return h, tuple(table)
 
 
