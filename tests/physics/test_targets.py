@@ -96,3 +96,20 @@ def test_baselines_on_the_same_bench(two_wheel, start) -> None:  # type: ignore[
         s = run_case(Case("diffbot", start, 4.0, 50.0, 0, law), spec, bench).summary()
         assert s["finite"] == 1.0
         assert s["pos_tf2"] > 10 * tbg["pos_tf2"] or s["head_tf2"] > 10 * tbg["head_tf2"]
+
+
+@pytest.mark.parametrize("start", [THREE[0], list(STARTS)[3]])
+def test_husky_is_driven_safely(start) -> None:  # type: ignore[no-untyped-def]
+    # Husky as shipped, told its geometric track: the accuracy target (2 cm, 2 deg)
+    # is NOT met yet (docs/physics.md); what must hold is safety: finite commands inside
+    # the wheel limit, no tip-over, slip gains learned below 1 (it turns at 0.2-0.5 of the
+    # commanded rate)
+    from tbgcontrol.physics import husky
+
+    spec = husky()
+    with Bench(spec) as bench:
+        res = run_case(Case("husky", start, 8.0, 50.0, 0, "tbg"), spec, bench)
+    s = res.summary()
+    assert s["finite"] == 1.0 and s["peak_wheel"] <= spec.wheel_speed_max + 1e-9
+    assert s["tip"] < 10.0
+    assert res.extra["stats"]["fallback"] == 0

@@ -81,7 +81,8 @@ def bench_controller(
     """The controller of one bench run.
 
     ``law`` ``"tbg"`` is :class:`TBGRobotController` told the robot's geometric radius and
-    track, ``Limits(wheel_speed_max=spec.wheel_speed_max)`` with ``headroom=HEADROOM``,
+    track, ``Limits(wheel_speed_max=..., wheel_accel_max=...)`` of the robot (the latter
+    from its motor torque: :attr:`RobotSpec.wheel_accel_max`) with ``headroom=HEADROOM``,
     ``latency`` (ticks) as seconds and the declared ``noise``; ``**tbg`` are further
     keywords of it. Any other name of :data:`~tbgcontrol.CONTROLLERS` is that baseline
     with the same time budget: the TBG run's ``tf`` (stretched as the TBG's would be).
@@ -92,7 +93,9 @@ def bench_controller(
             beta,
             goal=goal,
             robot=DifferentialDrive(spec.wheel_radius, spec.track),
-            limits=Limits(wheel_speed_max=spec.wheel_speed_max),
+            limits=Limits(
+                wheel_speed_max=spec.wheel_speed_max, wheel_accel_max=spec.wheel_accel_max
+            ),
             latency=latency / positive_float(rate, "rate"),
             noise=noise,
             **{"headroom": HEADROOM, **tbg},
@@ -108,6 +111,8 @@ def time_budget(
 ) -> float:
     """The TBG run's ``tf`` (s): ``tf``, stretched by ``plan`` to the robot's wheel limit
     (with the bench's headroom) as :class:`TBGRobotController` stretches it."""
-    lim = Limits(wheel_speed_max=spec.wheel_speed_max).scaled(HEADROOM)
+    lim = Limits(wheel_speed_max=spec.wheel_speed_max, wheel_accel_max=spec.wheel_accel_max).scaled(
+        HEADROOM
+    )
     robot = DifferentialDrive(spec.wheel_radius, spec.track)
     return max(positive_float(tf, "tf"), lim.shortest_tf(start, goal, beta, robot))

@@ -51,6 +51,8 @@ class RobotSpec:
         Largest wheel speed the motor driver accepts, rad/s (the controller's limit).
     spawn_z : float
         Height of the base frame when spawned, m.
+    mass : float
+        Total mass as the engine sees it, kg (for :attr:`wheel_accel_max`).
     frictionless : tuple of str
         Links given zero friction (a ball caster).
     """
@@ -64,7 +66,19 @@ class RobotSpec:
     max_torque: float
     wheel_speed_max: float
     spawn_z: float
+    mass: float
     frictionless: tuple[str, ...] = field(default=())
+
+    @property
+    def wheel_accel_max(self) -> float:
+        """Half the wheel acceleration the motors can give the robot, rad/s^2.
+
+        ``n`` driven wheels at torque ``tau`` push the robot of mass ``m`` with ``n tau / R``
+        (no slip): the wheels then accelerate at ``n tau / (m R^2)``. Half of it is left
+        for turning and feedback: the limit a user would declare from the motor data.
+        """
+        n = len(self.right) + len(self.left)
+        return 0.5 * n * self.max_torque / (self.mass * self.wheel_radius**2)
 
 
 def diffbot_urdf(
@@ -196,6 +210,7 @@ def diffbot(
         max_torque=positive_float(max_torque, "max_torque"),
         wheel_speed_max=positive_float(wheel_speed_max, "wheel_speed_max"),
         spawn_z=wr + 0.002,
+        mass=full["mass"] + 2 * full["wheel_mass"] + 0.2,
         frictionless=("caster",),
     )
 
@@ -214,6 +229,7 @@ def husky(max_torque: float = 40.0, wheel_speed_max: float = 6.0) -> RobotSpec:
         max_torque=positive_float(max_torque, "max_torque"),
         wheel_speed_max=positive_float(wheel_speed_max, "wheel_speed_max"),
         spawn_z=0.02,
+        mass=50.0,  # 33.5 kg chassis, 4 x 2.6 kg wheels, 6 links without inertia (1 kg each)
     )
 
 
