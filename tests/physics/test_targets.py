@@ -102,7 +102,7 @@ def test_baselines_on_the_same_bench(two_wheel, start) -> None:  # type: ignore[
 def test_husky_is_driven_safely(start) -> None:  # type: ignore[no-untyped-def]
     # Husky as shipped, told its geometric track: the accuracy target (2 cm, 2 deg)
     # is NOT met yet (docs/physics.md); what must hold is safety: finite commands inside
-    # the wheel limit, no tip-over, slip gains learned below 1 (it turns at 0.2-0.5 of the
+    # the wheel limit, no tip-over, no failed solve (it turns at 0.2-0.5 of the
     # commanded rate)
     from tbgcontrol.physics import husky
 

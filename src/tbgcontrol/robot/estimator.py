@@ -223,8 +223,10 @@ class Estimator:
             self._sww = lam * self._sww + iwb * iwb
             kw = self._sw / self._sww
             self.kw = KW_RANGE[0] if kw < KW_RANGE[0] else KW_RANGE[1] if kw > KW_RANGE[1] else kw
-        if ivb > self._thr_v or ivb < -self._thr_v:
+        if (ivb > self._thr_v or ivb < -self._thr_v) and -0.05 < dth < 0.05:
             # travel along the arc: its chord projected on the start heading, / sinc(dth)
+            # (not while turning fast: a point off the turning centre then moves without
+            # driving, and would pass for speed)
             proj = (m[0] - xa) * math.cos(tha) + (m[1] - ya) * math.sin(tha)
             if -1e-4 < dth < 1e-4:
                 dist = proj * (1.0 + dth * dth / 6.0)

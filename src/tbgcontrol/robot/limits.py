@@ -132,9 +132,10 @@ class Clamp:
                 r, half = self.r, self.half
                 rr, ll = (v2 + half * w2) / r, (v2 - half * w2) / r
                 rp, lp = (vp + half * wp) / r, (vp - half * wp) / r
-                rr = rp - dmax if rr < rp - dmax else rp + dmax if rr > rp + dmax else rr
-                ll = lp - dmax if ll < lp - dmax else lp + dmax if ll > lp + dmax else ll
-                v2, w2 = 0.5 * r * (rr + ll), r * (rr - ll) / self.track
+                rc = rp - dmax if rr < rp - dmax else rp + dmax if rr > rp + dmax else rr
+                lc = lp - dmax if ll < lp - dmax else lp + dmax if ll > lp + dmax else ll
+                if rc != rr or lc != ll:  # only a real clip moves the command
+                    v2, w2 = 0.5 * r * (rc + lc), r * (rc - lc) / self.track
             d = self.a * h
             v2 = vp - d if v2 < vp - d else vp + d if v2 > vp + d else v2
             d = self.al * h
