@@ -127,3 +127,15 @@ def test_cli_physics_bad_input(tmp_path, capsys) -> None:  # type: ignore[no-unt
         assert main(args) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and flag in err[0], err
+
+
+@pytest.mark.slow
+def test_quick_table_is_written(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from tbgcontrol.physics.table import build
+
+    md = tmp_path / "physics.md"
+    res = build(md, tmp_path / "img", quick=True)
+    text = md.read_text(encoding="utf-8")
+    assert res["runs"] == 3 and text.count("\n| diffbot |") == 3
+    assert res["tbg_met"] == res["tbg_runs"] == 2  # the targets, checked per row
+    assert "| aicardi |" in text and (tmp_path / "img" / "physics-quick.png").exists()
