@@ -262,10 +262,10 @@ latency in seconds and, in the noise rows, the noise. A `tf` too short for these
 stretched by `plan` ("tf (run)"). The motor driver clips wheel speeds at the limit for
 every law; "peak wheel" is what the law commanded. Baselines (Aicardi et al., the polar
 law) get the same time budget: their gains are scaled so that on the ideal unicycle they
-reach 1% of r0 at the TBG run's tf; they are held over each period. "targets": at tf + 2 periods and at tf +
-1 s within 5 mm and 0.5 deg, within 1 cm / 1 deg no later than tf + 0.1 s and staying,
-every command finite and within the wheel limit, roll and pitch below 10 deg (issue 10,
-section 3).
+reach 1% of r0 at the TBG run's tf; they are held over each period. "targets": at tf + 2
+periods and at tf + 1 s within 5 mm and 0.5 deg, within 1 cm / 1 deg no later than tf + 0.1
+s and staying, every command finite and within the wheel limit, roll and pitch below 10 deg
+(issue 10, section 3).
 
 TBG runs meeting every target: {met}.
 
