@@ -96,8 +96,8 @@ def _newton(
     d: float, phi: float, r: float, dr: float, rt: float, target: float
 ) -> tuple[bool, float, float, float]:
     cp, sp = math.cos(phi), math.sin(phi)
-    """Newton on ``f``; a step below 1e-7 rad is taken without a new evaluation (its error
-    is of the order of its square), ``chi`` moved to first order with it."""
+    """Newton on ``f``; a step below 1e-6 of ``|d|`` is taken without a new evaluation
+    (its relative error is of the order of its square), ``chi`` moved to first order."""
     chi = d2 = 0.0
     for _ in range(8):
         f, fp, chi, d2 = _residual(d, cp, sp, r, dr, rt, target, phi)
@@ -108,7 +108,8 @@ def _newton(
         if fp == 0.0:
             return False, d, chi, d2
         step = f / fp
-        if -1e-7 < step < 1e-7:
+        tol = 1e-6 * (d if d >= 0.0 else -d)
+        if -tol < step < tol:
             # chi' = (f' + 2) / 2; the chord length moves by rt sin(p1 - chi) per unit d
             chi -= 0.5 * (fp + 2.0) * step
             dd = rt * math.sin(phi + d - chi) * step
