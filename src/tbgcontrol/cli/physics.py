@@ -74,13 +74,11 @@ def run(args: argparse.Namespace) -> int:
         raise TBGInputError(f"--out {args.out!r} is a file, not a folder")
     if not out.parent.is_dir():
         raise TBGInputError(f"--out {args.out!r}: its folder {str(out.parent)!r} does not exist")
-    try:
-        import pybullet  # type: ignore[import-not-found,import-untyped,unused-ignore]  # noqa: F401
-    except ImportError:
-        raise TBGInputError(
-            "tbg physics needs PyBullet: pip install 'tbgcontrol[physics]'"
-        ) from None
+    import importlib.util
     import warnings
+
+    if importlib.util.find_spec("pybullet") is None:  # the core never imports the extra
+        raise TBGInputError("tbg physics needs PyBullet: pip install 'tbgcontrol[physics]'")
 
     from ..physics.bench import Bench
     from ..physics.figure import run_figure
