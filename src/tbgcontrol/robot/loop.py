@@ -186,14 +186,6 @@ class TBGRobotController(Controller):
         self._radius = robot.wheel_radius if robot is not None else 1.0
         self._track = robot.track if robot is not None else 1.0
         self._clamp = Clamp(limits, self._radius, self._track) if limits is not None else None
-        # accelerations the limits allow, for the feedback's braking curve (inf: none)
-        self._acc_v = self._acc_w = math.inf
-        if limits is not None:
-            wa = math.inf if limits.wheel_accel_max is None else limits.wheel_accel_max
-            a = math.inf if limits.a_max is None else limits.a_max
-            al = math.inf if limits.alpha_max is None else limits.alpha_max
-            self._acc_v = min(a, wa * self._radius)
-            self._acc_w = min(al, 2.0 * wa * self._radius / self._track)
         self.delay = 0.0
         self.runs = 0
         self.t0: float | None = None
@@ -575,9 +567,8 @@ class TBGRobotController(Controller):
         eth = wrap(e[2] - ref[2])
         k = self._gain(h)
         vv = vr * vr
-        v = vr + _brake(-k * ex, ex, self._acc_v)
-        w = wr + _brake(-k * eth, eth, self._acc_w)
-        w -= 0.25 * k * k * ey * vr / (vv if vv > 0.0025 else 0.0025)
+        v = vr - k * ex
+        w = wr - k * eth - 0.25 * k * k * ey * vr / (vv if vv > 0.0025 else 0.0025)
         step = self.tf - tau
         self._ref = arc(ref[0], ref[1], ref[2], vr, wr, h if h < step else step)
         return v, w
@@ -605,9 +596,7 @@ class TBGRobotController(Controller):
             self._holding = True
             return 0.0, 0.0
         k = self._gain(h)
-        v = _brake(-k * ex, ex, self._acc_v) if move_x else 0.0
-        w = _brake(-k * eth, eth, self._acc_w) if move_t else 0.0
-        return v, w
+        return (-k * ex if move_x else 0.0), (-k * eth if move_t else 0.0)
 
     # -- after tf: re-trigger on a push ---------------------------------------------------
     def _pushed(self, m: tuple[float, float, float]) -> bool:
@@ -634,16 +623,3 @@ class TBGRobotController(Controller):
         x, y, th = m
         g = self._goal
         return g[0] + self._c * x - self._s * y, g[1] + self._s * x + self._c * y, th + g[2]
-
-
-def _brake(fb: float, err: float, acc: float) -> float:
-    """Feedback ``fb`` held to the speed from which ``acc`` can still stop within ``err``.
-
-    A proportional correction under an acceleration (rate) limit overshoots: the command
-    cannot turn round in time and the robot spins past its goal. ``sqrt(acc |err|)`` (half
-    the braking capacity) keeps the correction on a braking curve.
-    """
-    if acc == math.inf:
-        return fb
-    top = math.sqrt(acc * (err if err >= 0.0 else -err))
-    return -top if fb < -top else top if fb > top else fb
