@@ -489,3 +489,70 @@ def test_the_same_goal_sent_again_does_not_restart_the_run() -> None:
     assert b.core.run is not first and b.core.run.arrival == 4.5
     b.run_until(4.6)
     assert b.core.state == ARRIVED and math.hypot(*b.pose[:2]) < 1e-3
+
+
+def test_the_noise_passed_to_the_loop_is_the_declared_one_only() -> None:
+    # the loop's terminal phase is always on; declared noise switches it to filtering and
+    # reference tracking from the first tick, so none is made up when the user gave none
+    assert ControllerCore(controller_config({})).default_controller((0, 0, 0)).noise is None
+    cfg = controller_config({"noise_xy": 0.002, "noise_theta": 0.01})
+    assert ControllerCore(cfg).default_controller((0, 0, 0)).noise == (0.002, 0.01)
+
+
+@pytest.mark.parametrize("params", [{}, {"v_max": 0.05, "a_max": 0.1, "rate": 20}])
+def test_warm_up_runs_a_whole_dry_run_and_keeps_nothing(params: dict[str, float]) -> None:
+    made = []
+
+    def make(goal):
+        ctl = core.default_controller(goal)
+        made.append(ctl)
+        return ctl
+
+    core = ControllerCore(controller_config(params), make_controller=make)
+    core.warm_up()  # the tight limits stretch the dry run: no warning escapes
+    (ctl,) = made
+    st = ctl.stats
+    assert st["calls"] == 50 and st["fallback"] == 0
+    assert 0 < st["terminal"] < st["calls"] and st["align"] > 0  # law, terminal, alignment
+    # and the core is as new: no run, no goal, no command to carry odometry forward with
+    assert (core.state, core.run, core.ctl, core.goal_seq) == (IDLE, None, None, 0)
+    assert core._cmd_t == [] and core.counts == {}
+
+
+def test_a_slow_start_does_not_hold_the_first_command_back() -> None:
+    """The tick that starts a goal re-reads the clock after the start: the first command is
+    the law's for the time it goes out, the run still ends at the stamp."""
+    b = Bench()
+    b.run_until(0.5)
+    slow = 0.3  # the controller's construction and start took 0.3 s of the node's clock
+    extra = [0.0]
+    calls: list[float] = []
+
+    def make(goal):
+        ctl = b.core.default_controller(goal)
+        extra[0] += slow
+        sample = ctl.sample_command
+
+        def spy(t, pose, h, **kw):
+            calls.append(t)
+            return sample(t, pose, h, **kw)
+
+        ctl.sample_command = spy
+        return ctl
+
+    core = ControllerCore(b.cfg, make_controller=make, clock=lambda: b.t + extra[0])
+    core.on_odom(b.t, b.t, b.pose, "odom", (0.0, 0.0))
+    b.core = core
+    t_goal = b.t
+    b.goal((0.0, 0.0, 0.0), t_goal + 4.0)
+    run = core.run
+    assert run is not None and run.t0 == t_goal and run.arrival == t_goal + 4.0
+    assert calls == [t_goal + slow]  # the law at the time the command leaves
+    p = b.cfg.period
+    gap = b.next - (t_goal + slow)
+    assert 0.25 * p - 1e-9 <= gap <= 1.25 * p + 1e-9  # the next tick: from then, on the grid
+    k = (run.arrival - b.next) / p
+    assert abs(k - round(k)) < 1e-6
+    b.run_until(t_goal + 4.5)
+    assert core.state == ARRIVED
+    assert math.hypot(*b.pose[:2]) < 1e-3 and abs(wrap(b.pose[2])) < math.radians(0.5)

@@ -14,7 +14,12 @@ Rules:
 * each tick runs the sampled-data law at the tick's real time, for the real time to the next
   tick, on the latest odometry predicted forward to that time along the commands sent
   (the exact arc of each held command), so a late odometry message or a late tick costs
-  nothing;
+  nothing; the tick that starts a goal reads the clock again after the start (with a
+  ``clock``), so the time the start took is not charged to the first command;
+* the robot loop's one-off costs (lazy imports, the clock's table for ``beta``) are paid
+  before any goal, by :meth:`ControllerCore.warm_up`: paid inside the first goal's tick
+  they would hold the run's first command back (0.5 s to 1 s on a loaded machine) while
+  the design's clock runs;
 * odometry older than ``odom_timeout`` stops the robot (zero velocity, status aborted) until a
   new goal; a new goal pre-empts the current run from the current pose;
 * after the arrival the robot holds zero velocity and the library re-triggers on a push.
@@ -42,9 +47,11 @@ RUNNING = "running"
 ARRIVED = "arrived"
 ABORTED = "aborted"
 
-#: Smallest odometry noise assumed (m, rad): it sets where the terminal phase starts.
-NOISE_FLOOR_XY = 1e-4
-NOISE_FLOOR_THETA = 1e-3
+#: Start pose of the dry run of :meth:`ControllerCore.warm_up`, in the goal's frame (m, m,
+#: rad): off the goal, off its axis and turned, so that every stage of a run is exercised.
+WARM_UP_START = (-1.0, 0.5, 0.3)
+#: Ticks of that dry run (the last few after its tf).
+WARM_UP_TICKS = 50
 #: Commands that a finished run never needs again are dropped after this many seconds.
 LOG_KEEP = 2.0
 
@@ -165,17 +172,22 @@ class ControllerCore:
     make_controller : callable, optional
         ``goal -> TBGRobotController`` (tests replace it); by default
         :meth:`default_controller`.
+    clock : callable, optional
+        ``() -> float``: the node's clock (s, the time axis of :meth:`tick`). When given,
+        a tick that starts a goal reads it again after the start and computes the first
+        command for that time.
     """
 
     def __init__(
         self,
         cfg: ControllerConfig,
         make_controller: Callable[[Pose], TBGRobotController] | None = None,
+        clock: Callable[[], float] | None = None,
     ) -> None:
         check_supported(cfg)
-        self._support = library_support()
         self.cfg = cfg
         self._make = make_controller or self.default_controller
+        self._clock = clock
         self.state = IDLE
         self.run: Run | None = None
         self.ctl: TBGRobotController | None = None
@@ -196,12 +208,10 @@ class ControllerCore:
         c = self.cfg
         lim = c.limits()
         robot = DifferentialDrive(c.wheel_radius, c.track) if c.wheel_radius > 0.0 else None
+        # the noise the user declared, and only that: the robot loop's terminal phase is
+        # always on, and declared noise makes it filter and track its reference from the
+        # first tick
         noise = (c.noise_xy, c.noise_theta) if c.noise_xy > 0.0 or c.noise_theta > 0.0 else None
-        if not self._support["terminal_distance"]:
-            # This robot loop runs its terminal phase only under declared noise: declare at
-            # least the timing's (a 0.1 ms jitter at 1 m/s is 0.1 mm), so that the last
-            # millimetres are finished on dead reckoning, not on law (19)'s 1/xi gain.
-            noise = (max(c.noise_xy, NOISE_FLOOR_XY), max(c.noise_theta, NOISE_FLOOR_THETA))
         extra: dict[str, Any] = {"latency": c.latency} if c.latency > 0.0 else {}
         return TBGRobotController(
             c.tf,
@@ -213,6 +223,36 @@ class ControllerCore:
             retrigger=(c.goal_tolerance_xy, c.goal_tolerance_theta),
             **extra,
         )
+
+    def warm_up(self) -> None:
+        """Pay the robot loop's one-off costs now, before any goal; nothing is kept.
+
+        The first controller of a process costs far more than the next ones (its start
+        integrates the design's path, which imports scipy.integrate on first use; the TBG
+        clock's table is built once per ``beta``): about 0.5 s here, 1 s on a loaded
+        machine, against a few ms afterwards. Paid inside the tick of the first goal, that
+        time would pass with the robot standing while the design's clock runs. This builds
+        a controller with the node's parameters and drives it on the ideal unicycle from
+        :data:`WARM_UP_START` through every stage of a run (law, terminal phase, final
+        arc, alignment) in :data:`WARM_UP_TICKS` ticks.
+
+        Raises
+        ------
+        TBGInputError
+            If the parameters give no controller (the node refuses to start).
+        """
+        goal = (0.0, 0.0, 0.0)
+        ctl = self._make(goal)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a stretch, a singular pose: not a real run
+            ctl.start(0.0, WARM_UP_START)
+            h = max(self.cfg.period, float(ctl.tf) / (WARM_UP_TICKS - 5))
+            pose: Pose = WARM_UP_START
+            t = 0.0
+            for _ in range(WARM_UP_TICKS):
+                v, w = ctl.sample_command(t, pose, h)
+                pose = arc(*pose, v, w, h)
+                t += h
 
     def _count(self, key: str) -> int:
         self.counts[key] = self.counts.get(key, 0) + 1
@@ -394,6 +434,10 @@ class ControllerCore:
             if fresh:
                 self._start_goal(now, self._pending, out)
                 self._pending = None
+                if out.new_run is not None and self._clock is not None:
+                    # the start itself took time (a plan under limits, a busy machine):
+                    # the first command is for now, not for when the tick began
+                    now = max(now, self._clock())
             elif self._odom is not None:
                 g, self._pending = self._pending, None
                 out.logs.append(

@@ -101,9 +101,12 @@ class TBGControllerNode(Node):
             NODE_NAME, automatically_declare_parameters_from_overrides=True, **node_kwargs
         )
         self.cfg: ControllerConfig = controller_config(read_params(self, CONTROLLER_PARAMS))
-        self.core = ControllerCore(self.cfg)
-        self.add_on_set_parameters_callback(refuse_changes)
         self._epoch_ns = self.get_clock().now().nanoseconds
+        self.core = ControllerCore(self.cfg, clock=self._now)
+        # the robot loop's one-off costs, now rather than in the first goal's tick (where
+        # the robot would stand still for them while the design's clock runs)
+        self.core.warm_up()
+        self.add_on_set_parameters_callback(refuse_changes)
         self.period = self.cfg.period
         twist_type = TwistStamped if self.cfg.stamped else Twist
         self.cmd_pub = self.create_publisher(twist_type, "cmd_vel", 10)
