@@ -225,6 +225,15 @@ class ReducedPath:
         return np.asarray(np.clip(u, -1.0, 1.0), dtype=np.float64)
 
 
+def load_tables() -> None:
+    """Load what :func:`integrate_path` needs on first use (scipy's RK45 table), now.
+
+    A control loop calls it at construction, so that its first ``start`` in a process does not
+    pay the import inside a tick.
+    """
+    _dp_dense()
+
+
 def _dp_dense() -> FloatArray:
     """The Dormand-Prince 5(4) continuous extension (scipy's RK45 table), loaded once."""
     global _DP_P

@@ -40,7 +40,7 @@ from ..clock import FastClock
 from ..controllers.base import Controller, register
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, wrap
-from ..law import B1_FLOOR, law19, law19_scalar
+from ..law import B1_FLOOR, law19, law19_scalar, load_tables
 from ..plant import DifferentialDrive, arc
 from ..timebase import TimeBaseGenerator
 from .estimator import Estimator
@@ -146,6 +146,7 @@ class TBGRobotController(Controller):
         headroom: float = 1.0,
     ) -> None:
         self.clock = FastClock(tf, beta)
+        load_tables()  # integrate_path's table: not inside the first tick's start()
         self.tf = self.tf_nominal = self.clock.tf
         self.beta = self.clock.beta
         if limits is not None and not isinstance(limits, Limits):
