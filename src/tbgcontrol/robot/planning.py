@@ -25,7 +25,7 @@ from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, reduced_start, to_goal_frame
 from ..law import integrate_path, psi_of, reduced_rates
 from ..plant import DifferentialDrive
-from ..timebase import beta_constant, profile
+from ..timebase import TF_MAX, TF_MIN, beta_constant, profile
 
 if TYPE_CHECKING:
     from ..analysis.atlas import Atlas
@@ -194,13 +194,15 @@ def unit_peaks(
     if robot is not None:
         right, left = robot.wheel_speeds(v, w)
         wheel = math.inf if singular else _peak(np.maximum(np.abs(right), np.abs(left)))
+        if r0 == 0.0:  # a turn on the spot: the wheels at the exact omega peak (closed form)
+            wheel = abs(float(robot.wheel_speeds(0.0, _spot_omega(a0, beta))[0]))
         if inf_acc and (moves_v or moves_w):
             wheel_acc = math.inf
         else:
             acc_r, acc_l = robot.wheel_speeds(dv, dw)
             wheel_acc = _peak(np.maximum(np.abs(acc_r), np.abs(acc_l)))
     # a turn on the spot peaks exactly at t = tf/2: |alpha0| max|xi'| = |alpha0| B 4^-beta
-    omega = abs(a0) * beta_constant(beta) * 4.0**-beta if r0 == 0.0 else _peak(np.abs(w))
+    omega = _spot_omega(a0, beta) if r0 == 0.0 else _peak(np.abs(w))
     return Peaks(
         v=math.inf if singular else _peak(np.abs(v)),
         omega=math.inf if singular else omega,
@@ -210,6 +212,11 @@ def unit_peaks(
         lateral=math.inf if singular else _peak(np.abs(v * w)),
         wheel_accel=wheel_acc,
     )
+
+
+def _spot_omega(alpha0: float, beta: float) -> float:
+    """Peak ``|omega|`` (1/s at tf = 1) of a turn on the spot: ``|alpha0| B 4^-beta``, at tf/2."""
+    return abs(alpha0) * beta_constant(beta) * 4.0**-beta
 
 
 def _tie_neighbour(start: FloatArray, goal: FloatArray) -> tuple[float, float]:
@@ -353,6 +360,13 @@ def plan(
                 "alpha_max or wheel_speed_max"
             )
         raise TBGInputError("the start is the goal: nothing to plan")
+    if not tf <= TF_MAX:
+        raise TBGInputError(
+            f"{binding}: the limits need tf = {tf:.3g} s, beyond the {TF_MAX:g} s the package "
+            "runs; no run respects them"
+        )
+    # a run shorter than TF_MIN is not one the package runs; a longer one only slows the peaks
+    tf = max(tf, TF_MIN)
     return Plan(tf=tf, binding=binding, bounds=bounds, peaks=unit.at(tf), beta=beta, method=method)
 
 
