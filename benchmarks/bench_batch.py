@@ -238,7 +238,7 @@ def cli_rows(quick: bool) -> list[dict[str, object]]:
         walls = []
         batch = ["batch", "--starts", str(src), "--tf", "1", "--beta", "0.75"]
         for _ in range(2):
-            wall, mem = _run_cli([*batch, "--out", str(folder / "out.csv")])
+            wall, mem = _run_cli([*batch, "--out", str(folder / "out.csv"), "--force"])
             walls.append(wall)
         t_py = best(lambda: subprocess.run([sys.executable, "-c", "import numpy"], check=True), 3)
         rows.append(

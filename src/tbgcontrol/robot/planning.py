@@ -25,7 +25,7 @@ from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, reduced_start, to_goal_frame
 from ..law import integrate_path, psi_of, reduced_rates
 from ..plant import DifferentialDrive
-from ..timebase import TF_MAX, TF_MIN, beta_constant, profile
+from ..timebase import beta_constant, profile
 
 if TYPE_CHECKING:
     from ..analysis.atlas import Atlas
@@ -360,13 +360,8 @@ def plan(
                 "alpha_max or wheel_speed_max"
             )
         raise TBGInputError("the start is the goal: nothing to plan")
-    if not tf <= TF_MAX:
-        raise TBGInputError(
-            f"{binding}: the limits need tf = {tf:.3g} s, beyond the {TF_MAX:g} s the package "
-            "runs; no run respects them"
-        )
-    # a run shorter than TF_MIN is not one the package runs; a longer one only slows the peaks
-    tf = max(tf, TF_MIN)
+    if not math.isfinite(tf):
+        raise TBGInputError(f"{binding}: the limits need an infinite tf; no run respects them")
     return Plan(tf=tf, binding=binding, bounds=bounds, peaks=unit.at(tf), beta=beta, method=method)
 
 
