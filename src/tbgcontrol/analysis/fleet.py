@@ -36,7 +36,6 @@ as not clear.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -45,15 +44,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
-from scipy.special import gammaln
 
 from .._validate import FloatArray, open_unit, poses, positive_float
-from ..clock import FastClock
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, wrap_angle
 from ..plant import DifferentialDrive
 from ..robot.limits import Limits
 from ..robot.planning import unit_peaks
+from ..timebase import beta_constant
+from .batch import _peak as _batch_peak
 
 IntArray = NDArray[np.int64]
 
@@ -74,8 +73,9 @@ LIMIT_NAMES = ("v_max", "omega_max", "a_max", "alpha_max", "wheel_speed_max")
 
 
 def _big_b(beta: FloatArray) -> FloatArray:
-    """``B = Gamma(1-beta)^2 / Gamma(2-2beta) = gamma tf``, elementwise."""
-    return np.asarray(np.exp(2.0 * gammaln(1.0 - beta) - gammaln(2.0 - 2.0 * beta)))
+    """``B = Gamma(1-beta)^2 / Gamma(2-2beta) = gamma tf`` (:func:`beta_constant`), elementwise."""
+    b = np.asarray(beta, dtype=np.float64)
+    return np.array([beta_constant(float(x)) for x in b.ravel()]).reshape(b.shape)
 
 
 def s_grid(n_near: int = N_NEAR, n_far: int = N_FAR, n_log: int = N_LOG) -> FloatArray:
@@ -272,19 +272,9 @@ class ReducedPaths:
 
 
 def _peak(values: FloatArray) -> FloatArray:
-    """Column maxima refined by a parabola through the largest sample and its neighbours."""
-    vals = np.where(np.isfinite(values), values, 0.0)
-    n = vals.shape[0]
-    k = np.argmax(vals, axis=0)
-    cols = np.arange(vals.shape[1])
-    km = np.clip(k, 1, n - 2)
-    y0, y1, y2 = vals[km - 1, cols], vals[km, cols], vals[km + 1, cols]
-    den = y0 - 2.0 * y1 + y2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        vertex = y1 - 0.125 * (y2 - y0) ** 2 / den
-    ok = (k == km) & (den < 0.0) & np.isfinite(vertex)
-    refined = np.where(ok, np.maximum(vertex, vals[k, cols]), vals[k, cols])
-    return np.asarray(refined, dtype=np.float64)
+    """Column maxima refined by a parabola (:func:`~tbgcontrol.analysis.batch._peak`), with
+    non-finite samples taken as 0."""
+    return _batch_peak(np.where(np.isfinite(values), values, 0.0))
 
 
 # -- per-robot limits --------------------------------------------------------------------
@@ -336,37 +326,6 @@ class _Timing:
     beta: FloatArray
     delay: FloatArray
     tf: FloatArray
-
-
-@functools.lru_cache(maxsize=64)
-def _clock(beta: float) -> tuple[FastClock, FloatArray]:
-    """The clock at ``tf = 1 s`` (its table depends on ``beta`` only) and its table."""
-    clock = FastClock(1.0, beta)
-    return clock, np.asarray(clock._table)  # (intervals, degree + 1), ascending powers
-
-
-def xi_pair_fast(tf: float, beta: float, t: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``(xi(t), 1 - xi(t))`` for an array of times, from :class:`~tbgcontrol.clock.FastClock`'s
-    table (vectorised; about 1e-14 relative, like the scalar clock, 50x faster than the
-    closed form's ``betaincinv``)."""
-    clock, table = _clock(beta)
-    t = np.asarray(t, dtype=np.float64)
-    u = t / tf
-    early = u <= 0.5
-    uu = np.clip(np.where(early, u, (tf - t) / tf), 0.0, 0.5)
-    z = (clock._ab * uu) ** clock._inv_a
-    i = np.clip((z / clock._h).astype(np.int64), 0, table.shape[0] - 1)
-    x = 2.0 * (z - clock._h * i) / clock._h - 1.0
-    c = table[i]
-    rho = c[..., -1]
-    for k in range(table.shape[1] - 2, -1, -1):
-        rho = rho * x + c[..., k]
-    w = z * rho
-    xi = np.where(early, 1.0 - w, w)
-    om = np.where(early, w, 1.0 - w)
-    xi = np.where(u <= 0.0, 1.0, np.where(u >= 1.0, 0.0, xi))
-    om = np.where(u <= 0.0, 0.0, np.where(u >= 1.0, 1.0, om))
-    return xi, om
 
 
 def _log_xi(timing: _Timing, t: FloatArray, cols: IntArray | None = None) -> FloatArray:
