@@ -46,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
 from .._validate import FloatArray, open_unit, poses, positive_float
+from ..clock import FastClock
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, wrap_angle
 from ..plant import DifferentialDrive
@@ -326,6 +327,12 @@ class _Timing:
     beta: FloatArray
     delay: FloatArray
     tf: FloatArray
+
+
+def xi_pair_fast(tf: float, beta: float, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``(xi(t), 1 - xi(t))`` for an array of times: :meth:`FastClock.pair_array` (about 1e-14
+    relative, 50x faster than the closed form's ``betaincinv``; the table is cached per beta)."""
+    return FastClock(tf, beta).pair_array(t)
 
 
 def _log_xi(timing: _Timing, t: FloatArray, cols: IntArray | None = None) -> FloatArray:

@@ -216,7 +216,7 @@ def unit_peaks(
 
 def _spot_omega(alpha0: float, beta: float) -> float:
     """Peak ``|omega|`` (1/s at tf = 1) of a turn on the spot: ``|alpha0| B 4^-beta``, at tf/2."""
-    return abs(alpha0) * beta_constant(beta) * 4.0**-beta
+    return float(abs(alpha0) * beta_constant(beta) * 4.0**-beta)
 
 
 def _tie_neighbour(start: FloatArray, goal: FloatArray) -> tuple[float, float]:
