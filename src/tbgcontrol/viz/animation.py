@@ -100,22 +100,32 @@ def animate_runs(
     frames = []
     for k in range(n_frames):  # one draw per frame (FuncAnimation + PillowWriter draw twice)
         draw(k)
-        fig.canvas.draw()
-        rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
-        frames.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64))
+        frames.append(gif_frame(fig))
         report(progress, k + 1, n_frames)
     plt.close(fig)
+    write_gif(p, frames, fps)
+    return p
+
+
+def gif_frame(fig: Any) -> Image.Image:
+    """The figure as drawn now, one 64-colour GIF frame."""
+    fig.canvas.draw()
+    rgba = np.asarray(fig.canvas.buffer_rgba())
+    return Image.fromarray(rgba[..., :3].copy()).quantize(colors=64)
+
+
+def write_gif(path: Path, frames: Sequence[Image.Image], fps: int) -> None:
+    """Write ``frames`` as a looping GIF at ``fps`` frames per second, atomically."""
 
     def write(tmp: Path) -> None:
         frames[0].save(
             tmp,
             format="GIF",
             save_all=True,
-            append_images=frames[1:],
+            append_images=list(frames[1:]),
             duration=round(1000 / fps),
             loop=0,
             optimize=False,
         )
 
-    atomic_write(p, write)
-    return p
+    atomic_write(path, write)

@@ -14,11 +14,10 @@ import numpy as np
 from matplotlib.collections import EllipseCollection, LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
-from PIL import Image
 
 from ..analysis.fleet import FleetPlan
 from ..errors import TBGInputError
-from ..io import atomic_write
+from .animation import gif_frame, write_gif
 from .plotting import path_extent, save_figure
 
 
@@ -152,23 +151,9 @@ def animate_fleet(
         discs.set_offsets(pose[k, :, :2])
         ticks.set_segments(_ticks(pose[k], 1.6 * radius))
         clock.set_text(f"t = {t[k]:7.3f} s")
-        fig.canvas.draw()
-        rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
-        frames.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64))
+        frames.append(gif_frame(fig))
     plt.close(fig)
-
-    def write(tmp: Path) -> None:
-        frames[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=frames[1:],
-            duration=round(1000 / fps),
-            loop=0,
-            optimize=False,
-        )
-
-    atomic_write(p, write)
+    write_gif(p, frames, fps)
     return p
 
 
