@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import csv
 import math
 import os
 import re
@@ -54,7 +55,7 @@ from .._progress import Progress
 from .._validate import finite_float, positive_float
 from ..controllers import CONTROLLERS, Controller, TBGController, make_controller
 from ..errors import SteepTimeBaseWarning, TBGInputError
-from ..io import check_output_file, check_output_folder
+from ..io import check_output_file, check_output_folder, open_text
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -432,3 +433,51 @@ def note(args: argparse.Namespace, message: str) -> None:
 def warn(message: str) -> None:
     """One warning line on stderr, ``tbg: warning: ...`` (also with ``--quiet``)."""
     print(f"tbg: warning: {message}", file=sys.stderr)
+
+
+def table_rows(path: str, flag: str, columns: Sequence[str]) -> Iterator[tuple[int, list[str]]]:
+    """``(row number, cells of columns)`` of a CSV input named by ``flag``, one way for all.
+
+    The file may carry a UTF-8 BOM or be gzipped (:func:`tbgcontrol.io.open_text`); its header
+    must hold every column; blank lines are skipped (but counted, so row numbers are the data
+    lines of the file); a row with another field count than the header is refused, naming it.
+    """
+    if not Path(path).is_file():
+        raise TBGInputError(f"{flag} {path!r}: no such file")
+    with open_text(path, flag) as fh:
+        reader = csv.reader(fh)
+        try:
+            header = next(reader, None)
+            names = [h.strip() for h in header] if header else []
+            missing = [c for c in columns if c not in names]
+            if missing:
+                raise TBGInputError(
+                    f"{flag} {path!r}: the header must have {','.join(columns)}; missing "
+                    f"{','.join(missing)}"
+                )
+            idx = [names.index(c) for c in columns]
+            for n, row in enumerate(reader, start=1):
+                if not row or all(not c.strip() for c in row):
+                    continue
+                if len(row) != len(names):
+                    raise TBGInputError(
+                        f"{flag} {path!r}: row {n} has {len(row)} fields, the header {len(names)}"
+                    )
+                yield n, [row[j] for j in idx]
+        except UnicodeDecodeError:
+            raise TBGInputError(f"{flag} {path!r}: not UTF-8 text") from None
+        except csv.Error as exc:
+            raise TBGInputError(f"{flag} {path!r}: {exc}") from None
+
+
+def table_number(path: str, flag: str, n: int, column: str, text: str) -> float:
+    """The cell ``text`` of row ``n`` as a finite float, or a one-line error naming both."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise TBGInputError(
+            f"{flag} {path!r}: row {n}: {column} = {text!r} is not a number"
+        ) from None
+    if not math.isfinite(v):
+        raise TBGInputError(f"{flag} {path!r}: row {n}: {column} must be finite")
+    return v

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 from pathlib import Path
 from typing import Any
@@ -13,6 +12,7 @@ import numpy as np
 from ..errors import TBGInputError
 from ..plant import DifferentialDrive
 from ..robot.limits import Limits
+from ._common import table_number, table_rows
 
 NAME = "fleet"
 HELP = "plan robots that arrive together and check their clearance in space-time"
@@ -102,47 +102,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def read_robots(path: str) -> tuple[list[str], np.ndarray, np.ndarray]:
     """Ids, starts (N, 3) and goals (N, 3) from a ``--robots`` CSV; bad rows name the row."""
-    src = Path(path)
-    if not src.is_file():
-        raise TBGInputError(f"--robots {path!r}: no such file")
     ids: list[str] = []
     rows: list[list[float]] = []
-    with src.open(newline="", encoding="utf-8") as fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        names = [h.strip() for h in header] if header else []
-        missing = [c for c in COLUMNS if c not in names]
-        if missing:
-            raise TBGInputError(
-                f"--robots {path!r}: the header must have {','.join(COLUMNS)}; missing "
-                f"{','.join(missing)}"
-            )
-        idx = [names.index(c) for c in COLUMNS]
-        for n, row in enumerate(reader, start=1):
-            if not row or all(not c.strip() for c in row):
-                continue
-            if len(row) != len(names):
-                raise TBGInputError(
-                    f"--robots {path!r}: row {n} has {len(row)} fields, the header {len(names)}"
-                )
-            rid = row[idx[0]].strip()
-            if not rid:
-                raise TBGInputError(f"--robots {path!r}: row {n} has an empty id")
-            if rid in ids:
-                raise TBGInputError(f"--robots {path!r}: row {n} repeats id {rid!r}")
-            vals = []
-            for col, j in zip(COLUMNS[1:], idx[1:], strict=True):
-                try:
-                    v = float(row[j])
-                except ValueError:
-                    raise TBGInputError(
-                        f"--robots {path!r}: row {n}: {col} = {row[j]!r} is not a number"
-                    ) from None
-                if not math.isfinite(v):
-                    raise TBGInputError(f"--robots {path!r}: row {n}: {col} must be finite")
-                vals.append(v)
-            ids.append(rid)
-            rows.append(vals)
+    for n, cells in table_rows(path, "--robots", COLUMNS):
+        rid = cells[0].strip()
+        if not rid:
+            raise TBGInputError(f"--robots {path!r}: row {n} has an empty id")
+        if rid in ids:
+            raise TBGInputError(f"--robots {path!r}: row {n} repeats id {rid!r}")
+        rows.append(
+            [
+                table_number(path, "--robots", n, c, t)
+                for c, t in zip(COLUMNS[1:], cells[1:], strict=True)
+            ]
+        )
+        ids.append(rid)
     if not rows:
         raise TBGInputError(f"--robots {path!r}: no robots")
     arr = np.asarray(rows, dtype=np.float64)

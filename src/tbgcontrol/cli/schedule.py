@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import csv
-import math
 import sys
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import TBGInputError
-from ._common import check_out, pose_arg
+from ._common import check_out, pose_arg, table_number, table_rows
 from .fleet import add_limit_arguments, limits_from_args
 
 NAME = "schedule"
@@ -38,50 +35,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def read_waypoints(path: str) -> tuple[np.ndarray, np.ndarray]:
     """Times (M,) and poses (M, 3) of a ``--waypoints`` CSV; bad rows name the row."""
-    src = Path(path)
-    if not src.is_file():
-        raise TBGInputError(f"--waypoints {path!r}: no such file")
     rows: list[list[float]] = []
-    with src.open(newline="", encoding="utf-8") as fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        names = [h.strip() for h in header] if header else []
-        missing = [c for c in COLUMNS if c not in names]
-        if missing:
+    for n, cells in table_rows(path, "--waypoints", COLUMNS):
+        vals = [
+            table_number(path, "--waypoints", n, c, t) for c, t in zip(COLUMNS, cells, strict=True)
+        ]
+        if rows and vals[0] <= rows[-1][0]:
             raise TBGInputError(
-                f"--waypoints {path!r}: the header must have t,x,y,theta; missing "
-                f"{','.join(missing)}"
+                f"--waypoints {path!r}: row {n}: t = {vals[0]:g} s does not increase "
+                f"(previous {rows[-1][0]:g} s)"
             )
-        idx = [names.index(c) for c in COLUMNS]
-        for n, row in enumerate(reader, start=1):
-            if not row or all(not c.strip() for c in row):
-                continue
-            if len(row) != len(names):
-                raise TBGInputError(
-                    f"--waypoints {path!r}: row {n} has {len(row)} fields, the header {len(names)}"
-                )
-            vals = []
-            for col, j in zip(COLUMNS, idx, strict=True):
-                try:
-                    v = float(row[j])
-                except ValueError:
-                    raise TBGInputError(
-                        f"--waypoints {path!r}: row {n}: {col} = {row[j]!r} is not a number"
-                    ) from None
-                if not math.isfinite(v):
-                    raise TBGInputError(f"--waypoints {path!r}: row {n}: {col} must be finite")
-                vals.append(v)
-            if rows and vals[0] <= rows[-1][0]:
-                raise TBGInputError(
-                    f"--waypoints {path!r}: row {n}: t = {vals[0]:g} s does not increase "
-                    f"(previous {rows[-1][0]:g} s)"
-                )
-            if vals[0] <= 0.0:
-                raise TBGInputError(
-                    f"--waypoints {path!r}: row {n}: t = {vals[0]:g} s must be after the start "
-                    "(t = 0)"
-                )
-            rows.append(vals)
+        if vals[0] <= 0.0:
+            raise TBGInputError(
+                f"--waypoints {path!r}: row {n}: t = {vals[0]:g} s must be after the start (t = 0)"
+            )
+        rows.append(vals)
     if not rows:
         raise TBGInputError(f"--waypoints {path!r}: no waypoints")
     arr = np.asarray(rows, dtype=np.float64)
