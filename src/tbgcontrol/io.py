@@ -142,15 +142,26 @@ def open_text(path: str | Path, flag: str = "") -> TextIO:
     mark (what spreadsheets write as "CSV UTF-8") is dropped. Undecodable bytes raise
     :class:`TBGInputError` when they are read (see :func:`read_csv`).
     """
+    return io.TextIOWrapper(open_binary(path, flag), encoding="utf-8-sig", newline="")
+
+
+#: The UTF-8 byte-order mark (dropped at the start of a text file).
+UTF8_BOM = b"\xef\xbb\xbf"
+
+
+def open_binary(path: str | Path, flag: str = "") -> IO[bytes]:
+    """Open a file for reading its bytes, decompressed if it is gzip (whatever its name).
+
+    The bytes :func:`open_text` decodes (a BOM is not dropped here: see :data:`UTF8_BOM`).
+    """
     p = input_file(path, flag)
     try:
         with p.open("rb") as fh:
             magic = fh.read(2)
-        # the stream outlives this function: the caller closes the wrapper around it
-        raw = cast(IO[bytes], gzip.GzipFile(p, "rb") if magic == GZIP_MAGIC else p.open("rb"))
+        # the stream outlives this function: the caller closes it
+        return cast(IO[bytes], gzip.GzipFile(p, "rb") if magic == GZIP_MAGIC else p.open("rb"))
     except OSError as exc:
         raise TBGInputError(f"{_describe(p, flag)}: cannot read it ({exc.strerror})") from None
-    return io.TextIOWrapper(raw, encoding="utf-8-sig", newline="")
 
 
 @dataclass

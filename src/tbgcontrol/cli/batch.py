@@ -22,6 +22,7 @@ import argparse
 import contextlib
 import csv
 import gzip
+import io
 import math
 from collections.abc import Iterator
 from pathlib import Path
@@ -31,7 +32,16 @@ import numpy as np
 
 from .._validate import open_unit
 from ..errors import TBGInputError
-from ..io import GZIP_MAGIC, Outputs, count_csv_rows, input_file, open_text, same_file
+from ..io import (
+    GZIP_MAGIC,
+    UTF8_BOM,
+    Outputs,
+    count_csv_rows,
+    input_file,
+    open_binary,
+    open_text,
+    same_file,
+)
 from ._common import (
     add_budget_options,
     check_budget,
@@ -112,28 +122,126 @@ def run(args: argparse.Namespace) -> int:
         seconds=rows * SECONDS_PER_ROW,
     )
     engine = choose_engine("auto", rows)
-    where = f"--starts {args.starts!r}"
     with (
-        open_text(src, "--starts") as fh,
         progress(args, rows, "rows", "batch") as bar,
         Outputs() as staged,
+        staged.file(out).open("wb") as fo,
+        _threads(engine, n_workers),
     ):
-        cols = read_header(fh, args.starts)
-        with staged.file(out).open("wb") as fo:
-            fo.write((",".join(BATCH_COLUMNS) + "\n").encode())
-            done = 0
-            for lines in _chunks(fh, where):
-                vals, ok, raw = parse_chunk(lines, cols)
-                res = None
-                if ok.any():
-                    res = simulate_batch(vals[ok], goal, tf, beta, workers=n_workers, engine=engine)
-                fo.write(format_chunk(res, ok, raw, compiled=engine == "kernel"))
-                done += len(lines)
-                if bar is not None:
-                    bar(done, max(rows, done))
+        fo.write((",".join(BATCH_COLUMNS) + "\n").encode())
+        done = 0
+        for vals, ok, raw, n_lines in _parsed_chunks(src, args.starts, engine == "kernel"):
+            res = None
+            if ok.any():
+                res = simulate_batch(vals[ok], goal, tf, beta, workers=n_workers, engine=engine)
+            fo.write(format_chunk(res, ok, raw, compiled=engine == "kernel"))
+            done += n_lines
+            if bar is not None:
+                bar(done, max(rows, done))
         if bar is not None:
             bar(done, done)
     return 0
+
+
+Parsed = tuple[np.ndarray, np.ndarray, dict[int, str], int]
+
+
+def _parsed_chunks(src: Path, name: str, compiled: bool) -> Iterator[Parsed]:
+    """``(values, valid, cells of the invalid rows, lines read)`` of each chunk of rows.
+
+    ``compiled``: the file's bytes go to the compiled parser (:mod:`._columnar`), else its
+    text lines to :func:`parse_chunk`; the same rows and values either way.
+    """
+    where = f"--starts {name!r}"
+    with open_text(src, "--starts") as fh:
+        cols, head = _header(fh, name)
+        if not compiled:
+            for lines in _chunks(fh, where):
+                yield (*parse_chunk(lines, cols), len(lines))
+            return
+    skip = len(head.encode("utf-8"))
+    with open_binary(src, "--starts") as raw:
+        with _reading(where):
+            if raw.read(len(UTF8_BOM)) != UTF8_BOM:
+                skip -= len(UTF8_BOM)
+            raw.read(skip)
+        for data in _byte_chunks(raw, where):
+            with _reading(where):
+                parsed = parse_bytes(data, cols)
+            yield parsed
+
+
+def _byte_chunks(raw: IO[bytes], where: str) -> Iterator[bytes]:
+    """The bytes after the header in blocks of whole lines (cut after a ``\n`` or ``\r``)."""
+    carry = b""
+    while True:
+        with _reading(where):
+            block = raw.read(CHUNK_LINES * BYTES_PER_LINE)
+        if not block:
+            if carry:
+                yield carry
+            return
+        data = carry + block if carry else block
+        cut = max(data.rfind(b"\n"), data.rfind(b"\r")) + 1
+        if cut == 0:
+            carry = data
+            continue
+        carry = data[cut:]
+        yield data[:cut]
+
+
+def parse_bytes(data: bytes, cols: list[int]) -> Parsed:
+    """:func:`parse_chunk` of the lines in ``data`` (UTF-8), by the compiled parser.
+
+    The lines it leaves (anything but plain numbers, see :mod:`._columnar`) get the rule of
+    record; blank lines are dropped; a chunk with a line end other than ``\n`` or ``\r\n``,
+    or a quoted cell across lines, is parsed as text lines by :func:`parse_chunk`.
+    """
+    n_cr = data.count(b"\r")
+    if n_cr and n_cr != data.count(b"\r\n") + data.endswith(b"\r"):
+        return _text_chunk(data, cols)
+    from ._columnar import parse_block
+
+    vals, ok, ends = parse_block(data, cols)
+    rest = np.flatnonzero(~ok)
+    if not rest.size:
+        return vals, ok, {}, int(ok.size)
+    starts = np.concatenate([[0], ends[:-1] + 1])
+    texts = [data[a : b + 1].decode("utf-8") for a, b in zip(starts[rest], ends[rest], strict=True)]
+    blank = np.array([t.isspace() for t in texts], dtype=bool)
+    odd = rest[~blank]
+    rows = list(csv.reader([t for t, b in zip(texts, blank, strict=True) if not b]))
+    if len(rows) != odd.size:  # a quoted cell spans lines
+        return _text_chunk(data, cols)
+    v, good, cells = _parse_rows(rows, cols)
+    vals[odd] = v
+    ok[odd] = good
+    raw = {int(i): cells[j] for j, i in enumerate(odd.tolist()) if not good[j]}
+    if blank.any():
+        keep = np.ones(ok.size, dtype=bool)
+        keep[rest[blank]] = False
+        index = np.cumsum(keep) - 1  # row of each kept line
+        raw = {int(index[i]): c for i, c in raw.items()}
+        vals, ok = vals[keep], ok[keep]
+    return vals, ok, raw, int(ends.size)
+
+
+def _text_chunk(data: bytes, cols: list[int]) -> Parsed:
+    lines = [ln for ln in io.StringIO(data.decode("utf-8"), newline="") if not ln.isspace()]
+    return (*parse_chunk(lines, cols), len(lines)) if lines else (*_empty(cols), 0)
+
+
+def _empty(cols: list[int]) -> tuple[np.ndarray, np.ndarray, dict[int, str]]:
+    return np.zeros((0, len(cols))), np.zeros(0, dtype=bool), {}
+
+
+def _threads(engine: str, n: int) -> contextlib.AbstractContextManager[None]:
+    """The compiled parser and formatter on ``n`` threads, as the kernel."""
+    if engine != "kernel":
+        return contextlib.nullcontext()
+    from ..analysis._kernel import threads
+
+    return threads(n)
 
 
 def count_rows(path: Path, flag: str) -> int:
@@ -169,16 +277,24 @@ def _reading(where: str) -> Iterator[None]:
 
 def read_header(fh: IO[str], name: str) -> list[int]:
     """Column indices of ``x``, ``y``, ``theta`` in the header (the first non-blank line)."""
+    return _header(fh, name)[0]
+
+
+def _header(fh: IO[str], name: str) -> tuple[list[int], str]:
+    """:func:`read_header` and the text read up to the end of the header line."""
+    read = []
     with _reading(f"--starts {name!r}"):
         line = fh.readline()
+        read.append(line)
         while line and line.isspace():
             line = fh.readline()
+            read.append(line)
         header = next(csv.reader([line]), None) if line else None
     names = [h.strip() for h in header] if header else []
     if not {"x", "y", "theta"} <= set(names):
         got = ",".join(names) if line else "an empty file"
         raise TBGInputError(f"--starts {name!r}: needs a header with x,y,theta, got {got!r}")
-    return [names.index(c) for c in ("x", "y", "theta")]
+    return [names.index(c) for c in ("x", "y", "theta")], "".join(read)
 
 
 def _chunks(fh: IO[str], where: str) -> Iterator[list[str]]:
@@ -276,9 +392,9 @@ def format_chunk(res: Any, ok: np.ndarray, raw: dict[int, str], compiled: bool =
         return b"".join((raw[i] + ",,,,,,,,invalid\n").encode() for i in range(n))
     table, cusps = _result_table(res)
     if compiled:
-        from ..analysis._csvformat import format_table
+        from ._columnar import format_rows
 
-        text, offsets = format_table(table, cusps)
+        text, offsets = format_rows(table, cusps)
     else:
         text = _format_python(table, cusps)
         offsets = None
