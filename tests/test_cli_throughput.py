@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import gzip
 import math
+import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -196,3 +198,70 @@ def test_compiled_parser_is_float() -> None:
     assert plain.mean() > 0.3  # the fast path takes most (not the 21-digit cells)
     np.testing.assert_array_equal(got[plain], want[plain])
     assert np.all(np.signbit(got[plain]) == np.signbit(want[plain]))
+
+
+# -- tbg atlas ------------------------------------------------------------------------------------
+def _atlas_files(out: Path) -> dict[str, np.ndarray]:
+    with np.load(out / "atlas.npz") as z:
+        return {k: z[k] for k in z.files}
+
+
+def test_atlas_in_a_child_process_is_the_same_atlas(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Computed in a forked process (while matplotlib loads) or here: the same arrays, the
+    same summary, one render per format."""
+    import matplotlib.figure
+
+    from tbgcontrol.cli import atlas as cli_atlas
+
+    draws: list[int] = []
+    real_draw = matplotlib.figure.Figure.draw
+
+    def counted(self: matplotlib.figure.Figure, renderer: object) -> None:
+        draws.append(1)
+        real_draw(self, renderer)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "draw", counted)
+    started: list[object] = []
+    real_start = cli_atlas._Child.start
+
+    def start(*a: object) -> object:
+        child = real_start(*a)  # type: ignore[arg-type]
+        started.append(child)
+        return child
+
+    monkeypatch.setattr(cli_atlas._Child, "start", staticmethod(start))
+    here, there = tmp_path / "here", tmp_path / "there"
+    unsafe = sys.platform != "linux" or "numba" in sys.modules or threading.active_count() > 1
+    res = run_cli(["atlas", "--beta", "0.7", "--res", "24", "--svg", "--out", there], timeout=60)
+    assert res.rc == 0, res.err
+    assert draws == [1, 1]  # PNG and SVG, each drawn once
+    monkeypatch.setattr(cli_atlas._Child, "start", staticmethod(lambda *a: None))
+    res2 = run_cli(["atlas", "--beta", "0.7", "--res", "24", "--out", here], timeout=60)
+    assert res2.rc == 0, res2.err
+    assert res.out == res2.out
+    a, b = _atlas_files(there), _atlas_files(here)
+    assert a.keys() == b.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    assert not (here / "atlas.svg").exists() and (there / "atlas.svg").exists()
+    assert len(started) == 1 and (started[0] is None) == unsafe  # forked where it is safe
+
+
+def test_atlas_error_in_the_child_is_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An error while computing in the child comes back as the parent's one-line error."""
+    from tbgcontrol.analysis import atlas as atlas_mod
+    from tbgcontrol.errors import TBGInputError
+
+    def broken(*a: object, **k: object) -> None:
+        raise TBGInputError("--beta made the test's atlas fail")
+
+    monkeypatch.setattr(atlas_mod, "compute_atlas", broken)
+    res = run_cli(["atlas", "--beta", "0.7", "--res", "8", "--out", tmp_path / "a"], timeout=60)
+    assert res.rc == 2
+    assert res.err.strip().endswith("--beta made the test's atlas fail")
+    assert res.err.count("\n") == 1
+    assert not (tmp_path / "a").exists()

@@ -22,6 +22,22 @@ from ..io import atomic_write, atomic_write_text
 FORMATS = ("png", "svg", "pdf")
 
 
+#: Ticks of the chart's axes (rad) and their labels: the singular set is at +-pi/2.
+AXIS_TICKS = (-math.pi, -math.pi / 2, 0.0, math.pi / 2, math.pi)
+AXIS_LABELS = ("-pi", "-pi/2", "0", "pi/2", "pi")
+
+
+def log_ticks(lo: float, hi: float, n: int = 5) -> list[float]:
+    """About ``n`` ticks for a log colour scale on ``[lo, hi]`` (``0 < lo < hi``), rounded
+    to two significant digits and kept inside."""
+    out: list[float] = []
+    for v in np.geomspace(lo, hi, n).tolist():
+        t = float(f"{v:.2g}")
+        if lo <= t <= hi and t not in out:
+            out.append(t)
+    return out or [lo]
+
+
 def plot_atlas(atlas: Atlas) -> Figure:
     """Heatmaps of every field with the singular set drawn."""
     titles = {
@@ -37,7 +53,7 @@ def plot_atlas(atlas: Atlas) -> Figure:
     # a fixed layout: constrained layout would be solved again for every file written
     fig.subplots_adjust(left=0.045, right=0.985, bottom=0.065, top=0.92, wspace=0.28, hspace=0.3)
     ext = (-math.pi, math.pi, -math.pi, math.pi)
-    for ax, key in zip(axes.ravel(), titles, strict=True):
+    for i, (ax, key) in enumerate(zip(axes.ravel(), titles, strict=True)):
         data = np.asarray(getattr(atlas, key), dtype=np.float64).T  # rows: alpha0
         finite = data[np.isfinite(data)]
         if (
@@ -64,14 +80,24 @@ def plot_atlas(atlas: Atlas) -> Figure:
                 cmap="twilight" if key == "turn" else "viridis",
                 interpolation="nearest",
             )
-        fig.colorbar(im, ax=ax, shrink=0.85)
+        cb = fig.colorbar(im, ax=ax, shrink=0.85)
+        if isinstance(im.norm, LogNorm):  # a few plain labels: no mathtext, no minor ticks
+            ticks = log_ticks(float(im.norm.vmin), float(im.norm.vmax))
+            cb.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
+            cb.ax.minorticks_off()
         for x in (-math.pi / 2, math.pi / 2):
             ax.axvline(x, color="w", lw=1.2, ls="--")
         for y in (-math.pi, math.pi - 1e-9):
             ax.axhline(y, color="r", lw=2.0)
-        ax.set_title(titles[key], fontsize=10)
-        ax.set_xlabel("psi0 = theta0 - phi0 [rad]")
-        ax.set_ylabel("alpha0 [rad]")
+        # fixed ticks, title and labels: nothing laid out again from the tick labels' boxes
+        ax.set_xticks(AXIS_TICKS, AXIS_LABELS)
+        ax.set_yticks(AXIS_TICKS, AXIS_LABELS)
+        ax.set_title(titles[key], fontsize=10, y=1.01)
+        ax.text(0.5, -0.09, "psi0 = theta0 - phi0 [rad]", transform=ax.transAxes,
+                ha="center", va="top")  # fmt: skip
+        if i % 3 == 0:
+            ax.text(-0.13, 0.5, "alpha0 [rad]", transform=ax.transAxes, rotation=90,
+                    ha="right", va="center")  # fmt: skip
     fig.suptitle(
         f"Atlas of law (19), beta = {atlas.beta:g}: white dashed b1 = 0 "
         "(psi0 = +-pi/2), red alpha0 = +-pi",
@@ -101,7 +127,10 @@ def write_atlas(atlas: Atlas, out: Path, formats: Sequence[str] = ("png",)) -> N
         for fmt in dict.fromkeys(formats):
 
             def render(tmp: Path, fmt: str = fmt) -> None:
-                fig.savefig(tmp, format=fmt, dpi=110 if fmt == "png" else "figure")
+                if fmt == "png":  # zlib level 1: a third of the encoding time, ~10% larger
+                    fig.savefig(tmp, format=fmt, dpi=110, pil_kwargs={"compress_level": 1})
+                else:
+                    fig.savefig(tmp, format=fmt)
 
             atomic_write(out / f"atlas.{fmt}", render)
     atomic_write_text(out / "atlas.md", summary_markdown(atlas))
