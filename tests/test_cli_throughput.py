@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tbgcontrol._fork import fork_is_safe
 from tbgcontrol.analysis import batch as engine_mod
 from tbgcontrol.analysis.batch import kernel_available
 from tbgcontrol.cli import batch as cli_batch
@@ -224,20 +225,20 @@ def test_atlas_in_a_child_process_is_the_same_atlas(
 
     monkeypatch.setattr(matplotlib.figure.Figure, "draw", counted)
     started: list[object] = []
-    real_start = cli_atlas._Child.start
+    real_start = cli_atlas._start_child
 
     def start(*a: object) -> object:
         child = real_start(*a)  # type: ignore[arg-type]
         started.append(child)
         return child
 
-    monkeypatch.setattr(cli_atlas._Child, "start", staticmethod(start))
+    monkeypatch.setattr(cli_atlas, "_start_child", start)
     here, there = tmp_path / "here", tmp_path / "there"
     unsafe = sys.platform != "linux" or "numba" in sys.modules or threading.active_count() > 1
     res = run_cli(["atlas", "--beta", "0.7", "--res", "24", "--svg", "--out", there], timeout=60)
     assert res.rc == 0, res.err
     assert draws == [1, 1]  # PNG and SVG, each drawn once
-    monkeypatch.setattr(cli_atlas._Child, "start", staticmethod(lambda *a: None))
+    monkeypatch.setattr(cli_atlas, "_start_child", lambda *a: None)
     res2 = run_cli(["atlas", "--beta", "0.7", "--res", "24", "--out", here], timeout=60)
     assert res2.rc == 0, res2.err
     assert res.out == res2.out
@@ -247,6 +248,7 @@ def test_atlas_in_a_child_process_is_the_same_atlas(
         np.testing.assert_array_equal(a[k], b[k])
     assert not (here / "atlas.svg").exists() and (there / "atlas.svg").exists()
     assert len(started) == 1 and (started[0] is None) == unsafe  # forked where it is safe
+    assert unsafe == (not fork_is_safe())
 
 
 def test_atlas_error_in_the_child_is_one_line(

@@ -9,15 +9,12 @@ none; other files in an existing ``--out`` are left alone); a progress bar on a 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
-import pickle
-import signal
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, cast
 
+from .._fork import Forked
 from .._validate import open_unit
 from ..errors import TBGInputError
 from ..io import Outputs
@@ -75,14 +72,14 @@ def run(args: argparse.Namespace) -> int:
         unit="grid points",
     )
     formats = (("png", "svg") if args.svg else ("png",)) if args.figure else ()
-    child = _Child.start(beta, args.res, n_workers) if formats and not wants_bar(args) else None
+    child = _start_child(beta, args.res, n_workers) if formats and not wants_bar(args) else None
     if child is not None:  # the atlas is computed on the other core while matplotlib loads
         try:
             from ..viz.atlas import write_atlas
         except BaseException:
             child.kill()
             raise
-        atlas = child.result()
+        atlas = cast("Atlas", child.result())
     else:
         atlas = _compute_here(args, beta, points, n_workers, bool(formats))
     from ..viz.atlas import write_atlas
@@ -93,6 +90,13 @@ def run(args: argparse.Namespace) -> int:
         summary = (folder / "atlas.md").read_text()
     sys.stdout.write(summary)
     return 0
+
+
+def _start_child(beta: float, res: int, n_workers: int) -> Forked | None:
+    """The atlas computed in a forked process (``None`` where that is not safe)."""
+    from ..analysis.atlas import compute_atlas
+
+    return Forked.start(compute_atlas, beta, res, n_workers)
 
 
 def _compute_here(
@@ -121,68 +125,6 @@ def _compute_here(
             except BaseException:
                 stop.set()
                 raise
-
-
-class _Child:
-    """The atlas computed in a forked process (the other core), sent back through a pipe."""
-
-    def __init__(self, pid: int, fd: int) -> None:
-        self.pid, self.fd = pid, fd
-
-    @classmethod
-    def start(cls, beta: float, res: int, n_workers: int) -> _Child | None:
-        """Fork and compute; ``None`` where a fork is not safe (not Linux, threads running,
-        numba loaded in this process)."""
-        if sys.platform != "linux" or threading.active_count() > 1 or "numba" in sys.modules:
-            return None
-        from ..analysis.atlas import compute_atlas
-
-        r, w = os.pipe()
-        pid = os.fork()
-        if pid:
-            os.close(w)
-            return cls(pid, r)
-        code = 0  # the child: compute, send, leave without touching the parent's state
-        try:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-            os.close(r)
-            try:
-                payload = pickle.dumps((True, compute_atlas(beta, res, n_workers)))
-            except Exception as exc:  # sent to the parent, raised there
-                try:
-                    payload = pickle.dumps((False, exc))
-                except Exception:
-                    payload = pickle.dumps((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
-            with os.fdopen(w, "wb") as fo:
-                fo.write(payload)
-        except BaseException:
-            code = 1
-        finally:
-            os._exit(code)
-
-    def result(self) -> Atlas:
-        """Wait for the atlas (an error in the child is raised here)."""
-        try:
-            with os.fdopen(self.fd, "rb") as fi:
-                data = fi.read()
-            os.waitpid(self.pid, 0)
-        except BaseException:
-            self.kill()
-            raise
-        if not data:
-            raise RuntimeError("the atlas process ended without a result")
-        ok, value = pickle.loads(data)
-        if not ok:
-            raise value
-        return cast("Atlas", value)
-
-    def kill(self) -> None:
-        """End the child (Ctrl-C or an error here)."""
-        with contextlib.suppress(OSError):
-            os.kill(self.pid, signal.SIGKILL)
-            os.waitpid(self.pid, 0)
-        with contextlib.suppress(OSError):
-            os.close(self.fd)
 
 
 class _Stopped(Exception):

@@ -11,13 +11,14 @@ import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 from scipy.optimize import minimize_scalar
 
+from .._fork import Forked
 from ..analysis.metrics import settle_time, sign_changes
 from ..analysis.startsets import SQ50, circle_starts
 from ..controllers import CanudasController, TBGController
@@ -98,7 +99,9 @@ def _cartesian_checks(
     tf = ctrl.tbg.tf
     times = run.t[run.t <= tf]
     exact = TBGController(ctrl.tbg, ctrl.goal, b1_floor=1e-12)  # law (19) without its floor
-    cart = simulate(exact, run.start, t_eval=times, method="cartesian")
+    # rtol 1e-10 (not the default 1e-12): its own error stays far below what is checked
+    # (the largest difference seen, 9% of the tolerance, is the same at 1e-12); 35% fewer steps
+    cart = simulate(exact, run.start, t_eval=times, method="cartesian", rtol=1e-10)
     q = cart.goal_frame()
     r0 = max(math.hypot(*q[0, :2]), 1e-300)
     at_tf = int(np.argmin(np.abs(times - tf)))
@@ -124,22 +127,26 @@ def _cartesian_checks(
 
 
 # -- Figs 3 and 4: the TBG -------------------------------------------------------------
-def _tbg_checks(name: str, tbg: TimeBaseGenerator, label: str) -> list[Check]:
+def _tbg_checks(
+    name: str, tbg: TimeBaseGenerator, label: str, ode_at: Callable[[np.ndarray], np.ndarray]
+) -> list[Check]:
+    """The claims of Figs 3 and 4 for one TBG; ``ode_at(t)``: eq. (4) integrated from
+    ``1 - EPS`` (:meth:`TimeBaseGenerator.xi_ode`) at the times ``t``."""
     tf, t_eps = tbg.tf, float(tbg.time_at(1.0 - EPS))
+    t, t_end = _check_times(tbg)
     res = minimize_scalar(
         lambda t: float(tbg.xi_dot(t)),
         bounds=(0.0, tf),
         method="bounded",
         options={"xatol": 1e-12 * tf},
     )
-    t = np.linspace(0.0, tf, 2001)
-    ode = tbg.xi_ode(t, EPS)
+    ode = ode_at(t)
     return [
         Check(name, f"{label}: xi(tf) = 0 (closed form)", float(tbg.xi(tf)), 0.0, kind="fact"),
         Check(
             name,
             f"{label}: xi(tf - t_eps) = 0 (ODE form from 1 - eps)",
-            float(tbg.xi_ode(np.array([tf - t_eps + 1e-9 * tf]), EPS)[0]),
+            float(ode_at(t_end)[0]),
             1e-6,
         ),
         Check(name, f"{label}: |xi_dot(0)|", abs(float(tbg.xi_dot(0.0))), 0.0, kind="fact"),
@@ -170,6 +177,31 @@ def _tbg_checks(name: str, tbg: TimeBaseGenerator, label: str) -> list[Check]:
     ]
 
 
+def _check_times(tbg: TimeBaseGenerator) -> tuple[np.ndarray, np.ndarray]:
+    """The times (s) at which :func:`_tbg_checks` reads eq. (4): a grid over ``[0, tf]``, and
+    just after ``tf - t_eps`` (where the ODE form must have reached 0)."""
+    tf = tbg.tf
+    return np.linspace(0.0, tf, 2001), np.array([tf - float(tbg.time_at(1.0 - EPS)) + 1e-9 * tf])
+
+
+def _ode_once(
+    tbg: TimeBaseGenerator, grids: list[np.ndarray]
+) -> Callable[[np.ndarray], np.ndarray]:
+    """Eq. (4) integrated once (from ``1 - EPS``, to the last time of ``grids``) for all the
+    times the figure and its checks ask: ``ode_at(t)`` for ``t`` among those, or else a
+    solve of its own."""
+    times = np.unique(np.concatenate(grids))
+    values = tbg.xi_ode(times, EPS)
+
+    def ode_at(t: np.ndarray) -> np.ndarray:
+        i = np.searchsorted(times, t).clip(0, times.size - 1)
+        if np.array_equal(times[i], t):
+            return np.asarray(values[i], dtype=np.float64)
+        return tbg.xi_ode(t, EPS)
+
+    return ode_at
+
+
 def _figure_tbg(
     name: str, tbgs: list[TimeBaseGenerator], labels: list[str], title: str, n: int
 ) -> FigureResult:
@@ -178,7 +210,8 @@ def _figure_tbg(
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(5.5, 6.2), sharex=True, layout="constrained")
     cols, data, checks = ["t"], [t], []
     for i, (g, lab) in enumerate(zip(tbgs, labels, strict=True)):
-        xi, xid, ode = g.xi(t), g.xi_dot(t), g.xi_ode(t, EPS)
+        ode_at = _ode_once(g, [t, *_check_times(g)])
+        xi, xid, ode = g.xi(t), g.xi_dot(t), ode_at(t)
         ax1.plot(t, xi, "k", ls=STYLES[i], label=lab)
         ax1.plot(
             t[:: max(1, n // 25)],
@@ -192,7 +225,7 @@ def _figure_tbg(
         ax2.plot(t, xid, "k", ls=STYLES[i], label=lab)
         cols += [f"xi[{lab}]", f"xi_dot[{lab}]", f"xi_ode[{lab}]"]
         data += [xi, xid, ode]
-        checks += _tbg_checks(name, g, lab)
+        checks += _tbg_checks(name, g, lab, ode_at)
     ax1.set_ylabel(r"$\xi$")
     ax2.set_ylabel(r"$\dot\xi$ [1/s]")
     ax2.set_xlabel("time [s]")
@@ -540,26 +573,73 @@ def reproduce(
     if unknown:
         raise TBGInputError(f"unknown figure(s) {unknown}; choose from {list(FIGURES)}")
     folder.mkdir(exist_ok=True)
-    checks: list[Check] = []
-    for n in names:
-        res = FIGURES[n](fast)
-        save_figure(res.figure, folder / f"{n}.png", dpi=130)
-        save_figure(res.figure, folder / f"{n}.svg")
-        plt.close(res.figure)
-        write_csv(folder / f"{n}.csv", res.columns, res.rows)
-        checks += res.checks
-        if progress is not None:
-            real = [c for c in res.checks if c.kind == "check"]
-            progress(f"{n}: {sum(c.passed for c in real)}/{len(real)} checks pass")
-    fig5 = figure5_schematic()
-    save_figure(fig5, folder / "fig5.png", dpi=130)
-    save_figure(fig5, folder / "fig5.svg")
-    plt.close(fig5)
+    here, there = _split(names)
+    child = Forked.start(_write_figures, folder, fast, there, None) if there else None
+    if child is None:
+        here, there = names, []
+    try:
+        done = _write_figures(folder, fast, here, progress)
+        if child is not None:
+            theirs = cast(dict[str, list[Check]], child.result())
+            for n in there:
+                _report(n, theirs[n], progress)
+            done.update(theirs)
+    except BaseException:
+        if child is not None:
+            child.kill()
+        raise
+    checks = [c for n in names for c in done[n]]
     atomic_write_text(
         folder / "checks.json", json.dumps([c.as_dict() for c in checks], indent=1) + "\n"
     )
     atomic_write_text(folder / "checks.md", checks_markdown(checks))
     return checks
+
+
+#: CPU seconds each figure takes to compute and save (PNG and SVG), for splitting the work
+#: in two; ``fig5`` is the schematic.
+COST = {"fig3": 1.4, "fig4": 1.2, "fig7": 0.4, "fig8": 1.0, "fig9": 1.0, "fig11": 0.7, "fig5": 0.3}
+
+
+def _split(names: list[str]) -> tuple[list[str], list[str]]:
+    """Two groups of figures (``fig5`` among them) of about equal cost: here and forked."""
+    here: list[str] = []
+    there: list[str] = []
+    for n in sorted([*names, "fig5"], key=lambda k: -COST[k]):
+        (here if sum(COST[k] for k in here) <= sum(COST[k] for k in there) else there).append(n)
+    return here, there
+
+
+def _report(name: str, checks: list[Check], progress: Callable[[str], None] | None) -> None:
+    if progress is not None and name != "fig5":
+        real = [c for c in checks if c.kind == "check"]
+        progress(f"{name}: {sum(c.passed for c in real)}/{len(real)} checks pass")
+
+
+def _save(fig: Figure, folder: Path, name: str) -> None:
+    """``name.png`` and ``name.svg``: the layout is solved in the first render and kept."""
+    save_figure(fig, folder / f"{name}.png", dpi=130, pil_kwargs={"compress_level": 1})
+    fig.set_layout_engine("none")
+    save_figure(fig, folder / f"{name}.svg")
+    plt.close(fig)
+
+
+def _write_figures(
+    folder: Path, fast: bool, names: list[str], progress: Callable[[str], None] | None
+) -> dict[str, list[Check]]:
+    """Compute and write each of ``names`` (``fig5``: the schematic); their checks."""
+    done: dict[str, list[Check]] = {}
+    for n in names:
+        if n == "fig5":
+            _save(figure5_schematic(), folder, "fig5")
+            done[n] = []
+            continue
+        res = FIGURES[n](fast)
+        _save(res.figure, folder, n)
+        write_csv(folder / f"{n}.csv", res.columns, res.rows)
+        done[n] = res.checks
+        _report(n, res.checks, progress)
+    return done
 
 
 def figure_runs(number: int) -> tuple[list[SimulationResult], str]:
