@@ -267,3 +267,48 @@ def test_atlas_error_in_the_child_is_one_line(
     assert res.err.strip().endswith("--beta made the test's atlas fail")
     assert res.err.count("\n") == 1
     assert not (tmp_path / "a").exists()
+
+
+# -- tbg reproduce --------------------------------------------------------------------------------
+def test_reproduce_in_two_processes_is_the_same(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Half the figures in a forked process: the same checks, in order, and the same files."""
+    from tbgcontrol.paper import reproduce as rep
+
+    figs = ["fig7", "fig11"]
+    both = rep.reproduce(tmp_path / "a", fast=True, figures=figs)
+    monkeypatch.setattr(rep.Forked, "start", classmethod(lambda cls, *a: None))
+    one = rep.reproduce(tmp_path / "b", fast=True, figures=figs)
+    assert [c.as_dict() for c in both] == [c.as_dict() for c in one]
+    assert [c.figure for c in both] == sorted((c.figure for c in both), key=figs.index)
+    for name in ("fig7.csv", "fig11.csv", "checks.json", "checks.md"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    for name in ("fig5.png", "fig5.svg", "fig7.svg", "fig11.png"):
+        assert (tmp_path / "a" / name).stat().st_size > 0
+
+
+def test_reproduce_split_keeps_every_figure() -> None:
+    from tbgcontrol.paper.reproduce import FIGURES, _split
+
+    for names in (list(FIGURES), ["fig7"], ["fig3", "fig4"]):
+        here, there = _split(names)
+        assert sorted(here + there) == sorted([*names, "fig5"])
+        assert not set(here) & set(there)
+
+
+def test_cartesian_cross_check_catches_a_wrong_run() -> None:
+    """The Cartesian checks (rtol 1e-10) fail for a run 1e-7 r0 off, and pass for the run."""
+    import dataclasses
+
+    from tbgcontrol import TBGController, TimeBaseGenerator, simulate
+    from tbgcontrol.paper.reproduce import _cartesian_checks
+
+    ctrl = TBGController(TimeBaseGenerator(1.0, 0.75))
+    run = simulate(ctrl, (7.0, 7.0, math.pi / 2), dt=1e-3)
+    good = _cartesian_checks("fig8", "s", ctrl, run)
+    assert all(c.passed for c in good), good
+    q = run.goal_frame().copy()
+    q[len(q) // 2 :, 0] += 1e-7 * math.hypot(7.0, 7.0)
+    bad = _cartesian_checks("fig8", "s", ctrl, dataclasses.replace(run, pose_goal=q))
+    assert [c.passed for c in bad] == [True, True, False, True]
