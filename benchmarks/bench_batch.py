@@ -15,7 +15,7 @@ fraction is an upper bound of how far the kernel could still go.
 from __future__ import annotations
 
 import math
-import resource
+import os
 import subprocess
 import sys
 import tempfile
@@ -215,16 +215,48 @@ def atlas_rows(quick: bool) -> list[dict[str, object]]:
     return [_row("atlas 1024^2 computation, 2 threads", t_k, "s", yard, t_np, "<= 1 s", "")]
 
 
-def _run_cli(args: list[str]) -> tuple[float, float]:
-    """Wall time (s) and peak memory (MB) of ``tbg ARGS`` in a fresh interpreter."""
-    code = "import sys; from tbgcontrol.cli import main; sys.exit(main(sys.argv[1:]))"
+#: Run ``tbg ARGS`` and report the child's own peak memory (``VmHWM``: not the parent's pages
+#: a fork would count in ``RUSAGE_CHILDREN``) on stderr's last line.
+_CLI = (
+    "import sys; from tbgcontrol.cli import main; rc = main(sys.argv[1:]); "
+    "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')]; "
+    "print(hwm[0].split()[1] if hwm else 0, file=sys.stderr); sys.exit(rc)"
+)
+
+
+def _run_cli(args: list[str]) -> tuple[float, float, float]:
+    """Wall time (s), CPU time (s: the command, its threads and the processes it forked;
+    ``os.wait4``) and peak memory (MB, the command's own ``VmHWM``) of ``tbg ARGS`` in a
+    fresh interpreter."""
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", code, *args], check=True, capture_output=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _CLI, *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stderr is not None
+    err = proc.stderr.read().decode()
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
     wall = time.perf_counter() - t0
-    return wall, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    if proc.returncode != 0:
+        raise RuntimeError(f"tbg {' '.join(args)} failed: {err.strip()[-500:]}")
+    return wall, usage.ru_utime + usage.ru_stime, float(err.split()[-1]) / 1024
+
+
+def _best_cli(args: list[str], repeat: int = 2) -> tuple[float, float, float]:
+    """The run with the least wall time of ``repeat``: (wall s, CPU s, peak MB)."""
+    return min(_run_cli(args) for _ in range(repeat))
+
+
+def _load() -> str:
+    return "load average {:.1f}".format(os.getloadavg()[0])
 
 
 def cli_rows(quick: bool) -> list[dict[str, object]]:
+    """Whole commands (issue #14): ``tbg batch`` of 1e6 rows (<= 4 s, <= 500 MB), ``tbg
+    atlas --res 256`` (<= 1.5 s), ``tbg reproduce`` (<= 5 s), each beside a yardstick of
+    plain numpy / matplotlib work timed in the same run (no code of this project)."""
     n = 100_000 if quick else 1_000_000
     rows = []
     with tempfile.TemporaryDirectory() as d:
@@ -234,37 +266,49 @@ def cli_rows(quick: bool) -> list[dict[str, object]]:
         np.savetxt(src, starts, delimiter=",", header="x,y,theta", comments="", fmt="%.17g")
         t_np = best(lambda: np.loadtxt(src, delimiter=",", skiprows=1), 1)
         t_np += best(lambda: np.savetxt(folder / "np.csv", np.tile(starts, 3), fmt="%.17g"), 1)
-        _run_cli(["atlas", "--beta", "0.75", "--res", "8", "--out", str(folder / "w")])  # warm
-        walls = []
+        _run_cli(["atlas", "--beta", "0.75", "--res", "8", "--out", str(folder / "w")])
         batch = ["batch", "--starts", str(src), "--tf", "1", "--beta", "0.75"]
-        for _ in range(2):
-            wall, mem = _run_cli([*batch, "--out", str(folder / "out.csv"), "--force"])
-            walls.append(wall)
-        t_py = best(lambda: subprocess.run([sys.executable, "-c", "import numpy"], check=True), 3)
+        wall, cpu, mem = _best_cli([*batch, "--out", str(folder / "out.csv"), "--force"])
         rows.append(
             _row(
                 f"tbg batch, {n:,} rows",
-                min(walls),
+                wall,
                 "s wall",
                 "numpy loadtxt + savetxt of the same rows (9 floats each)",
                 t_np,
                 "<= 4 s wall, <= 500 MB" if not quick else "(1e6 rows: <= 4 s)",
-                f"peak memory of the children {mem:.0f} MB",
+                f"CPU {cpu:.2f} s (all threads); peak memory {mem:.0f} MB; {_load()}",
             )
         )
-        at = min(
-            _run_cli(["atlas", "--beta", "0.75", "--res", "256", "--out", str(folder / f"a{i}")])[0]
-            for i in range(2)
-        )
+        code = "import numpy, matplotlib.figure, matplotlib.backends.backend_agg"
+        t_mpl = best(lambda: subprocess.run([sys.executable, "-c", code], check=True), 3)
+        out = str(folder / "a")
+        wall, cpu, mem = _best_cli(["atlas", "--beta", "0.75", "--res", "256", "--out", out,
+                                    "--force"])  # fmt: skip
         rows.append(
             _row(
                 "tbg atlas --res 256 (PNG)",
-                at,
+                wall,
                 "s wall",
-                "python -c 'import numpy'",
-                t_py,
+                "python -c 'import numpy, matplotlib.figure, ...backend_agg'",
+                t_mpl,
                 "<= 1.5 s wall",
-                "",
+                f"CPU {cpu:.2f} s (both processes); peak memory {mem:.0f} MB; {_load()}",
+            )
+        )
+        code = "import numpy, scipy.integrate, matplotlib.pyplot"
+        t_imp = best(lambda: subprocess.run([sys.executable, "-c", code], check=True), 3)
+        rep = ["reproduce", "--out", str(folder / "r"), "--force"] + (["--fast"] if quick else [])
+        wall, cpu, mem = _best_cli(rep, 1 if quick else 2)
+        rows.append(
+            _row(
+                "tbg reproduce" + (" --fast" if quick else ""),
+                wall,
+                "s wall",
+                "python -c 'import numpy, scipy.integrate, matplotlib.pyplot'",
+                t_imp,
+                "<= 5 s wall",
+                f"CPU {cpu:.2f} s (both processes); peak memory {mem:.0f} MB; {_load()}",
             )
         )
     return rows

@@ -30,6 +30,10 @@ from ..viz.plotting import draw_robot, mark_goal, save_figure
 
 EPS = 1e-9
 STYLES = ("-", "--", "-.", ":")
+#: Fixed layouts (figure fractions) of the two kinds of figure: a layout engine would be
+#: solved again in every render (~0.2 s a figure).
+TWO_ROWS = {"left": 0.15, "right": 0.97, "bottom": 0.08, "top": 0.95, "hspace": 0.08}
+SQUARE = {"left": 0.12, "right": 0.97, "bottom": 0.09, "top": 0.94}
 
 
 @dataclass(frozen=True)
@@ -184,13 +188,31 @@ def _check_times(tbg: TimeBaseGenerator) -> tuple[np.ndarray, np.ndarray]:
     return np.linspace(0.0, tf, 2001), np.array([tf - float(tbg.time_at(1.0 - EPS)) + 1e-9 * tf])
 
 
-def _ode_once(
-    tbg: TimeBaseGenerator, grids: list[np.ndarray]
-) -> Callable[[np.ndarray], np.ndarray]:
-    """Eq. (4) integrated once (from ``1 - EPS``, to the last time of ``grids``) for all the
-    times the figure and its checks ask: ``ode_at(t)`` for ``t`` among those, or else a
-    solve of its own."""
-    times = np.unique(np.concatenate(grids))
+#: The TBGs of Figs 3 and 4, ``(tf [s], beta)``; ``(1, 0.5)`` is in both.
+TBG_SETS = {
+    "fig3": ((1.0, 0.5), (1.5, 0.5), (2.0, 0.5)),
+    "fig4": ((1.0, 0.25), (1.0, 0.5), (1.0, 0.75)),
+}
+
+
+def _tbg_grid(name: str, fast: bool) -> np.ndarray:
+    """The output times (s) of Fig. 3 or 4: to 1.1 times its largest tf."""
+    t_max = max(tf for tf, _ in TBG_SETS[name]) * 1.1
+    return np.linspace(0.0, t_max, 201 if fast else 1001)
+
+
+#: Eq. (4) integrated once per TBG for both figures and their checks (``(tf, beta, fast)``).
+_ODE: dict[tuple[float, float, bool], Callable[[np.ndarray], np.ndarray]] = {}
+
+
+def _ode_once(tbg: TimeBaseGenerator, fast: bool) -> Callable[[np.ndarray], np.ndarray]:
+    """Eq. (4) integrated once (from ``1 - EPS``) for all the times Figs 3 and 4 and the
+    checks ask of this TBG: ``ode_at(t)`` for ``t`` among those, or else a solve of its own."""
+    key = (tbg.tf, tbg.beta, fast)
+    if key in _ODE:
+        return _ODE[key]
+    grids = [_tbg_grid(n, fast) for n, tbgs in TBG_SETS.items() if (tbg.tf, tbg.beta) in tbgs]
+    times = np.unique(np.concatenate([*grids, *_check_times(tbg)]))
     values = tbg.xi_ode(times, EPS)
 
     def ode_at(t: np.ndarray) -> np.ndarray:
@@ -199,18 +221,19 @@ def _ode_once(
             return np.asarray(values[i], dtype=np.float64)
         return tbg.xi_ode(t, EPS)
 
+    _ODE[key] = ode_at
     return ode_at
 
 
-def _figure_tbg(
-    name: str, tbgs: list[TimeBaseGenerator], labels: list[str], title: str, n: int
-) -> FigureResult:
-    t_max = max(g.tf for g in tbgs) * 1.1
-    t = np.linspace(0.0, t_max, n)
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(5.5, 6.2), sharex=True, layout="constrained")
+def _figure_tbg(name: str, label: Callable[[TimeBaseGenerator], str], title: str, fast: bool) -> FigureResult:
+    tbgs = [TimeBaseGenerator(tf, beta) for tf, beta in TBG_SETS[name]]
+    labels = [label(g) for g in tbgs]
+    t = _tbg_grid(name, fast)
+    n = t.size
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(5.5, 6.2), sharex=True, gridspec_kw=TWO_ROWS)
     cols, data, checks = ["t"], [t], []
     for i, (g, lab) in enumerate(zip(tbgs, labels, strict=True)):
-        ode_at = _ode_once(g, [t, *_check_times(g)])
+        ode_at = _ode_once(g, fast)
         xi, xid, ode = g.xi(t), g.xi_dot(t), ode_at(t)
         ax1.plot(t, xi, "k", ls=STYLES[i], label=lab)
         ax1.plot(
@@ -239,25 +262,15 @@ def _figure_tbg(
 
 def figure3(fast: bool = False) -> FigureResult:
     """Fig. 3: xi and xi_dot for tf = 1, 1.5, 2 s at beta = 0.5, eps = 1e-9."""
-    tbgs = [TimeBaseGenerator(tf, 0.5) for tf in (1.0, 1.5, 2.0)]
     return _figure_tbg(
-        "fig3",
-        tbgs,
-        [f"tf = {g.tf:g} s" for g in tbgs],
-        "Fig. 3: xi for different tf (beta = 0.5)",
-        201 if fast else 1001,
+        "fig3", lambda g: f"tf = {g.tf:g} s", "Fig. 3: xi for different tf (beta = 0.5)", fast
     )
 
 
 def figure4(fast: bool = False) -> FigureResult:
     """Fig. 4: xi and xi_dot for beta = 0.25, 0.5, 0.75 at tf = 1 s, eps = 1e-9."""
-    tbgs = [TimeBaseGenerator(1.0, b) for b in (0.25, 0.5, 0.75)]
     return _figure_tbg(
-        "fig4",
-        tbgs,
-        [f"beta = {g.beta:g}" for g in tbgs],
-        "Fig. 4: xi for different beta (tf = 1 s)",
-        201 if fast else 1001,
+        "fig4", lambda g: f"beta = {g.beta:g}", "Fig. 4: xi for different beta (tf = 1 s)", fast
     )
 
 
@@ -266,7 +279,7 @@ def figure7(fast: bool = False) -> FigureResult:
     """Fig. 7: x(t), x_dot(t) from (-10 m, 0, 0) for tf = 1, 2, 3 s, beta = 0.75."""
     x0, n = -10.0, 200 if fast else 1000
     t = np.linspace(0.0, 3.3, 3 * n + 1)
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(5.5, 6.2), sharex=True, layout="constrained")
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(5.5, 6.2), sharex=True, gridspec_kw=TWO_ROWS)
     cols, data, checks = ["t"], [t], []
     for i, tf in enumerate((1.0, 2.0, 3.0)):
         ctrl = TBGController(TimeBaseGenerator(tf, 0.75))
@@ -315,7 +328,7 @@ def _figure_circle(name: str, theta0: float, fast: bool) -> FigureResult:
     tbg = TimeBaseGenerator(1.0, 0.75)
     ctrl = TBGController(tbg)
     dt = 5e-3 if fast else 1e-3
-    fig, ax = plt.subplots(figsize=(6.2, 6.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(6.2, 6.2), gridspec_kw=SQUARE)
     phi = np.linspace(0, 2 * np.pi, 400)
     ax.plot(10 * np.cos(phi), 10 * np.sin(phi), color="0.6", ls=":", lw=1)
     rows, checks = [], []
@@ -396,7 +409,7 @@ def figure11(fast: bool = False) -> FigureResult:
     cdw = CanudasController()
     cdw_run = simulate(cdw, start, t_end=horizon, dt=dt)
     t_show = 3.0
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(5.5, 6.2), sharex=True, layout="constrained")
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(5.5, 6.2), sharex=True, gridspec_kw=TWO_ROWS)
     for run, ls, lab in (
         (tbg_run, "-", "TBG (tf = 1 s, beta = 0.75)"),
         (cdw_run, "--", "Canudas de Wit-Sordalen"),
@@ -457,7 +470,7 @@ def _canudas_alpha_dev(ctrl: CanudasController, run: SimulationResult) -> float:
 # -- Fig 5: the coordinate schematic ---------------------------------------------------
 def figure5_schematic() -> Figure:
     """A schematic like Fig. 5: circles through the goal tangent to x, theta_d and alpha."""
-    fig, ax = plt.subplots(figsize=(5.5, 5.0), layout="constrained")
+    fig, ax = plt.subplots(figsize=(5.5, 5.0), gridspec_kw=SQUARE)
     for big_r in (-6, -3, -1.5, 1.5, 3, 6):
         phi = np.linspace(0, 2 * np.pi, 300)
         ax.plot(big_r * np.sin(phi), big_r - big_r * np.cos(phi), color="0.75", lw=0.8)
@@ -598,15 +611,20 @@ def reproduce(
 
 #: CPU seconds each figure takes to compute and save (PNG and SVG), for splitting the work
 #: in two; ``fig5`` is the schematic.
-COST = {"fig3": 1.4, "fig4": 1.2, "fig7": 0.4, "fig8": 1.0, "fig9": 1.0, "fig11": 0.7, "fig5": 0.3}
+COST = {"fig3": 1.3, "fig4": 0.9, "fig7": 0.4, "fig8": 0.8, "fig9": 0.8, "fig11": 0.6, "fig5": 0.3}
 
 
 def _split(names: list[str]) -> tuple[list[str], list[str]]:
-    """Two groups of figures (``fig5`` among them) of about equal cost: here and forked."""
+    """Two groups of figures (``fig5`` among them) of about equal cost: here and forked.
+
+    Figs 3 and 4 stay together: they share a TBG (its eq. (4) is integrated once).
+    """
+    units = [[n] for n in [*names, "fig5"] if n not in ("fig3", "fig4")]
+    units.append([n for n in names if n in ("fig3", "fig4")])
     here: list[str] = []
     there: list[str] = []
-    for n in sorted([*names, "fig5"], key=lambda k: -COST[k]):
-        (here if sum(COST[k] for k in here) <= sum(COST[k] for k in there) else there).append(n)
+    for unit in sorted((u for u in units if u), key=lambda u: -sum(COST[k] for k in u)):
+        (here if sum(COST[k] for k in here) <= sum(COST[k] for k in there) else there).extend(unit)
     return here, there
 
 
@@ -617,9 +635,9 @@ def _report(name: str, checks: list[Check], progress: Callable[[str], None] | No
 
 
 def _save(fig: Figure, folder: Path, name: str) -> None:
-    """``name.png`` and ``name.svg``: the layout is solved in the first render and kept."""
+    """``name.png`` and ``name.svg``, each rendered once."""
     save_figure(fig, folder / f"{name}.png", dpi=130, pil_kwargs={"compress_level": 1})
-    fig.set_layout_engine("none")
+    fig.set_layout_engine("none")  # a layout engine, if any, is solved once (PNG) and kept
     save_figure(fig, folder / f"{name}.svg")
     plt.close(fig)
 
