@@ -250,7 +250,7 @@ def _best_cli(args: list[str], repeat: int = 2) -> tuple[float, float, float]:
 
 
 def _load() -> str:
-    return "load average {:.1f}".format(os.getloadavg()[0])
+    return f"load average {os.getloadavg()[0]:.1f}"
 
 
 def cli_rows(quick: bool) -> list[dict[str, object]]:

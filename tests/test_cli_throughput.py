@@ -6,6 +6,7 @@ stay real."""
 from __future__ import annotations
 
 import gzip
+import itertools
 import math
 import sys
 import threading
@@ -14,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tbgcontrol._fork import fork_is_safe
+from tbgcontrol.viz import _fork
+from tbgcontrol.viz._fork import fork_is_safe
 from tbgcontrol.analysis import batch as engine_mod
 from tbgcontrol.analysis.batch import kernel_available
 from tbgcontrol.cli import batch as cli_batch
@@ -69,8 +71,8 @@ def _run_both(
     for fast in (False, True):
         monkeypatch.setattr(engine_mod, "AUTO_MIN_RUNS", 1 if fast else 10**12)
         out = tmp_path / f"o{fast}.csv"
-        res = run_cli(["batch", "--starts", src, "--tf", "1.5", "--beta", "0.8", "--out", out,
-                       "--force"], timeout=60)  # fmt: skip
+        argv = ["batch", "--starts", str(src), "--tf", "1.5", "--beta", "0.8", "--out", str(out)]
+        res = run_cli([*argv, "--force"], timeout=60)
         assert res.rc == 0, res.err
         outs.append(out.read_bytes())
     return outs[0], outs[1]
@@ -118,7 +120,7 @@ def test_batch_compiled_path_quoted_cell_across_lines(
     src.write_text("x,y,theta\n" + "".join(lines))
     text_path, compiled = _run_both(tmp_path, src, monkeypatch, chunk=1 << 17)
     assert compiled == text_path
-    assert b'1,2,3\n4,,,,,,,,,invalid' not in compiled  # one record, not two
+    assert b"1,2,3\n4,,,,,,,,,invalid" not in compiled  # one record, not two
 
 
 @needs_numba
@@ -128,8 +130,8 @@ def test_batch_compiled_path_refuses_bytes_that_are_not_utf8(
     src = tmp_path / "s.csv"
     src.write_bytes(b"x,y,theta\n" + b"1,2,3\n" * 500 + b"1,\xff2,3\n" + b"1,2,3\n" * 10)
     monkeypatch.setattr(engine_mod, "AUTO_MIN_RUNS", 1)
-    res = run_cli(["batch", "--starts", src, "--tf", "1", "--beta", "0.8", "--out",
-                   tmp_path / "o.csv"], timeout=60)  # fmt: skip
+    res = run_cli(["batch", "--starts", str(src), "--tf", "1", "--beta", "0.8", "--out",
+                   str(tmp_path / "o.csv")], timeout=60)  # fmt: skip
     assert res.rc == 2
     assert res.err.count("\n") == 1 and "--starts" in res.err and "not UTF-8" in res.err
     assert not (tmp_path / "o.csv").exists()
@@ -138,8 +140,12 @@ def test_batch_compiled_path_refuses_bytes_that_are_not_utf8(
 def _special_values(rng: np.random.Generator) -> np.ndarray:
     parts = [
         rng.normal(size=40_000) * 10.0 ** rng.uniform(-30, 30, 40_000),
-        np.array([float(f"{v:.{d}f}") for v, d in zip(
-            rng.uniform(-10, 10, 5000), rng.integers(0, 16, 5000), strict=True)]),  # fmt: skip
+        np.array(
+            [
+                float(f"{v:.{d}f}")
+                for v, d in zip(rng.uniform(-10, 10, 5000), rng.integers(0, 16, 5000), strict=True)
+            ]
+        ),
         np.exp(rng.uniform(-690, 690, 5000)),
         rng.integers(-(10**17), 10**17, 5000).astype(np.float64),
         rng.integers(0, 2**63 - 1, 5000, dtype=np.int64).view(np.float64),
@@ -149,11 +155,28 @@ def _special_values(rng: np.random.Generator) -> np.ndarray:
         np.nextafter(10.0 ** np.arange(-300, 300), np.inf),
         np.nextafter(2.0 ** np.arange(-1000, 1000), 0.0),
         np.nextafter(2.0 ** np.arange(-1000, 1000), np.inf),
-        [0.1, 0.3, 1 / 3, 5e-324, 1e16, 1e17, 9999999999999998.0, 1e-5, 1e-4, 1e22, 1e23,
-         2.0**53, 9007199254740993.0, -0.0, 0.0, math.nan, 123456789012345.6],  # fmt: skip
+        [
+            0.1,
+            0.3,
+            1 / 3,
+            5e-324,
+            1e16,
+            1e17,
+            9999999999999998.0,
+            1e-5,
+            1e-4,
+            1e22,
+            1e23,
+            2.0**53,
+            9007199254740993.0,
+            -0.0,
+            0.0,
+            math.nan,
+            123456789012345.6,
+        ],
     ]
     v = np.concatenate(parts)
-    return v[np.isfinite(v) | np.isnan(v)]
+    return np.asarray(v[np.isfinite(v) | np.isnan(v)], dtype=np.float64)
 
 
 @needs_numba
@@ -174,9 +197,7 @@ def test_compiled_formatter_is_repr() -> None:
     )
     assert text.decode() == expected
     assert offsets[0] == 0 and offsets[-1] == len(text)
-    assert [text[a:b].count(b"\n") for a, b in zip(offsets[:-1], offsets[1:], strict=True)] == [
-        1
-    ] * table.shape[0]
+    assert [text[a:b].count(b"\n") for a, b in itertools.pairwise(offsets)] == [1] * table.shape[0]
 
 
 @needs_numba
@@ -189,7 +210,9 @@ def test_compiled_parser_is_float() -> None:
     vals = vals[np.isfinite(vals)]
     texts = []
     for i, v in enumerate(vals.tolist()):
-        texts.append([repr(v), f"{v:.17g}", f"{v:.16e}", f"{v:.15g}", f"{v:.20e}", f"{v:.5g}"][i % 6])
+        texts.append(
+            [repr(v), f"{v:.17g}", f"{v:.16e}", f"{v:.15g}", f"{v:.20e}", f"{v:.5g}"][i % 6]
+        )
     texts += ["1e-310", "4.9406564584124654e-324", "1.7976931348623157e308", "1e309", "-1e-400"]
     texts += ["9007199254740993", "0.30000000000000004441", "2.2250738585072011e-308"]
     n = len(texts) // 3 * 3
@@ -235,11 +258,12 @@ def test_atlas_in_a_child_process_is_the_same_atlas(
     monkeypatch.setattr(cli_atlas, "_start_child", start)
     here, there = tmp_path / "here", tmp_path / "there"
     unsafe = sys.platform != "linux" or "numba" in sys.modules or threading.active_count() > 1
-    res = run_cli(["atlas", "--beta", "0.7", "--res", "24", "--svg", "--out", there], timeout=60)
+    argv = ["atlas", "--beta", "0.7", "--res", "24"]
+    res = run_cli([*argv, "--svg", "--out", str(there)], timeout=60)
     assert res.rc == 0, res.err
     assert draws == [1, 1]  # PNG and SVG, each drawn once
     monkeypatch.setattr(cli_atlas, "_start_child", lambda *a: None)
-    res2 = run_cli(["atlas", "--beta", "0.7", "--res", "24", "--out", here], timeout=60)
+    res2 = run_cli([*argv, "--out", str(here)], timeout=60)
     assert res2.rc == 0, res2.err
     assert res.out == res2.out
     a, b = _atlas_files(there), _atlas_files(here)
@@ -262,7 +286,9 @@ def test_atlas_error_in_the_child_is_one_line(
         raise TBGInputError("--beta made the test's atlas fail")
 
     monkeypatch.setattr(atlas_mod, "compute_atlas", broken)
-    res = run_cli(["atlas", "--beta", "0.7", "--res", "8", "--out", tmp_path / "a"], timeout=60)
+    res = run_cli(
+        ["atlas", "--beta", "0.7", "--res", "8", "--out", str(tmp_path / "a")], timeout=60
+    )
     assert res.rc == 2
     assert res.err.strip().endswith("--beta made the test's atlas fail")
     assert res.err.count("\n") == 1
@@ -277,8 +303,17 @@ def test_reproduce_in_two_processes_is_the_same(
     from tbgcontrol.paper import reproduce as rep
 
     figs = ["fig7", "fig11"]
+    started: list[object] = []
+    real_start = _fork.Forked.start
+
+    def start(*a: object, **k: bool) -> object:
+        started.append(real_start(*a, **k))  # type: ignore[arg-type]
+        return started[-1]
+
+    monkeypatch.setattr(_fork.Forked, "start", start)
     both = rep.reproduce(tmp_path / "a", fast=True, figures=figs)
-    monkeypatch.setattr(rep.Forked, "start", classmethod(lambda cls, *a: None))
+    assert len(started) == 1 and (started[0] is not None) == fork_is_safe(numba=False)
+    monkeypatch.setattr(_fork.Forked, "start", lambda *a, **k: None)
     one = rep.reproduce(tmp_path / "b", fast=True, figures=figs)
     assert [c.as_dict() for c in both] == [c.as_dict() for c in one]
     assert [c.figure for c in both] == sorted((c.figure for c in both), key=figs.index)
@@ -286,6 +321,7 @@ def test_reproduce_in_two_processes_is_the_same(
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
     for name in ("fig5.png", "fig5.svg", "fig7.svg", "fig11.png"):
         assert (tmp_path / "a" / name).stat().st_size > 0
+        assert (tmp_path / "b" / name).stat().st_size > 0
 
 
 def test_reproduce_split_keeps_every_figure() -> None:

@@ -56,7 +56,7 @@ def _shortest(x: float, pow10: np.ndarray) -> tuple[np.uint64, int, int]:
     half_dn = half_up * 0.5 if m == 0.5 else half_up  # below a power of two: half as far
     # k, the exponent of the first digit: from the binary exponent (maybe one too small),
     # then against the power of ten above; the scaled value settles it next to that power
-    k = int(math.floor((ex - 1) * 0.30102999566398120))
+    k = math.floor((ex - 1) * 0.30102999566398120)
     k += 1 if x >= pow10[k + 1 - Q_MIN, 0] else 0
     yh, yl = _scaled(x, 16 - k, pow10)
     if yh > 1e17 or (yh == 1e17 and yl >= 0.0):
@@ -194,43 +194,65 @@ def _put_float(x: float, pow10: np.ndarray, buf: np.ndarray, pos: int) -> int:
     return pos + 2
 
 
+@_jit()
+def _put_row(
+    table: np.ndarray, i: int, ints: np.ndarray, pow10: np.ndarray, buf: np.ndarray, pos: int
+) -> int:
+    """Row ``i`` (``repr`` of each float of ``table[i]``, ``ints[i]``, ``ok``, comma separated,
+    a newline) at ``buf[pos:]``; the position after it, or -1 (a float left to Python)."""
+    for j in range(table.shape[1]):
+        pos = _put_float(table[i, j], pow10, buf, pos)
+        if pos < 0:
+            return -1
+        buf[pos] = 44
+        pos += 1
+    v = ints[i]
+    if v < 0:
+        buf[pos] = 45
+        pos += 1
+        v = -v
+    nd = 1
+    t = v
+    while t >= 10:
+        t //= 10
+        nd += 1
+    for d in range(nd - 1, -1, -1):
+        buf[pos + d] = 48 + v % 10
+        v //= 10
+    pos += nd
+    buf[pos] = 44
+    buf[pos + 1] = 111
+    buf[pos + 2] = 107
+    buf[pos + 3] = 10
+    return pos + 4
+
+
 @_jit(parallel=True)
 def _format_rows(
     table: np.ndarray, ints: np.ndarray, pow10: np.ndarray, buf: np.ndarray, lens: np.ndarray
 ) -> None:
-    """Row ``i`` (``repr`` of each float of ``table[i]``, ``ints[i]``, ``ok``, comma separated,
-    a newline) at ``buf[i * ROW_WIDTH:]``, its length in ``lens[i]`` (-1: left to Python)."""
-    n, m = table.shape
-    for i in prange(n):
-        pos = i * ROW_WIDTH
-        for j in range(m):
-            pos = _put_float(table[i, j], pow10, buf, pos)
-            if pos < 0:
-                break
-            buf[pos] = 44
-            pos += 1
-        if pos < 0:
+    """Row ``i`` at ``buf[i * ROW_WIDTH:]``, its length in ``lens[i]`` (-1: left to Python);
+    on threads."""
+    for i in prange(table.shape[0]):
+        end = _put_row(table, i, ints, pow10, buf, i * ROW_WIDTH)
+        lens[i] = end - i * ROW_WIDTH if end >= 0 else -1
+
+
+@_jit()
+def _format_rows_serial(
+    table: np.ndarray, ints: np.ndarray, pow10: np.ndarray, buf: np.ndarray, lens: np.ndarray
+) -> int:
+    """The rows one after the other in ``buf``, their lengths in ``lens`` (-1: left to
+    Python, written as nothing); the total length. One thread (beside the kernel's)."""
+    pos = 0
+    for i in range(table.shape[0]):
+        end = _put_row(table, i, ints, pow10, buf, pos)
+        if end < 0:
             lens[i] = -1
-            continue
-        v = ints[i]
-        if v < 0:
-            buf[pos] = 45
-            pos += 1
-            v = -v
-        nd = 1
-        t = v
-        while t >= 10:
-            t //= 10
-            nd += 1
-        for d in range(nd - 1, -1, -1):
-            buf[pos + d] = 48 + v % 10
-            v //= 10
-        pos += nd
-        buf[pos] = 44
-        buf[pos + 1] = 111
-        buf[pos + 2] = 107
-        buf[pos + 3] = 10
-        lens[i] = pos + 4 - i * ROW_WIDTH
+        else:
+            lens[i] = end - pos
+            pos = end
+    return pos
 
 
 @_jit(parallel=True)
@@ -242,7 +264,9 @@ def _compact(buf: np.ndarray, lens: np.ndarray, offsets: np.ndarray, out: np.nda
             out[o + j] = buf[s + j]
 
 
-def format_rows(table: np.ndarray, ints: np.ndarray) -> tuple[bytes, np.ndarray]:
+def format_rows(
+    table: np.ndarray, ints: np.ndarray, threads: bool = True
+) -> tuple[bytes, np.ndarray]:
     """CSV rows ``repr(table[i, 0]),...,ints[i],ok`` and where each starts.
 
     Parameters
@@ -251,6 +275,9 @@ def format_rows(table: np.ndarray, ints: np.ndarray) -> tuple[bytes, np.ndarray]
         Floats, written as Python's ``repr`` writes them.
     ints : ndarray, shape (n,)
         One integer per row, written after the floats.
+    threads : bool
+        On numba's threads (``False``: in the calling thread only, which may run beside a
+        parallel kernel call in another thread).
 
     Returns
     -------
@@ -264,17 +291,24 @@ def format_rows(table: np.ndarray, ints: np.ndarray) -> tuple[bytes, np.ndarray]
     n = table.shape[0]
     buf = np.empty(n * ROW_WIDTH, dtype=np.uint8)
     lens = np.empty(n, dtype=np.int64)
-    _format_rows(table, ints, pow10_table(), buf, lens)
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    total = 0
+    if threads:
+        _format_rows(table, ints, pow10_table(), buf, lens)
+    else:
+        total = _format_rows_serial(table, ints, pow10_table(), buf, lens)
     bad = np.flatnonzero(lens < 0)
     rows: dict[int, bytes] = {}
     for i in bad.tolist():  # rare: Python's own repr
         rows[i] = (",".join(repr(float(v)) for v in table[i]) + f",{int(ints[i])},ok\n").encode()
         lens[i] = 0
-    offsets = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(lens, out=offsets[1:])
-    out = np.empty(int(offsets[-1]), dtype=np.uint8)
-    _compact(buf, lens, offsets, out)
-    text = out.tobytes()
+    if threads:
+        out = np.empty(int(offsets[-1]), dtype=np.uint8)
+        _compact(buf, lens, offsets, out)
+        text = out.tobytes()
+    else:
+        text = buf[:total].tobytes()
     if not rows:
         return text, offsets
     parts = []

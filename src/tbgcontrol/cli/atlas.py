@@ -14,7 +14,7 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, cast
 
-from .._fork import Forked
+from ..viz._fork import Forked
 from .._validate import open_unit
 from ..errors import TBGInputError
 from ..io import Outputs

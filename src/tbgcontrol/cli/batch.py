@@ -24,6 +24,8 @@ import csv
 import gzip
 import io
 import math
+import queue
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -129,18 +131,62 @@ def run(args: argparse.Namespace) -> int:
         _threads(engine, n_workers),
     ):
         fo.write((",".join(BATCH_COLUMNS) + "\n").encode())
+        compiled = engine == "kernel"
         done = 0
-        for vals, ok, raw, n_lines in _parsed_chunks(src, args.starts, engine == "kernel"):
-            res = None
-            if ok.any():
-                res = simulate_batch(vals[ok], goal, tf, beta, workers=n_workers, engine=engine)
-            fo.write(format_chunk(res, ok, raw, compiled=engine == "kernel"))
-            done += n_lines
-            if bar is not None:
-                bar(done, max(rows, done))
+        with _Writer(fo, compiled) as writer:
+            for vals, ok, raw, n_lines in _parsed_chunks(src, args.starts, compiled):
+                res = None
+                if ok.any():
+                    res = simulate_batch(vals[ok], goal, tf, beta, workers=n_workers, engine=engine)
+                writer.put(res, ok, raw)
+                done += n_lines
+                if bar is not None:
+                    bar(done, max(rows, done))
         if bar is not None:
             bar(done, done)
     return 0
+
+
+class _Writer:
+    """Formats and writes the chunks in order; with the compiled formatter in a thread of its
+    own (numba releases the GIL), beside the kernel integrating the next chunk."""
+
+    def __init__(self, fo: IO[bytes], compiled: bool) -> None:
+        self.fo, self.compiled = fo, compiled
+        self.error: BaseException | None = None
+        self.queue: queue.Queue[tuple[Any, np.ndarray, dict[int, str]] | None] = queue.Queue(2)
+        self.thread: threading.Thread | None = None
+        if compiled:
+            self.thread = threading.Thread(target=self._work, name="tbg-batch-writer", daemon=True)
+            self.thread.start()
+
+    def _work(self) -> None:
+        while (item := self.queue.get()) is not None:
+            if self.error is None:
+                try:
+                    self.fo.write(format_chunk(*item, compiled=True, threads=False))
+                except BaseException as exc:  # raised in the main thread
+                    self.error = exc
+
+    def put(self, res: Any, ok: np.ndarray, raw: dict[int, str]) -> None:
+        """The next chunk's results (``None`` if it has no valid row)."""
+        if self.thread is None:
+            self.fo.write(format_chunk(res, ok, raw, compiled=self.compiled))
+            return
+        if self.error is not None:
+            raise self.error
+        self.queue.put((res, ok, raw))
+
+    def __enter__(self) -> _Writer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.thread is None:
+            return
+        self.queue.put(None)
+        self.thread.join()
+        if self.error is not None and exc[0] is None:
+            raise self.error
 
 
 Parsed = tuple[np.ndarray, np.ndarray, dict[int, str], int]
@@ -381,8 +427,13 @@ def _undefined_b1_row(row: list[float], cusps: int) -> bytes:
     return (",".join(cells) + f",,{cusps},ok\n").encode()
 
 
-def format_chunk(res: Any, ok: np.ndarray, raw: dict[int, str], compiled: bool = False) -> bytes:
+def format_chunk(
+    res: Any, ok: np.ndarray, raw: dict[int, str], compiled: bool = False, threads: bool = True
+) -> bytes:
     """The output rows of one chunk, in input order (``res`` holds the valid rows only).
+
+    ``compiled``: by :func:`._columnar.format_rows` (on numba's threads unless ``threads`` is
+    false), else by Python's ``repr``.
 
     Invalid rows get their cells and ``invalid``; valid rows whose ``min_abs_b1`` is NaN
     (a start at the goal position, where ``b1`` is undefined) get that cell empty.
@@ -394,7 +445,7 @@ def format_chunk(res: Any, ok: np.ndarray, raw: dict[int, str], compiled: bool =
     if compiled:
         from ._columnar import format_rows
 
-        text, offsets = format_rows(table, cusps)
+        text, offsets = format_rows(table, cusps, threads)
     else:
         text = _format_python(table, cusps)
         offsets = None

@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy.optimize import minimize_scalar
 
-from .._fork import Forked
+from ..viz._fork import Forked
 from ..analysis.metrics import settle_time, sign_changes
 from ..analysis.startsets import SQ50, circle_starts
 from ..controllers import CanudasController, TBGController
@@ -225,7 +225,9 @@ def _ode_once(tbg: TimeBaseGenerator, fast: bool) -> Callable[[np.ndarray], np.n
     return ode_at
 
 
-def _figure_tbg(name: str, label: Callable[[TimeBaseGenerator], str], title: str, fast: bool) -> FigureResult:
+def _figure_tbg(
+    name: str, label: Callable[[TimeBaseGenerator], str], title: str, fast: bool
+) -> FigureResult:
     tbgs = [TimeBaseGenerator(tf, beta) for tf, beta in TBG_SETS[name]]
     labels = [label(g) for g in tbgs]
     t = _tbg_grid(name, fast)
@@ -587,9 +589,9 @@ def reproduce(
         raise TBGInputError(f"unknown figure(s) {unknown}; choose from {list(FIGURES)}")
     folder.mkdir(exist_ok=True)
     here, there = _split(names)
-    child = Forked.start(_write_figures, folder, fast, there, None) if there else None
-    if child is None:
-        here, there = names, []
+    child = Forked.start(_write_figures, folder, fast, there, None, numba=False) if there else None
+    if child is None:  # all here
+        here, there = [*here, *there], []
     try:
         done = _write_figures(folder, fast, here, progress)
         if child is not None:

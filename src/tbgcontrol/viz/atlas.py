@@ -82,7 +82,7 @@ def plot_atlas(atlas: Atlas) -> Figure:
             )
         cb = fig.colorbar(im, ax=ax, shrink=0.85)
         if isinstance(im.norm, LogNorm):  # a few plain labels: no mathtext, no minor ticks
-            ticks = log_ticks(float(im.norm.vmin), float(im.norm.vmax))
+            ticks = log_ticks(float(im.norm.vmin or 1.0), float(im.norm.vmax or 1.0))
             cb.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
             cb.ax.minorticks_off()
         for x in (-math.pi / 2, math.pi / 2):

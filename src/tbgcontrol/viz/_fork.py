@@ -1,10 +1,11 @@
 """Run one function in a forked process (the other core) and get its result back.
 
-For whole commands that have two independent halves (``tbg atlas``: the computation and
-matplotlib's import; ``tbg reproduce``: two groups of figures): the child is a copy of this
-process, so nothing is imported or pickled on the way in; the result comes back pickled
-through a pipe. Forking is only done where it is safe: on Linux, with no other thread
-running and numba (whose thread pool does not survive a fork) not loaded; elsewhere
+It sits beside the figures because figure work is what it overlaps: ``tbg atlas`` computes
+the atlas in the child while matplotlib loads here; ``tbg reproduce`` writes half its
+figures in the child. The child is a copy of this process, so nothing is imported or
+pickled on the way in; the result comes back pickled through a pipe. A fork is only made
+where it is safe: on Linux, with no other thread running and, if the child may use it,
+numba (whose thread pool does not survive a fork) not loaded; elsewhere
 :meth:`Forked.start` returns ``None`` and the caller runs the function itself.
 """
 
@@ -20,9 +21,13 @@ from collections.abc import Callable
 from typing import Any
 
 
-def fork_is_safe() -> bool:
-    """Whether :meth:`Forked.start` may fork here."""
-    return sys.platform == "linux" and threading.active_count() == 1 and "numba" not in sys.modules
+def fork_is_safe(numba: bool = True) -> bool:
+    """Whether :meth:`Forked.start` may fork here (``numba``: the child may use numba)."""
+    return (
+        sys.platform == "linux"
+        and threading.active_count() == 1
+        and not (numba and "numba" in sys.modules)
+    )
 
 
 class Forked:
@@ -32,9 +37,13 @@ class Forked:
         self.pid, self.fd = pid, fd
 
     @classmethod
-    def start(cls, fn: Callable[..., Any], *args: Any) -> Forked | None:
-        """Fork and call ``fn(*args)`` in the child; ``None`` where a fork is not safe."""
-        if not fork_is_safe():
+    def start(cls, fn: Callable[..., Any], *args: Any, numba: bool = True) -> Forked | None:
+        """Fork and call ``fn(*args)`` in the child; ``None`` where a fork is not safe.
+
+        ``numba=False``: the child never calls numba, so a numba loaded here is no reason
+        not to fork (its thread pool is simply not there in the child).
+        """
+        if not fork_is_safe(numba):
             return None
         sys.stdout.flush()
         sys.stderr.flush()
