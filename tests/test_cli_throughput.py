@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tbgcontrol.viz import _fork
-from tbgcontrol.viz._fork import fork_is_safe
 from tbgcontrol.analysis import batch as engine_mod
 from tbgcontrol.analysis.batch import kernel_available
 from tbgcontrol.cli import batch as cli_batch
+from tbgcontrol.viz import _fork
+from tbgcontrol.viz._fork import fork_is_safe
 
 from ._clirun import run_cli
 

@@ -14,10 +14,10 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, cast
 
-from ..viz._fork import Forked
 from .._validate import open_unit
 from ..errors import TBGInputError
 from ..io import Outputs
+from ..viz._fork import Forked
 from ._common import (
     add_budget_options,
     check_budget,

@@ -18,7 +18,6 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy.optimize import minimize_scalar
 
-from ..viz._fork import Forked
 from ..analysis.metrics import settle_time, sign_changes
 from ..analysis.startsets import SQ50, circle_starts
 from ..controllers import CanudasController, TBGController
@@ -26,6 +25,7 @@ from ..errors import TBGInputError
 from ..io import atomic_write_text, write_csv
 from ..simulation import SimulationResult, simulate
 from ..timebase import TimeBaseGenerator
+from ..viz._fork import Forked
 from ..viz.plotting import draw_robot, mark_goal, save_figure
 
 EPS = 1e-9
