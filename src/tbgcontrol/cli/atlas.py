@@ -73,9 +73,12 @@ def run(args: argparse.Namespace) -> int:
     )
     formats = (("png", "svg") if args.svg else ("png",)) if args.figure else ()
     child = _start_child(beta, args.res, n_workers) if formats and not wants_bar(args) else None
-    if child is not None:  # the atlas is computed on the other core while matplotlib loads
+    frame = None
+    if child is not None:  # the atlas is computed on the other core while the figure is framed
         try:
-            from ..viz.atlas import write_atlas
+            from ..viz.atlas import atlas_frame
+
+            frame = atlas_frame(beta)
         except BaseException:
             child.kill()
             raise
@@ -86,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
 
     with Outputs() as staged:
         folder = staged.folder(out)
-        write_atlas(atlas, folder, formats)
+        write_atlas(atlas, folder, formats, frame)
         summary = (folder / "atlas.md").read_text()
     sys.stdout.write(summary)
     return 0
