@@ -41,22 +41,27 @@ NEAR = 1e-6
 #: Bytes reserved per output row before compaction (9 floats of <= 24 characters, an int,
 #: ",ok\n").
 ROW_WIDTH = 256
+#: By the biased binary exponent ``e`` of a double: half its ulp, ``2^(e - 1076)``, and the
+#: decimal exponent of its first digit or one less, ``floor((e - 1023) log10 2)``.
+HALF_ULP = np.array([math.ldexp(1.0, e - 1076) for e in range(2048)])
+K_LOW = np.array([math.floor((e - 1023) * math.log10(2.0)) for e in range(2048)], dtype=np.int64)
 #: Largest decimal exponent parsed here (beyond it: Python).
 E_MAX = 280
 
 
 # -- formatting ---------------------------------------------------------------------------------
 @_jit()
-def _shortest(x: float, pow10: np.ndarray) -> tuple[np.uint64, int, int]:
-    """Shortest round-trip digits of ``x > 0`` (normal, within [1e-280, 1e280]):
-    ``(digits as an integer, their number, k)``, ``k`` the decimal exponent of the first
-    digit; a number of -1: undecided (left to Python)."""
-    m, ex = math.frexp(x)
-    half_up = math.ldexp(1.0, ex - 54)  # half an ulp above x
-    half_dn = half_up * 0.5 if m == 0.5 else half_up  # below a power of two: half as far
+def _shortest(x: float, bits: np.uint64, pow10: np.ndarray) -> tuple[np.uint64, int, int]:
+    """Shortest round-trip digits of ``x > 0`` (normal, within [1e-280, 1e280]; ``bits``
+    its IEEE-754 bits): ``(digits as an integer, their number, k)``, ``k`` the decimal
+    exponent of the first digit; a number of -1: undecided (left to Python)."""
+    e = np.int64(bits >> np.uint64(52))  # the biased exponent (x > 0: no sign bit)
+    half_up = HALF_ULP[e]  # half an ulp above x
+    # below a power of two (no mantissa bits) the next double down is half as far
+    half_dn = half_up * 0.5 if (bits & np.uint64(0xFFFFFFFFFFFFF)) == 0 else half_up
     # k, the exponent of the first digit: from the binary exponent (maybe one too small),
     # then against the power of ten above; the scaled value settles it next to that power
-    k = math.floor((ex - 1) * 0.30102999566398120)
+    k = K_LOW[e]
     k += 1 if x >= pow10[k + 1 - Q_MIN, 0] else 0
     yh, yl = _scaled(x, 16 - k, pow10)
     if yh > 1e17 or (yh == 1e17 and yl >= 0.0):
@@ -125,8 +130,9 @@ def _put_digits(buf: np.ndarray, pos: int, n: np.uint64, nd: int) -> None:
 
 
 @_jit()
-def _put_float(x: float, pow10: np.ndarray, buf: np.ndarray, pos: int) -> int:
-    """Write ``repr(x)`` into ``buf`` at ``pos``; the new position, or -1 (left to Python)."""
+def _put_float(x: float, bits: np.uint64, pow10: np.ndarray, buf: np.ndarray, pos: int) -> int:
+    """Write ``repr(x)`` (``bits``: its IEEE-754 bits) into ``buf`` at ``pos``; the new
+    position, or -1 (left to Python)."""
     if x != x:
         buf[pos] = 110  # nan
         buf[pos + 1] = 97
@@ -148,7 +154,7 @@ def _put_float(x: float, pow10: np.ndarray, buf: np.ndarray, pos: int) -> int:
         return pos + 3
     if x < 1e-280 or x > 1e280:
         return -1
-    n, nd, k = _shortest(x, pow10)
+    n, nd, k = _shortest(x, bits & np.uint64(0x7FFFFFFFFFFFFFFF), pow10)
     if nd < 0:
         return -1
     if 0 <= k < 16:  # fixed notation, at least one digit after the point
@@ -196,12 +202,18 @@ def _put_float(x: float, pow10: np.ndarray, buf: np.ndarray, pos: int) -> int:
 
 @_jit()
 def _put_row(
-    table: np.ndarray, i: int, ints: np.ndarray, pow10: np.ndarray, buf: np.ndarray, pos: int
+    table: np.ndarray,
+    bits: np.ndarray,
+    i: int,
+    ints: np.ndarray,
+    pow10: np.ndarray,
+    buf: np.ndarray,
+    pos: int,
 ) -> int:
     """Row ``i`` (``repr`` of each float of ``table[i]``, ``ints[i]``, ``ok``, comma separated,
     a newline) at ``buf[pos:]``; the position after it, or -1 (a float left to Python)."""
     for j in range(table.shape[1]):
-        pos = _put_float(table[i, j], pow10, buf, pos)
+        pos = _put_float(table[i, j], bits[i, j], pow10, buf, pos)
         if pos < 0:
             return -1
         buf[pos] = 44
@@ -233,8 +245,9 @@ def _format_rows(
 ) -> None:
     """Row ``i`` at ``buf[i * ROW_WIDTH:]``, its length in ``lens[i]`` (-1: left to Python);
     on threads."""
+    bits = table.view(np.uint64)
     for i in prange(table.shape[0]):
-        end = _put_row(table, i, ints, pow10, buf, i * ROW_WIDTH)
+        end = _put_row(table, bits, i, ints, pow10, buf, i * ROW_WIDTH)
         lens[i] = end - i * ROW_WIDTH if end >= 0 else -1
 
 
@@ -245,8 +258,9 @@ def _format_rows_serial(
     """The rows one after the other in ``buf``, their lengths in ``lens`` (-1: left to
     Python, written as nothing); the total length. One thread (beside the kernel's)."""
     pos = 0
+    bits = table.view(np.uint64)
     for i in range(table.shape[0]):
-        end = _put_row(table, i, ints, pow10, buf, pos)
+        end = _put_row(table, bits, i, ints, pow10, buf, pos)
         if end < 0:
             lens[i] = -1
         else:
