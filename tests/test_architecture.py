@@ -14,7 +14,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "tbgcontrol"
 
 #: Layers, bottom first. A module may import only from its own layer or the ones below.
 LAYERS = [
-    {"errors", "_validate", "io", "_progress"},
+    {"errors", "_validate", "io", "_progress", "_jit"},
     {"timebase", "clock", "geometry", "law", "plant"},
     {"controllers"},
     {"robot"},
@@ -150,7 +150,8 @@ def test_core_never_imports_an_extra() -> None:
                 names = [node.module]
             bad += [f"{path.name}: {n}" for n in names if n.split(".")[0] in EXTRAS]
     # the compiled kernel is optional: it may be imported only inside a try/except fallback
-    bad = [b for b in bad if not ("numba" in b and "_kernel" in b)]
+    # (_kernel) or lazily behind a check that numba is installed (_jit)
+    bad = [b for b in bad if not ("numba" in b and ("_kernel" in b or b.startswith("_jit.py")))]
     assert not bad, bad
 
 

@@ -71,7 +71,10 @@ class Estimator:
         self._h: list[tuple[float, float, float, float, float, float, float]] = []
         self.est: tuple[float, float, float] | None = None
         self.t_est = 0.0
-        self._ring: deque[tuple[float, float, float, float]] = deque(maxlen=self._win + 1)
+        # measurements: (t, x, y, theta, integral of v_sent up to t, of w_sent)
+        self._ring: deque[tuple[float, float, float, float, float, float]] = deque(
+            maxlen=self._win + 1
+        )
         self._odo: tuple[float, float, float] | None = None  # (t, v, omega) measured
         self.kv = 1.0
         self.kw = 1.0
@@ -88,19 +91,26 @@ class Estimator:
         if hist:
             p = hist[-1]
             dt = start - p[0]
-            cv, cw = p[5] + p[3] * dt, p[6] + p[4] * dt
+            hist.append(
+                (start, v_sent * self.kv, w_sent * self.kw, v_sent, w_sent,
+                 p[5] + p[3] * dt, p[6] + p[4] * dt)
+            )  # fmt: skip
+            if len(hist) > 64:
+                self._trim()
         else:
-            cv = cw = 0.0
-        hist.append((start, v_sent * self.kv, w_sent * self.kw, v_sent, w_sent, cv, cw))
-        if len(hist) > 64:  # drop what no propagation or learning window can reach
-            keep = self.t_est
-            if self._ring and self._ring[0][0] < keep:
-                keep = self._ring[0][0]
-            j = 0
-            while j < len(hist) - 2 and hist[j + 1][0] <= keep:
-                j += 1
-            if j:
-                del hist[:j]
+            hist.append((start, v_sent * self.kv, w_sent * self.kw, v_sent, w_sent, 0.0, 0.0))
+
+    def _trim(self) -> None:
+        """Drop the commands no propagation or learning window can reach any more."""
+        hist = self._h
+        keep = self.t_est
+        if self._ring and self._ring[0][0] < keep:
+            keep = self._ring[0][0]
+        j = 0
+        while j < len(hist) - 2 and hist[j + 1][0] <= keep:
+            j += 1
+        if j:
+            del hist[:j]
 
     def _index(self, t: float) -> int:
         """Index of the command acting at ``t`` (-1 before the first)."""
@@ -159,16 +169,27 @@ class Estimator:
         """
         ring = self._ring
         est = self.est
+        iv = iw = 0.0
+        if self.learn:  # the sent commands' integrals up to t (as _sent, inline: every tick)
+            hist = self._h
+            j = len(hist) - 1
+            while j >= 0 and hist[j][0] > t:
+                j -= 1
+            if j >= 0:
+                row = hist[j]
+                dt = t - row[0]
+                iv, iw = row[5] + row[3] * dt, row[6] + row[4] * dt
         if est is None:
             self.est = m
             self.t_est = t
-            ring.append((t, m[0], m[1], m[2]))
+            ring.append((t, m[0], m[1], m[2], iv, iw))
             if odo is not None:
                 self._odo = (t, odo[0], odo[1])
             return m
-        if self.learn and learn_now and len(ring) >= self._win:
-            self._learn(t, m, ring[-self._win])
-        ring.append((t, m[0], m[1], m[2]))
+        if learn_now and self.learn and len(ring) >= self._win:
+            old = ring[-self._win]
+            self._learn(m, old[1], old[2], old[3], iv - old[4], iw - old[5])
+        ring.append((t, m[0], m[1], m[2], iv, iw))
         k = self.filter_gain
         if average and self.noise is not None:
             self.n_average += 1
@@ -196,29 +217,22 @@ class Estimator:
         return new
 
     def _learn(
-        self, t: float, m: tuple[float, float, float], old: tuple[float, float, float, float]
+        self,
+        m: tuple[float, float, float],
+        xa: float,
+        ya: float,
+        tha: float,
+        ivb: float,
+        iwb: float,
     ) -> None:
-        """One least-squares step: measured motion since ``old`` against the sent commands."""
-        t_a, xa, ya, tha = old
-        hist = self._h
-        j = len(hist) - 1
-        while j >= 0 and hist[j][0] > t:
-            j -= 1
-        if j < 0:
-            return
-        row = hist[j]
-        dt = t - row[0]
-        ivb, iwb = row[5] + row[3] * dt, row[6] + row[4] * dt
-        while j >= 0 and hist[j][0] > t_a:
-            j -= 1
-        if j >= 0:
-            row = hist[j]
-            dt = t_a - row[0]
-            ivb -= row[5] + row[3] * dt
-            iwb -= row[6] + row[4] * dt
+        """One least-squares step: the measured motion from ``(xa, ya, tha)`` to ``m`` against
+        the sent commands' integrals over the same window (``ivb`` m, ``iwb`` rad)."""
         lam = self._lam
-        dth = wrap(m[2] - tha)
-        if iwb > self._thr_w or iwb < -self._thr_w:
+        dth = m[2] - tha
+        if not -3.0 < dth < 3.0:  # wrap is the identity there
+            dth = wrap(dth)
+        thr = self._thr_w
+        if iwb > thr or iwb < -thr:
             self._sw = lam * self._sw + iwb * dth
             self._sww = lam * self._sww + iwb * iwb
             kw = self._sw / self._sww

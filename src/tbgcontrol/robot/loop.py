@@ -46,7 +46,7 @@ from ..timebase import TimeBaseGenerator
 from .estimator import Estimator
 from .limits import Clamp, Limits, LimitWarning
 from .planning import unit_peaks
-from .sampled_law import FAILED, PI, SCANNED, final_arc, solve_arc
+from .sampled_law import FAILED, PI, SCANNED, fast_solvers
 
 __all__ = ["LimitWarning", "TBGRobotController", "arc"]  # arc: re-exported for simulation
 
@@ -147,6 +147,7 @@ class TBGRobotController(Controller):
     ) -> None:
         self.clock = FastClock(tf, beta)
         load_tables()  # integrate_path's table: not inside the first tick's start()
+        self._law_step, self._final_arc = fast_solvers()  # compiled once per process
         self.tf = self.tf_nominal = self.clock.tf
         self.beta = self.clock.beta
         if limits is not None and not isinstance(limits, Limits):
@@ -399,7 +400,7 @@ class TBGRobotController(Controller):
             Always finite and inside ``limits``.
         """
         h = period
-        if not 0.0 < h < math.inf:
+        if type(h) is not float or not 0.0 < h < math.inf:  # (ints: the compiled law's type)
             h = positive_float(period, "period")
         if self.t0 is None:
             raise TBGInputError("call start(t0, pose0) before using the controller")
@@ -434,16 +435,14 @@ class TBGRobotController(Controller):
                 st["align"] += 1
                 v, w = self._align(e, h, tau - tf)
         else:
-            if not terminal:
-                xi, _om = self._xi(tau)
-                if (
-                    self.noise is not None
-                    or self.r0 * xi < self._r_term()
-                    or tau + 2.0 * h >= tf * (1.0 - 1e-12)
-                ):
-                    self._ref = e
-                    st["terminal"] = st["calls"]
-                    terminal = True
+            if not terminal and (
+                self.noise is not None
+                or tau + 2.0 * h >= tf * (1.0 - 1e-12)
+                or self.r0 * self._xi(tau)[0] < self._r_term()
+            ):
+                self._ref = e
+                st["terminal"] = st["calls"]
+                terminal = True
             if terminal:
                 v, w = self._terminal(e, tau, h)
             else:
@@ -531,19 +530,19 @@ class TBGRobotController(Controller):
             tau = 0.0
         t_next = tau + h
         if t_next >= tf * (1.0 - 1e-12):
-            return final_arc(x, y, th, tf - tau)
+            return self._final_arc(x, y, th, tf - tau)  # type: ignore[no-any-return]
         xi_now, om_now = self._xi(tau)
         xi_next, om_next = self._xi(t_next)
-        ad = self.alpha0 * xi_now
-        if x == 0.0 and y == 0.0:
-            alpha = ad + wrap(th - ad)
-            return 0.0, (alpha * (xi_next / xi_now) - alpha) / h
-        alpha = ad + wrap(th - 2.0 * math.atan2(y, x) - ad)  # relative to the design
-        last_but_one = t_next + h >= tf * (1.0 - 1e-12)
-        rho = xi_next / xi_now
-        a_t = 0.0 if last_but_one else alpha * rho
-        v, w, status = solve_arc(
-            x, y, th, (om_now - om_next) / xi_now, a_t, h, math.log(rho), self._want
+        v, w, status = self._law_step(
+            x,
+            y,
+            th,
+            self.alpha0 * xi_now,
+            xi_next / xi_now,
+            (om_now - om_next) / xi_now,
+            t_next + h >= tf * (1.0 - 1e-12),
+            h,
+            self._want,
         )
         if status == SCANNED:
             self.stats["scanned"] += 1

@@ -22,16 +22,33 @@ converge, or converges to an arc that drives against the direction latched at th
 bracketing scan of the whole circle picks the root in the latched direction with the least
 turn. For ``rho < 1`` the start lies outside the target circle and ``f`` winds twice, so a
 root always exists.
+
+With numba installed (extra ``fast``), :func:`fast_solvers` gives :func:`solve_arc` and
+:func:`final_arc` compiled from this same source (:func:`tbgcontrol._jit.compile_family`);
+the tests check the compiled and the interpreted functions against each other.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
+from .._jit import compile_family
 from ..geometry import wrap
 from ..plant import arc
 
-__all__ = ["FAILED", "OK", "SCANNED", "arc", "final_arc", "solve_arc", "wrap"]
+__all__ = [
+    "FAILED",
+    "OK",
+    "SCANNED",
+    "arc",
+    "fast_solvers",
+    "final_arc",
+    "law_step",
+    "solve_arc",
+    "wrap",
+]
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi
@@ -95,9 +112,9 @@ def _residual(
 def _newton(
     d: float, phi: float, r: float, dr: float, rt: float, target: float
 ) -> tuple[bool, float, float, float]:
-    cp, sp = math.cos(phi), math.sin(phi)
     """Newton on ``f``; a step below 1e-6 of ``|d|`` is taken without a new evaluation
     (its relative error is of the order of its square), ``chi`` moved to first order."""
+    cp, sp = math.cos(phi), math.sin(phi)
     chi = d2 = 0.0
     for _ in range(8):
         f, fp, chi, d2 = _residual(d, cp, sp, r, dr, rt, target, phi)
@@ -131,7 +148,8 @@ def _scan(
     n = 48
     ds = [-PI + TWO_PI * (k + 0.5) / n for k in range(n + 1)]
     fs = [_residual(x, cp, sp, r, dr, rt, target, phi)[0] for x in ds]
-    best: tuple[float, float, float, float] | None = None
+    found = False
+    best_key = best_d = best_chi = best_d2 = 0.0
     for k in range(n):
         fa, fb = fs[k], fs[k + 1]
         if (fa > 0.0) == (fb > 0.0) or abs(fa - fb) > PI:
@@ -150,11 +168,10 @@ def _scan(
             continue
         half, sign = _half(chi, th)
         key = (0.0 if sign == want else 10.0) + abs(half)
-        if best is None or key < best[0]:
-            best = (key, d, chi, d2)
-    if best is None:
-        return False, 0.0, 0.0, 0.0
-    return True, best[1], best[2], best[3]
+        if not found or key < best_key:
+            found = True
+            best_key, best_d, best_chi, best_d2 = key, d, chi, d2
+    return found, best_d, best_chi, best_d2
 
 
 def solve_arc(
@@ -220,3 +237,61 @@ def solve_arc(
         half, sign = _half(chi, th)
     sinc = 1.0 - half * half / 6.0 if -1e-4 < half < 1e-4 else math.sin(half) / half
     return sign * math.sqrt(d2) / (h * sinc), 2.0 * half / h, status
+
+
+def law_step(
+    x: float,
+    y: float,
+    th: float,
+    ad: float,
+    rho: float,
+    rho1: float,
+    last_but_one: bool,
+    h: float,
+    want: float,
+) -> tuple[float, float, int]:
+    """One sample of the sampled-data law from goal-frame pose ``(x, y, th)`` (m, m, rad).
+
+    Parameters
+    ----------
+    x, y, th : float
+        Pose in the goal frame.
+    ad : float
+        Designed ``alpha`` now, ``alpha0 xi(t_k)`` (rad): the measured ``alpha`` is taken on
+        the branch nearest to it (so a start on ``alpha0 = +-pi`` never flips branch).
+    rho, rho1 : float
+        ``xi(t_k+1) / xi(t_k)`` and ``rho - 1`` (given apart: exact when tiny).
+    last_but_one : bool
+        The next sample is the last one: aim at ``alpha = 0``.
+    h : float
+        Hold time, s.
+    want : float
+        Direction latched at the start, +1 forward, -1 backward.
+
+    Returns
+    -------
+    (float, float, int)
+        ``v`` (m/s), ``omega`` (rad/s), and the status of :func:`solve_arc`.
+    """
+    if x == 0.0 and y == 0.0:
+        alpha = ad + wrap(th - ad)
+        return 0.0, (alpha * rho - alpha) / h, OK
+    alpha = ad + wrap(th - 2.0 * math.atan2(y, x) - ad)  # relative to the design
+    a_t = 0.0 if last_but_one else alpha * rho
+    return solve_arc(x, y, th, rho1, a_t, h, math.log(rho), want)
+
+
+def fast_solvers() -> tuple[Callable[..., Any], Callable[..., Any]]:
+    """``(law_step, final_arc)``: compiled from this module's source if numba is installed.
+
+    Without numba (or with ``TBGCONTROL_NO_JIT`` set) the Python functions themselves. The
+    compile (or numba's cache load) happens here, at the first call in a process, with one
+    call of each on the argument types the robot loop passes (floats, and a bool), so that
+    no control tick ever waits for it.
+    """
+    fam = compile_family([wrap, _half, _residual, _newton, _scan, solve_arc, law_step, final_arc])
+    step, final = fam["law_step"], fam["final_arc"]
+    if step is not law_step and not getattr(step, "signatures", None):
+        step(-1.0, 0.5, 0.3, 0.2, 0.99, -0.01, False, 0.02, 1.0)
+        final(-1.0, 0.5, 0.3, 0.02)
+    return step, final
