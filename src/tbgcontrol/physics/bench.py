@@ -193,7 +193,9 @@ class Bench:
             self.p.disconnect(self.cid)
             self.cid = -1
 
-    def _setup(self, start: tuple[float, float, float]) -> None:
+    def reset(self, start: tuple[float, float, float]) -> None:
+        """A fresh world: the plane, the robot at ``start`` (m, m, rad), motors at rest, 0.3 s
+        of settling on the ground."""
         p, c, s = self.p, self.cid, self.spec
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
@@ -223,7 +225,30 @@ class Bench:
         info = p.getDynamicsInfo(b, -1, physicsClientId=c)
         self._inv_inertial = p.invertTransform(info[3], info[4])
         self._drive(0.0, 0.0)
-        for _ in range(int(0.3 * self.physics_hz)):  # settle on the ground
+        self.step(int(0.3 * self.physics_hz))  # settle on the ground
+
+    def wheel_speeds(self, v: float, w: float) -> tuple[float, float]:
+        """``(right, left)`` wheel speeds (rad/s) of ``(v [m/s], omega [rad/s])``, by the
+        robot's geometric radius and track."""
+        radius, track = self.spec.wheel_radius, self.spec.track
+        return (v + 0.5 * track * w) / radius, (v - 0.5 * track * w) / radius
+
+    def drive(self, right: float, left: float) -> tuple[float, float]:
+        """Send wheel speeds (rad/s) to the motors through the driver, which turns a
+        non-finite pair into zero and clips each to ``wheel_speed_max``; returns what it sent.
+        The motors hold them, torque-limited, until the next call."""
+        if not (math.isfinite(right) and math.isfinite(left)):
+            right = left = 0.0  # the bench never sends NaN
+        top = self.spec.wheel_speed_max  # the motor driver's own limit, for every law
+        right = -top if right < -top else top if right > top else right
+        left = -top if left < -top else top if left > top else left
+        self._drive(right, left)
+        return right, left
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by ``n`` steps of ``1 / physics_hz`` s."""
+        p, c = self.p, self.cid
+        for _ in range(n):
             p.stepSimulation(physicsClientId=c)
 
     def _drive(self, right: float, left: float) -> None:
@@ -314,9 +339,8 @@ class Bench:
             raise TBGInputError(
                 f"rate {rate:g} Hz must divide the physics rate {self.physics_hz:g} Hz"
             )
-        self._setup((float(s0[0]), float(s0[1]), float(s0[2])))
+        self.reset((float(s0[0]), float(s0[1]), float(s0[2])))
         rng = np.random.default_rng(seed)
-        radius, track = self.spec.wheel_radius, self.spec.track
         pose0 = self.state()[0]
         m0 = self._measure(pose0, noise, rng)
         starter = getattr(controller, "start", None) or getattr(controller, "reset", None)
@@ -346,15 +370,9 @@ class Bench:
             else:
                 v, w = controller(t, meas)
             v, w = float(v), float(w)
-            right, left = (v + 0.5 * track * w) / radius, (v - 0.5 * track * w) / radius
+            right, left = self.wheel_speeds(v, w)
             fifo.append((right, left))
-            ar, al = fifo.pop(0)
-            if not (math.isfinite(ar) and math.isfinite(al)):
-                ar = al = 0.0  # the bench never sends NaN; the record keeps what was asked
-            top = self.spec.wheel_speed_max  # the motor driver's own limit, for every law
-            ar = -top if ar < -top else top if ar > top else ar
-            al = -top if al < -top else top if al > top else al
-            self._drive(ar, al)
+            self.drive(*fifo.pop(0))  # the record keeps what was asked
             rec["t"].append(t)
             rec["p"].append(pose)
             rec["m"].append(meas)
@@ -363,8 +381,7 @@ class Bench:
             rec["wm"].append(wheels)
             rec["r"].append(roll)
             rec["pi"].append(pitch)
-            for _ in range(sub):
-                self.p.stepSimulation(physicsClientId=self.cid)
+            self.step(sub)
         res = RunResult(
             t=np.array(rec["t"]),
             pose=np.array(rec["p"]),
