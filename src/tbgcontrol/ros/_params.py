@@ -115,7 +115,38 @@ SIM_PARAMS: tuple[Param, ...] = (
     Param("stamped", False, "", "subscribe geometry_msgs/TwistStamped instead of Twist", "bool"),
     Param("frame_id", "odom", "", "header.frame_id of the odometry", "str"),
     Param("child_frame_id", "base_link", "", "child_frame_id of the odometry", "str"),
+    Param("plant", "unicycle", "", "unicycle (exact arcs) or physics (PyBullet bench)", "str"),
+    Param("robot", "diffbot", "", "robot of plant:=physics: diffbot or husky", "str"),
+    Param("physics_hz", 1000.0, "Hz", "physics rate of plant:=physics, >= 1000", "positive"),
+    Param(
+        "max_torque",
+        0.0,
+        "N m",
+        "torque limit of each wheel motor (0: the robot's, diffbot 2, husky 40)",
+        "nonnegative",
+    ),
+    Param(
+        "wheel_speed_max",
+        0.0,
+        "rad/s",
+        "wheel speed limit of the motor driver (0: the robot's, diffbot 30, husky 6)",
+        "nonnegative",
+    ),
+    Param("mass", 0.0, "kg", "diffbot body mass (0: 8)", "nonnegative"),
+    Param("wheel_radius", 0.0, "m", "diffbot wheel radius (0: 0.05)", "nonnegative"),
+    Param("track", 0.0, "m", "diffbot distance between the wheels (0: 0.30)", "nonnegative"),
+    Param("friction", 1.0, "", "friction coefficient of the ground, plant:=physics", "positive"),
 )
+
+#: the plants of ``tbg_sim`` (parameter ``plant``)
+PLANTS = ("unicycle", "physics")
+#: parameters that only ``plant:=physics`` reads
+PHYSICS_ONLY = (
+    "robot", "physics_hz", "max_torque", "wheel_speed_max", "mass", "wheel_radius", "track",
+    "friction",
+)  # fmt: skip
+#: parameters that only the ``diffbot`` robot reads (the Husky is used as shipped)
+DIFFBOT_ONLY = ("mass", "wheel_radius", "track")
 
 #: Parameters every rclpy node declares itself; never "unknown".
 BUILTIN_PARAMS = frozenset({"use_sim_time", "start_type_description_service"})
@@ -267,16 +298,55 @@ class SimConfig:
     stamped: bool
     frame_id: str
     child_frame_id: str
+    plant: str
+    robot: str
+    physics_hz: float
+    max_torque: float
+    wheel_speed_max: float
+    mass: float
+    wheel_radius: float
+    track: float
+    friction: float
+
+    def robot_overrides(self) -> dict[str, float]:
+        """The robot's parameters set (> 0), as keywords of the bench's robot functions
+        (:func:`tbgcontrol.physics.diffbot`, :func:`tbgcontrol.physics.husky`)."""
+        names = ("max_torque", "wheel_speed_max", *DIFFBOT_ONLY)
+        return {n: float(getattr(self, n)) for n in names if getattr(self, n) > 0.0}
 
 
 def sim_config(values: Mapping[str, Any]) -> SimConfig:
     """Check the simulated robot's parameters; see :func:`controller_config`."""
+    from ..physics.robots import ROBOTS
+
     v = check_values(SIM_PARAMS, values)
     if v["seed"] < 0:  # type: ignore[operator]
         raise TBGInputError(f"parameter seed must be >= 0, got {v['seed']!r}")
     for name in ("frame_id", "child_frame_id"):
         if not str(v[name]).strip("/"):
             raise TBGInputError(f"parameter {name} must not be empty")
+    if v["plant"] not in PLANTS:
+        raise TBGInputError(
+            f"parameter plant must be one of {', '.join(PLANTS)}, got {v['plant']!r}"
+        )
+    if v["robot"] not in ROBOTS:
+        raise TBGInputError(
+            f"parameter robot must be one of {', '.join(ROBOTS)}, got {v['robot']!r}"
+        )
+    defaults = {p.name: p.default for p in SIM_PARAMS}
+    given = [n for n in PHYSICS_ONLY if v[n] != defaults[n]]
+    if v["plant"] != "physics" and given:
+        raise TBGInputError(
+            f"parameter {given[0]} is read by plant:=physics only, got plant:={v['plant']}"
+        )
+    if v["plant"] == "physics" and v["physics_hz"] < 1000.0:  # type: ignore[operator]
+        raise TBGInputError(f"parameter physics_hz (Hz) must be >= 1000, got {v['physics_hz']!r}")
+    shaped = [n for n in DIFFBOT_ONLY if v[n] != defaults[n]]
+    if v["robot"] != "diffbot" and shaped:
+        raise TBGInputError(
+            f"parameter {shaped[0]} is read by robot:=diffbot only (the {v['robot']} is used "
+            "as shipped)"
+        )
     return SimConfig(**v)  # type: ignore[arg-type]
 
 
@@ -303,7 +373,8 @@ CONTROLLER_USAGE = (
 SIM_USAGE = (
     "usage: tbg ros-sim [--ros-args -p NAME:=VALUE ...]\n\n"
     "The tbg_sim ROS 2 node: a unicycle that moves along the exact arc of each received\n"
-    "cmd_vel (held until the next) and publishes odom (nav_msgs/Odometry) at its own rate.\n"
+    "cmd_vel (held until the next) and publishes odom (nav_msgs/Odometry) at its own rate;\n"
+    "with plant:=physics (extra physics) a PyBullet robot, its wheels driven by cmd_vel.\n"
     "Topic ~/set_pose (geometry_msgs/PoseStamped) moves it at once (a push). See docs/ros.md."
 )
 

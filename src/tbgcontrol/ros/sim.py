@@ -6,6 +6,12 @@ the exact arc of the held command (a circle or a segment), advanced to the momen
 event, so the odometry it publishes at ``rate`` Hz (nav_msgs/Odometry, stamped with the time
 it describes) is exact whatever the two rates are. Options: a command latency, Gaussian
 odometry noise (seeded), and ``~/set_pose`` (geometry_msgs/PoseStamped) to push the robot.
+
+With ``plant:=physics`` (the ``physics`` extra) the robot is the physics bench's instead
+(:class:`tbgcontrol.physics.live.LivePlant`: PyBullet at ``physics_hz``, the ``robot``'s
+torque-limited wheel motors driven with the wheel speeds of each ``cmd_vel``), stepped in
+real time: every event steps the physics up to the time it happens, and the odometry is the
+axle centre's true pose and its twist in the child frame, stamped with the physics clock.
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ import random
 import sys
 from collections import deque
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
@@ -28,7 +34,43 @@ from ._geometry import planar_pose, quaternion_from_yaw
 from ._params import SIM_PARAMS, SIM_USAGE, SimConfig, sim_config, usage, wants_help
 from .node import read_params, refuse_changes, run_node
 
+if TYPE_CHECKING:
+    from ..physics.live import LivePlant
+
 NODE_NAME = "tbg_sim"
+PHYSICS_HINT = "pip install 'tbgcontrol[physics]'"
+#: physics further behind real time than this (s) after catching up is logged
+BEHIND_WARN = 0.05
+
+
+def physics_plant(c: SimConfig, t0: float) -> LivePlant:
+    """The bench robot ``plant:=physics`` asks for, started at ``t0`` (s).
+
+    Raises
+    ------
+    TBGInputError
+        Naming ``plant:=physics`` and the install line when PyBullet is missing.
+    """
+    from ..physics.bench import require_pybullet
+    from ..physics.live import LivePlant
+
+    try:
+        require_pybullet()
+    except ImportError:
+        raise TBGInputError(
+            f"parameter plant:=physics needs PyBullet (the physics extra): {PHYSICS_HINT}"
+        ) from None
+    from ..physics.robots import ROBOTS
+
+    spec = ROBOTS[c.robot](**c.robot_overrides())
+    return LivePlant(
+        spec,
+        (c.x, c.y, c.theta),
+        t0,
+        physics_hz=c.physics_hz,
+        latency=c.latency,
+        lateral_friction=c.friction,
+    )
 
 
 class UnicycleState:
@@ -85,6 +127,8 @@ class TBGSimNode(Node):
         self.cfg: SimConfig = sim_config(read_params(self, SIM_PARAMS))
         self.add_on_set_parameters_callback(refuse_changes)
         c = self.cfg
+        # the physics world first (loading and settling take a while), then the clock starts
+        self.physics = physics_plant(c, 0.0) if c.plant == "physics" else None
         self._epoch_ns = self.get_clock().now().nanoseconds
         self.state = UnicycleState(0.0, (c.x, c.y, c.theta), c.latency)
         self.rng = random.Random(c.seed)
@@ -94,9 +138,23 @@ class TBGSimNode(Node):
         self.create_subscription(twist_type, "cmd_vel", self._on_cmd, 10)
         self.create_subscription(PoseStamped, "~/set_pose", self._on_set_pose, 10)
         self.create_timer(1.0 / c.rate, self._publish)
+        if self.physics is None:
+            what = "unicycle"
+        else:
+            r = self.physics.spec
+            what = (
+                f"{r.name} in PyBullet at {c.physics_hz:g} Hz (wheel radius {r.wheel_radius:g} m, "
+                f"track {r.track:g} m, {r.max_torque:g} N m, {r.wheel_speed_max:g} rad/s)"
+            )
         self.get_logger().info(
-            f"unicycle at ({c.x:g}, {c.y:g}, {c.theta:g}), odom at {c.rate:g} Hz in {c.frame_id!r}"
+            f"{what} at ({c.x:g}, {c.y:g}, {c.theta:g}), odom at {c.rate:g} Hz in {c.frame_id!r}"
         )
+
+    def destroy_node(self) -> None:
+        """Destroy the node and disconnect its physics."""
+        if self.physics is not None:
+            self.physics.close()
+        super().destroy_node()
 
     def _now(self) -> float:
         return (self.get_clock().now().nanoseconds - self._epoch_ns) * 1e-9
@@ -115,7 +173,10 @@ class TBGSimNode(Node):
                 throttle_duration_sec=1.0,
             )
             return
-        self.state.command(self._now(), v, w)
+        if self.physics is not None:
+            self.physics.command(self._now(), v, w)
+        else:
+            self.state.command(self._now(), v, w)
 
     def _on_set_pose(self, msg: PoseStamped) -> None:
         p, q = msg.pose.position, msg.pose.orientation
@@ -124,12 +185,31 @@ class TBGSimNode(Node):
         except TBGInputError as exc:
             self.get_logger().warning(f"set_pose ignored: {exc}")
             return
-        self.state.set_pose(self._now(), pose)
+        if self.physics is not None:
+            self.physics.set_pose(self._now(), pose)
+        else:
+            self.state.set_pose(self._now(), pose)
         self.get_logger().info(f"moved to ({pose[0]:.3f}, {pose[1]:.3f}, {pose[2]:.3f})")
 
-    def _publish(self) -> None:
+    def _odometry(self) -> tuple[float, tuple[float, float, float], tuple[float, float, float]]:
+        """Time (s), pose and twist in the child frame of the robot, now."""
         t = self._now()
-        x, y, th = self.state.advance(t)
+        if self.physics is None:
+            pose = self.state.advance(t)
+            v, w = self.state.cmd
+            return t, pose, (v, 0.0, w)
+        ts = self.physics.advance(t)
+        behind = self._now() - ts
+        if behind > BEHIND_WARN:
+            self.get_logger().warning(
+                f"the physics is {behind:.3f} s behind real time (the machine is too busy)",
+                throttle_duration_sec=1.0,
+            )
+        pose, twist = self.physics.odometry()
+        return ts, pose, twist
+
+    def _publish(self) -> None:
+        t, (x, y, th), (vx, vy, wz) = self._odometry()
         c = self.cfg
         if c.noise_xy > 0.0:
             x += self.rng.gauss(0.0, c.noise_xy)
@@ -148,8 +228,8 @@ class TBGSimNode(Node):
         cov[0] = cov[7] = cov_xy
         cov[35] = cov_th
         msg.pose.covariance = cov
-        v, w = self.state.cmd
-        msg.twist.twist.linear.x, msg.twist.twist.angular.z = v, w
+        msg.twist.twist.linear.x, msg.twist.twist.linear.y = vx, vy
+        msg.twist.twist.angular.z = wz
         self.odom_pub.publish(msg)
 
 
