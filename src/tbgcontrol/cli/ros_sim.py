@@ -13,10 +13,14 @@ HELP = "run tbg_sim, a simulated robot that obeys cmd_vel and publishes odom (ex
 EPILOG = (
     "topics: subscribes cmd_vel (geometry_msgs/Twist, or TwistStamped with stamped:=true) and\n"
     "~/set_pose (geometry_msgs/PoseStamped: move the robot, a push); publishes odom\n"
-    "(nav_msgs/Odometry). Between commands the robot follows the exact arc of the last one.\n\n"
+    "(nav_msgs/Odometry). plant:=unicycle (default): between commands the robot follows the\n"
+    "exact arc of the last one. plant:=physics (extra physics): a PyBullet robot (robot:=diffbot\n"
+    "or husky) at physics_hz, its torque-limited wheel motors given the wheel speeds of each\n"
+    "cmd_vel, stepped in real time; odom is its true axle-centre pose and twist.\n\n"
     "parameters (--ros-args -p NAME:=VALUE; name, default, unit, meaning):\n"
     + help_table(SIM_PARAMS)
-    + "\n\nexample: tbg ros-sim --ros-args -p x:=-2.0 -p y:=1.0 -p theta:=0.3\n"
+    + "\n\nexamples: tbg ros-sim --ros-args -p x:=-2.0 -p y:=1.0 -p theta:=0.3\n"
+    "          tbg ros-sim --ros-args -p plant:=physics -p robot:=husky -p x:=-2.0\n"
     "see docs/ros.md"
 )
 

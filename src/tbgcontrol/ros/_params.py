@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import TBGInputError
+from ..physics.robots import DIFFBOT, ROBOTS
 
 
 @dataclass(frozen=True)
@@ -121,20 +122,26 @@ SIM_PARAMS: tuple[Param, ...] = (
     Param(
         "max_torque",
         0.0,
-        "N m",
-        "torque limit of each wheel motor (0: the robot's, diffbot 2, husky 40)",
+        "N*m",
+        "torque limit of each wheel motor (0: the robot's own)",
         "nonnegative",
     ),
     Param(
         "wheel_speed_max",
         0.0,
         "rad/s",
-        "wheel speed limit of the motor driver (0: the robot's, diffbot 30, husky 6)",
+        "wheel speed limit of the motor driver (0: the robot's own)",
         "nonnegative",
     ),
-    Param("mass", 0.0, "kg", "diffbot body mass (0: 8)", "nonnegative"),
-    Param("wheel_radius", 0.0, "m", "diffbot wheel radius (0: 0.05)", "nonnegative"),
-    Param("track", 0.0, "m", "diffbot distance between the wheels (0: 0.30)", "nonnegative"),
+    Param("mass", 0.0, "kg", f"diffbot body mass (0: {DIFFBOT['mass']:g})", "nonnegative"),
+    Param(
+        "wheel_radius",
+        0.0,
+        "m",
+        f"diffbot wheel radius (0: {DIFFBOT['wheel_radius']:g})",
+        "nonnegative",
+    ),
+    Param("track", 0.0, "m", f"diffbot wheel track (0: {DIFFBOT['track']:g})", "nonnegative"),
     Param("friction", 1.0, "", "friction coefficient of the ground, plant:=physics", "positive"),
 )
 
@@ -317,8 +324,6 @@ class SimConfig:
 
 def sim_config(values: Mapping[str, Any]) -> SimConfig:
     """Check the simulated robot's parameters; see :func:`controller_config`."""
-    from ..physics.robots import ROBOTS
-
     v = check_values(SIM_PARAMS, values)
     if v["seed"] < 0:  # type: ignore[operator]
         raise TBGInputError(f"parameter seed must be >= 0, got {v['seed']!r}")
