@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
+import os
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -79,3 +82,111 @@ def test_the_python_goal_publisher_works_as_written(ros_system, tmp_path) -> Non
     assert sent + 3_900_000_000 <= arrival  # 4 s after the script ran (stretched if need be)
     x, y, th = probe.pose_at(arrival)
     assert abs(x) < 0.01 and abs(y) < 0.01 and abs(th) < 0.0175
+
+
+# -- the physics plant's lines ---------------------------------------------------------------
+def _section(title: str) -> str:
+    """The text of the doc's section ``## title``, to the next ``## ``."""
+    text = DOC.read_text(encoding="utf-8").split(f"## {title}\n", 1)[1]
+    return text.split("\n## ", 1)[0]
+
+
+def _bash_lines(text: str) -> list[str]:
+    """Each ```bash block of ``text`` as one command line (backslash continuations joined)."""
+    blocks = [b.split("```", 1)[0] for b in text.split("```bash\n")[1:]]
+    return [b.replace("\\\n", " ").strip() for b in blocks]
+
+
+def _params(words: list[str]) -> dict[str, object]:
+    """``-p NAME:=VALUE`` pairs of ``words``, each value parsed as YAML as rcl does."""
+    import yaml
+
+    out = {}
+    for flag, pair in itertools.pairwise(words):
+        if flag == "-p":
+            name, value = pair.split(":=", 1)
+            out[name] = yaml.safe_load(value)
+    return out
+
+
+def _physics_lines() -> tuple[list[str], list[str]]:
+    sim, node = (
+        shlex.split(line) for line in _bash_lines(_section("A physical robot: the physics plant"))
+    )
+    assert sim[:3] == ["tbg", "ros-sim", "--ros-args"] and node[:3] == ["tbg", "ros", "--ros-args"]
+    return sim, node
+
+
+def test_the_physics_lines_tell_the_controller_the_robot_s_geometry_and_limits() -> None:
+    """The doc's two terminals for the physics plant (and the Husky's parameters in its
+    prose) are valid parameters, and the controller is told the simulated robot's wheel
+    radius and track, and its wheel speed and acceleration limits with the bench's headroom;
+    the earliest arrivals the doc quotes are the planner's."""
+    from tbgcontrol.physics.laws import HEADROOM, time_budget
+    from tbgcontrol.physics.robots import ROBOTS
+    from tbgcontrol.ros._params import controller_config, sim_config
+
+    sim_words, node_words = _physics_lines()
+    sim = sim_config(_params(sim_words[3:]))
+    text = " ".join(_section("A physical robot: the physics plant").split())
+    husky_words = shlex.split(re.search(r"for `tbg ros`: `(-p [^`]+)`", text)[1])  # type: ignore[index]
+    cases = [
+        (sim.robot, sim.robot_overrides(), _params(node_words[3:])),
+        ("husky", {}, _params(husky_words)),
+    ]
+    assert sim.plant == "physics" and sim.robot == "diffbot"
+    for robot, overrides, node in cases:
+        spec = ROBOTS[robot](**overrides)
+        ctl = controller_config(node)
+        assert ctl.wheel_radius == spec.wheel_radius and ctl.track == spec.track, robot
+        assert ctl.wheel_speed_max == pytest.approx(HEADROOM * spec.wheel_speed_max, rel=1e-3)
+        assert ctl.wheel_accel_max == pytest.approx(HEADROOM * spec.wheel_accel_max, rel=1e-3)
+    quoted = [
+        float(m) for m in re.findall(r"(?:arrival from that start is|needs) ([0-9.]+) s", text)
+    ]
+    start, goal = (sim.x, sim.y, sim.theta), (0.0, 0.0, 0.0)
+    for robot, t in zip(("diffbot", "husky"), quoted, strict=True):
+        assert t == pytest.approx(time_budget(ROBOTS[robot](), start, goal, 1e-3, 0.75), abs=0.006)
+
+
+def _tbg(words: list[str]) -> list[str]:
+    """A doc's ``tbg ...`` command as this checkout runs it."""
+    assert words[0] == "tbg"
+    return [sys.executable, "-m", "tbgcontrol", *words[1:]]
+
+
+@needs_rclpy
+@pytest.mark.slow
+def test_the_physics_lines_run_as_written(ros_domain, tmp_path) -> None:
+    """The doc's two physics terminals, as written (in a namespace of their own), and a goal
+    4 s ahead as the doc's Python publisher sends it: the robot is at the goal at the stamp
+    within the tolerance the test of the plant asserts (2 mm, 0.2 deg)."""
+    pytest.importorskip("pybullet")
+    import math
+
+    from ._probe import STATUS, Probe, launch, wrap
+
+    sim_words, node_words = _physics_lines()
+    ns = f"/tbgdoc_{os.getpid()}"
+    # the words after the doc's --ros-args, then the namespace (launch appends --ros-args -r)
+    sim = launch(_tbg(sim_words), ns, {}, ros_domain, tmp_path / "sim.log")
+    node = launch(_tbg(node_words), ns, {}, ros_domain, tmp_path / "node.log")
+    sim.is_controller, node.is_controller = False, True  # launch guesses from the command
+    probe = Probe(ns, ros_domain)
+    try:
+        probe.wait_ready([node, sim])
+        stamp = probe.node_now() + 4_000_000_000
+        probe.send_goal(0.0, 0.0, 0.0, stamp)
+        probe.wait(
+            lambda: any(c == STATUS.SUCCEEDED and a >= stamp for _, c, a in probe.statuses()),
+            10.0,
+            "arrived",
+        )
+        assert [a for _, c, a in probe.statuses() if c == STATUS.EXECUTING][-1] == stamp
+        x, y, th = probe.pose_at(stamp)
+        assert math.hypot(x, y) < 2e-3 and abs(wrap(th)) < math.radians(0.2), (x, y, th)
+    finally:
+        for p in (node, sim):
+            p.stop()
+            print(f"--- {p.log.name} ---\n{p.text()}")
+        probe.close()

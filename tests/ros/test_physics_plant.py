@@ -176,15 +176,16 @@ def test_plant_physics_without_the_extra_is_one_line_and_exit_2(ros_domain, tmp_
 
 
 def _robot_limits(spec: object) -> dict[str, float]:
-    """The controller's parameters for a bench robot, as the bench's own TBG law is told
-    them (physics/laws.py): geometry, wheel speed with 10% headroom, wheel acceleration."""
+    """The controller's parameters for a bench robot, as the bench's own TBG law plans
+    (physics/laws.py): its geometry, its wheel speed and acceleration limits with the
+    bench's headroom."""
     from tbgcontrol.physics.laws import HEADROOM
 
     return {
         "wheel_radius": spec.wheel_radius,  # type: ignore[attr-defined]
         "track": spec.track,  # type: ignore[attr-defined]
         "wheel_speed_max": HEADROOM * spec.wheel_speed_max,  # type: ignore[attr-defined]
-        "wheel_accel_max": spec.wheel_accel_max,  # type: ignore[attr-defined]
+        "wheel_accel_max": HEADROOM * spec.wheel_accel_max,  # type: ignore[attr-defined]
     }
 
 
