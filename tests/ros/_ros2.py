@@ -7,10 +7,12 @@ message (a nested mapping fills a nested message) and every scalar is converted 
 field's type, as ``rosidl_runtime_py.set_message_fields`` does, then assigned through the
 generated message's checked setters; with ``--once`` it waits for one matching
 subscription (``--wait-matching-subscriptions`` defaults to 1 with ``--once``), publishes
-once (reliable QoS, depth 1) and keeps the node alive ``--keep-alive`` s (0.1) before it
-exits. Anything else of the real CLI is not implemented and is refused. With
-``TBG_ROS2_DRY=1`` in the environment it prints the topic, the type and the filled message
-as JSON instead of publishing (no DDS).
+once (reliable QoS, depth 1) and keeps the node alive ``--keep-alive`` s before it exits
+(the real CLI's default is 0.1 s; here 1 s, and it waits :data:`SETTLE` s after the match
+before it publishes: with the real CLI's timing the one sample was now and then lost in
+these tests, on a loaded machine, before the subscriber had matched it). Anything else of the real
+CLI is not implemented and is refused. With ``TBG_ROS2_DRY=1`` in the environment it
+prints the topic, the type and the filled message as JSON instead of publishing (no DDS).
 
 Usage: ``python _ros2.py topic pub [--once] [-w N] [--keep-alive S] TOPIC TYPE [VALUES]``.
 """
@@ -26,6 +28,9 @@ import time
 from typing import Any
 
 import yaml
+
+#: s between the match and the publication (see main)
+SETTLE = 0.3
 
 
 def set_message_fields(msg: Any, values: dict[str, Any]) -> None:
@@ -66,7 +71,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("values", nargs="?", default="{}")
     ap.add_argument("-1", "--once", action="store_true")
     ap.add_argument("-w", "--wait-matching-subscriptions", type=int, default=None)
-    ap.add_argument("--keep-alive", type=float, default=0.1)
+    ap.add_argument("--keep-alive", type=float, default=1.0)
     a = ap.parse_args(argv)
     if not a.once:
         ap.error("only --once is implemented")
@@ -98,6 +103,11 @@ def main(argv: list[str]) -> int:
     wait = 1 if a.wait_matching_subscriptions is None else a.wait_matching_subscriptions
     while pub.get_subscription_count() < wait:
         rclpy.spin_once(node, timeout_sec=0.05)
+    # unlike the real CLI, give the subscribers' side of discovery time to match this
+    # writer before the one sample goes out
+    end = time.monotonic() + SETTLE
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.02)
     print(f"publisher: beginning loop\npublishing #1: {msg}\n", flush=True)
     pub.publish(msg)
     end = time.monotonic() + a.keep_alive

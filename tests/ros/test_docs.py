@@ -190,3 +190,108 @@ def test_the_physics_lines_run_as_written(ros_domain, tmp_path) -> None:
             p.stop()
             print(f"--- {p.log.name} ---\n{p.text()}")
         probe.close()
+
+
+# -- the ros2 topic pub line -----------------------------------------------------------------
+ROS2_SHIM = Path(__file__).with_name("_ros2.py")
+
+
+def _ros2_line() -> str:
+    lines = [ln for ln in _bash_lines(_section("Run the node with the simulated robot"))]
+    pubs = [ln for ln in lines if ln.startswith("ros2 topic pub")]
+    assert len(pubs) == 1
+    return pubs[0]
+
+
+def _run_ros2_line(
+    line: str, tmp_path: Path, env: dict[str, str]
+) -> subprocess.CompletedProcess[str]:
+    """``line`` through bash, with ``ros2`` the stand-in of ``_ros2.py`` (the pip wheels ship
+    no ros2 CLI): the shell's expansions are bash's, the YAML and the fields the stand-in's."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir(exist_ok=True)
+    exe = bin_dir / "ros2"
+    exe.write_text(f'#!/bin/sh\nexec "{sys.executable}" "{ROS2_SHIM}" "$@"\n', encoding="utf-8")
+    exe.chmod(0o755)
+    env = {**env, "PATH": f"{bin_dir}{os.pathsep}{env.get('PATH', '')}"}
+    return subprocess.run(["bash", "-c", line], env=env, capture_output=True, text=True, timeout=60)
+
+
+@needs_rclpy
+def test_the_ros2_topic_pub_line_makes_the_goal_the_doc_describes(tmp_path) -> None:
+    """The doc's ``ros2 topic pub`` line, run by bash, parsed as the ros2 CLI parses it (YAML,
+    the message's fields): a PoseStamped on /goal_pose in frame odom at the origin heading 0,
+    stamped on a whole second 5 to 6 s after the line ran (6 after its ``date +%s``)."""
+    import json
+    import time
+
+    before = int(time.time())
+    r = _run_ros2_line(_ros2_line(), tmp_path, {**os.environ, "TBG_ROS2_DRY": "1"})
+    after = int(time.time())
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["topic"] == "/goal_pose" and out["type"] == "geometry_msgs/msg/PoseStamped"
+    msg = out["msg"]
+    assert msg["header"]["frame_id"] == "odom"
+    assert before + 6 <= msg["header"]["stamp"]["sec"] <= after + 6
+    assert msg["header"]["stamp"]["nanosec"] == 0
+    assert msg["pose"]["position"] == {"x": 0.0, "y": 0.0, "z": 0.0}
+    assert msg["pose"]["orientation"] == {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+
+
+def _terminal_lines() -> tuple[list[str], list[str]]:
+    """The doc's terminal 1 (simulated robot) and 2 (controller) lines, as words."""
+    lines = _bash_lines(_section("Run the node with the simulated robot"))
+    sim = next(shlex.split(ln) for ln in lines if ln.startswith("tbg ros-sim"))
+    node = next(shlex.split(ln) for ln in lines if ln.startswith("tbg ros "))
+    return sim, node
+
+
+@needs_rclpy
+@pytest.mark.slow
+def test_the_ros2_topic_pub_line_works_as_written(ros_domain, tmp_path) -> None:
+    """Terminals 1, 2 and 3 of the doc as written: the robot and the controller, then the
+    ``ros2 topic pub`` line (its topic put in the test's namespace, its ``ros2`` the
+    stand-in): the node takes the goal's whole-second stamp, 6 s after the line's
+    ``date +%s``, as the arrival (or stretches it and says so, if the line took so long to
+    start that it became infeasible) and the robot is there at the arrival."""
+    import math
+    import time
+
+    from ._probe import STATUS, Probe, launch, ros_env, wrap
+
+    sim_words, node_words = _terminal_lines()
+    ns = f"/tbgdoc_pub_{os.getpid()}"
+    sim = launch(_tbg(sim_words), ns, {}, ros_domain, tmp_path / "sim.log")
+    node = launch(_tbg(node_words), ns, {}, ros_domain, tmp_path / "node.log")
+    sim.is_controller, node.is_controller = False, True
+    probe = Probe(ns, ros_domain)
+    try:
+        probe.wait_ready([node, sim])
+        line = _ros2_line()
+        assert line.count(" /goal_pose ") == 1
+        before = int(time.time())
+        r = _run_ros2_line(
+            line.replace(" /goal_pose ", f" {ns}/goal_pose "),
+            tmp_path,
+            ros_env(ros_domain, tmp_path),
+        )
+        after = int(time.time())
+        assert r.returncode == 0, r.stderr
+        probe.wait(
+            lambda: any(c == STATUS.SUCCEEDED for _, c, _ in probe.statuses()),
+            20.0,
+            "arrived",
+        )
+        arrival = next(a for _, c, a in probe.statuses() if c == STATUS.EXECUTING)
+        if "stretched" in node.text():
+            assert arrival > (before + 6) * 1_000_000_000
+        else:
+            assert arrival % 1_000_000_000 == 0 and before + 6 <= arrival // 10**9 <= after + 6
+        x, y, th = probe.pose_at(arrival)
+        assert math.hypot(x, y) < 0.01 and abs(wrap(th)) < math.radians(1.0)
+    finally:
+        for p in (node, sim):
+            p.stop()
+            print(f"--- {p.log.name} ---\n{p.text()}")
+        probe.close()
