@@ -250,3 +250,45 @@ def test_the_physics_robot_arrives_at_the_stamp_over_dds(ros_system, case) -> No
     assert np.max(np.abs(r - design)) < 0.02 * r0
     assert max(abs(v) for _, v, _ in probe.commands()) > 0.2  # it did drive
     assert node.popen.poll() is None and sim.popen.poll() is None
+
+
+@needs_rclpy
+@needs_pybullet
+@pytest.mark.slow
+def test_the_husky_over_dds_does_as_well_as_on_the_bench(ros_system) -> None:
+    """The Husky, a skid steer, is the hard case of the bench: the same law in the bench's
+    own closed loop (no DDS, no real time) sets what it can reach at the arrival time. Over
+    DDS, with ``tbg_sim plant:=physics robot:=husky`` as the plant, the robot is no farther
+    than that plus 1 cm and 2 deg at the stamp (measured: 5 mm nearer, 1.2 deg more)."""
+    from tbgcontrol import LimitWarning
+    from tbgcontrol.physics import Bench, husky
+    from tbgcontrol.physics.laws import bench_controller
+
+    from ._probe import STATUS, wrap
+
+    spec = husky()
+    start, goal, lead = (-1.5, 0.8, 0.3), (0.0, 0.0, 0.0), 6.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        ctl = bench_controller("tbg", spec, start, goal, lead, 0.75, rate=50.0)
+        with Bench(spec) as bench:
+            run = bench.run(ctl, start, 50.0, 0.5)
+    assert run.tf == lead  # feasible: not stretched on the bench either
+    e_bench, h_bench = run.at(lead)
+
+    probe, _, _ = ros_system(
+        node=_robot_limits(spec),
+        sim={"x": start[0], "y": start[1], "theta": start[2], "plant": "physics", "robot": "husky"},
+    )
+    stamp = probe.node_now() + int(lead * 1e9)
+    probe.send_goal(*goal, stamp)
+    probe.wait(
+        lambda: any(c == STATUS.EXECUTING and a == stamp for _, c, a in probe.statuses()),
+        5.0,
+        "the run to the stamp",
+    )
+    x, y, th = probe.pose_at(stamp, timeout=lead + 5.0)
+    e_ros, h_ros = math.hypot(x - goal[0], y - goal[1]), abs(wrap(th - goal[2]))
+    assert e_ros < e_bench + 0.01, (e_ros, e_bench)
+    assert h_ros < h_bench + math.radians(2.0), (math.degrees(h_ros), math.degrees(h_bench))
+    assert math.hypot(x - start[0], y - start[1]) > 1.0  # it did drive most of the way
