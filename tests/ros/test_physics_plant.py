@@ -120,6 +120,8 @@ def test_the_live_plant_steps_on_its_grid_and_applies_commands_at_their_time() -
         assert plant.wheels == (30.0, 30.0) and plant.cmd == (10.0, 0.0)
         with pytest.raises(TBGInputError, match="finite"):
             plant.command(1.07, math.nan, 0.0)
+        with pytest.raises(TBGInputError, match="time t must be finite"):
+            plant.advance(math.inf)
         plant.command(1.07, 0.0, 0.0)
         plant.advance(1.5)
         plant.set_pose(1.5, (1.0, -2.0, 2.5))

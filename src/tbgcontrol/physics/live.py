@@ -61,7 +61,11 @@ class LivePlant:
         t0 = finite_float(t0, "t0")
         self.latency = nonnegative_float(latency, "latency")
         self.bench = Bench(spec, positive_float(physics_hz, "physics_hz"), lateral_friction)
-        self.bench.reset((float(s0[0]), float(s0[1]), float(s0[2])))
+        try:
+            self.bench.reset((float(s0[0]), float(s0[1]), float(s0[2])))
+        except BaseException:
+            self.bench.close()
+            raise
         self.dt = 1.0 / self.bench.physics_hz
         self.t0 = t0
         self.steps = 0
@@ -120,7 +124,10 @@ class LivePlant:
     def advance(self, t: float) -> float:
         """Step the physics to the last step boundary at or before ``t`` (s); returns its
         time (:attr:`t`). A time before :attr:`t` steps nothing."""
-        target = math.floor((float(t) - self.t0) / self.dt + _EPS)
+        t = float(t)
+        if not math.isfinite(t):
+            raise TBGInputError(f"time t must be finite, got {t!r}")
+        target = math.floor((t - self.t0) / self.dt + _EPS)
         while self.steps < target:
             self._apply_due()
             n = target - self.steps
