@@ -123,7 +123,7 @@ def test_the_physics_lines_tell_the_controller_the_robot_s_geometry_and_limits()
     radius and track, and its wheel speed and acceleration limits with the bench's headroom;
     the earliest arrivals the doc quotes are the planner's."""
     from tbgcontrol.physics.laws import HEADROOM, time_budget
-    from tbgcontrol.physics.robots import ROBOTS
+    from tbgcontrol.physics.robots import DIFFBOT, ROBOTS
     from tbgcontrol.ros._params import controller_config, sim_config
 
     sim_words, node_words = _physics_lines()
@@ -141,6 +141,15 @@ def test_the_physics_lines_tell_the_controller_the_robot_s_geometry_and_limits()
         assert ctl.wheel_radius == spec.wheel_radius and ctl.track == spec.track, robot
         assert ctl.wheel_speed_max == pytest.approx(HEADROOM * spec.wheel_speed_max, rel=1e-3)
         assert ctl.wheel_accel_max == pytest.approx(HEADROOM * spec.wheel_accel_max, rel=1e-3)
+    # the robots' own values the simulator's table quotes for its zero defaults
+    table = _rows("`tbg_sim` (`tbg ros-sim --help`)")
+    for name in ("max_torque", "wheel_speed_max"):
+        values = ", ".join(f"{r} {getattr(ROBOTS[r](), name):g}" for r in ROBOTS)
+        assert table[name][0] == f"0.0 (the robot's: {values})", name
+    d = ROBOTS["diffbot"]()
+    assert (
+        table["mass"][0] == f"0.0 (diffbot: {DIFFBOT['mass']:g}, {d.wheel_radius:g}, {d.track:.2f})"
+    )
     quoted = [
         float(m) for m in re.findall(r"(?:arrival from that start is|needs) ([0-9.]+) s", text)
     ]
