@@ -240,6 +240,11 @@ def test_the_physics_robot_arrives_at_the_stamp_over_dds(ros_system, case) -> No
     stamps = np.array([ts for ts, *_ in probe.odom_poses()], dtype=np.int64)
     gaps = np.diff(stamps)
     assert np.all(gaps > 0) and np.all(np.abs(gaps - 1_000_000 * np.round(gaps / 1e6)) <= 2)
+    # and that clock keeps real time: a message arrives a few ms after the moment it describes
+    with probe.lock:
+        lag = np.array([s.t - to_ns(s.msg.header.stamp) for s in probe.odom]) * 1e-9
+    print(f"odometry lag: median {np.median(lag) * 1e3:.2f} ms, max {lag.max() * 1e3:.1f} ms")
+    assert lag.min() > -0.002 and np.median(lag) < 0.02
     # and the way there keeps the TBG's clock, r(t) = r0 xi(t - t0), xi from its closed form
     plan = probe.plan[-1].msg
     t0 = to_ns(plan.poses[0].header.stamp)
