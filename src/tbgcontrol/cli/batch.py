@@ -1,14 +1,24 @@
 """``tbg batch``: run many starts at once through the batch engine.
 
-The starts CSV (UTF-8, with or without a BOM, gzip-compressed or not whatever its name, CRLF
-or LF) is read in chunks of :data:`CHUNK_LINES` lines; blank lines are not rows. Each chunk is
-parsed by numpy's columnar reader (a chunk it refuses is parsed row by row with ``float()``,
-the rule of record: a row is valid if its ``x``, ``y`` and ``theta`` cells are finite
-numbers), integrated, and written at once. Output floats are Python's ``repr`` (the shortest
-text that reads back to the same double); with the compiled kernel the rows are formatted by
-compiled code on threads. Invalid rows keep their place and their cells, with
-``status = invalid``. A start at the goal position (a turn on the spot) has no ``b1``: its
-``min_abs_b1`` cell is empty.
+The starts CSV (UTF-8, with or without a BOM, gzip-compressed or not whatever its name, CRLF,
+LF or CR line ends) is read in chunks of about :data:`CHUNK_LINES` lines; blank lines are not
+rows. The rule of record for a row: it is valid if its ``x``, ``y`` and ``theta`` cells are
+finite numbers by ``float()`` of the stripped cell. Output floats are Python's ``repr`` (the
+shortest text that reads back to the same double). Invalid rows keep their place and their
+cells, with ``status = invalid``. A start at the goal position (a turn on the spot) has no
+``b1``: its ``min_abs_b1`` cell is empty.
+
+Two paths give the same bytes out (the tests compare them):
+
+* with the compiled kernel (numba, for files from :data:`~tbgcontrol.analysis.batch.AUTO_MIN_RUNS`
+  rows): the file's bytes go chunk by chunk to the compiled reader of
+  :mod:`tbgcontrol.cli._columnar` (lines that are not plain numbers go to the rule of record),
+  through the kernel, and out through the compiled writer, which formats a chunk in a thread
+  of its own while the kernel integrates the next one;
+* else text lines, numpy's columnar reader (a chunk it refuses goes row by row) and ``repr``.
+
+Memory stays bounded whatever the number of rows: at most four chunks are in flight (one
+parsed and integrated, two queued for the writer, one being written).
 
 Like every subcommand (:mod:`tbgcontrol.cli._common`): the flags, ``--out`` and ``--starts``
 are checked and the rows counted against the budget before any work; the output is staged
