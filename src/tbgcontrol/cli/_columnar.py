@@ -279,8 +279,11 @@ def _compact(buf: np.ndarray, lens: np.ndarray, offsets: np.ndarray, out: np.nda
 
 
 def format_rows(
-    table: np.ndarray, ints: np.ndarray, threads: bool = True
-) -> tuple[bytes, np.ndarray]:
+    table: np.ndarray,
+    ints: np.ndarray,
+    threads: bool = True,
+    scratch: list[np.ndarray] | None = None,
+) -> tuple[bytes | memoryview, np.ndarray]:
     """CSV rows ``repr(table[i, 0]),...,ints[i],ok`` and where each starts.
 
     Parameters
@@ -292,10 +295,14 @@ def format_rows(
     threads : bool
         On numba's threads (``False``: in the calling thread only, which may run beside a
         parallel kernel call in another thread).
+    scratch : list, optional
+        With ``threads=False``: a list holding a buffer that is reused from call to call
+        (fresh pages cost a fault each); the text is then a view of it, valid until the
+        next call with the same list.
 
     Returns
     -------
-    text : bytes
+    text : bytes or memoryview
         The rows, each ended by a newline (ASCII).
     offsets : ndarray of int, shape (n + 1,)
         Row ``i`` is ``text[offsets[i]:offsets[i + 1]]``.
@@ -303,7 +310,12 @@ def format_rows(
     table = np.ascontiguousarray(table, dtype=np.float64)
     ints = np.ascontiguousarray(ints, dtype=np.int64)
     n = table.shape[0]
-    buf = np.empty(n * ROW_WIDTH, dtype=np.uint8)
+    if scratch is not None and not threads:
+        if not scratch or scratch[0].size < n * ROW_WIDTH:
+            scratch[:] = [np.empty(n * ROW_WIDTH, dtype=np.uint8)]
+        buf = scratch[0]
+    else:
+        buf = np.empty(n * ROW_WIDTH, dtype=np.uint8)
     lens = np.empty(n, dtype=np.int64)
     offsets = np.zeros(n + 1, dtype=np.int64)
     total = 0
@@ -317,10 +329,13 @@ def format_rows(
         rows[i] = (",".join(repr(float(v)) for v in table[i]) + f",{int(ints[i])},ok\n").encode()
         lens[i] = 0
     np.cumsum(lens, out=offsets[1:])
+    text: bytes | memoryview
     if threads:
         out = np.empty(int(offsets[-1]), dtype=np.uint8)
         _compact(buf, lens, offsets, out)
         text = out.tobytes()
+    elif scratch is not None:
+        text = buf[:total].data  # a view: no copy
     else:
         text = buf[:total].tobytes()
     if not rows:

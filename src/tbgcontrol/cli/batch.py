@@ -163,6 +163,7 @@ class _Writer:
 
     def __init__(self, fo: IO[bytes], compiled: bool) -> None:
         self.fo, self.compiled = fo, compiled
+        self.scratch: list[np.ndarray] = []  # the compiled writer's buffer, reused
         self.error: BaseException | None = None
         self.queue: queue.Queue[tuple[Any, np.ndarray, dict[int, str]] | None] = queue.Queue(2)
         self.thread: threading.Thread | None = None
@@ -174,7 +175,9 @@ class _Writer:
         while (item := self.queue.get()) is not None:
             if self.error is None:
                 try:
-                    self.fo.write(format_chunk(*item, compiled=True, threads=False))
+                    self.fo.write(
+                        format_chunk(*item, compiled=True, threads=False, scratch=self.scratch)
+                    )
                 except BaseException as exc:  # raised in the main thread
                     self.error = exc
 
@@ -438,12 +441,17 @@ def _undefined_b1_row(row: list[float], cusps: int) -> bytes:
 
 
 def format_chunk(
-    res: Any, ok: np.ndarray, raw: dict[int, str], compiled: bool = False, threads: bool = True
-) -> bytes:
+    res: Any,
+    ok: np.ndarray,
+    raw: dict[int, str],
+    compiled: bool = False,
+    threads: bool = True,
+    scratch: list[np.ndarray] | None = None,
+) -> bytes | memoryview:
     """The output rows of one chunk, in input order (``res`` holds the valid rows only).
 
     ``compiled``: by :func:`._columnar.format_rows` (on numba's threads unless ``threads`` is
-    false), else by Python's ``repr``.
+    false; ``scratch``: its reused buffer, see there), else by Python's ``repr``.
 
     Invalid rows get their cells and ``invalid``; valid rows whose ``min_abs_b1`` is NaN
     (a start at the goal position, where ``b1`` is undefined) get that cell empty.
@@ -455,7 +463,7 @@ def format_chunk(
     if compiled:
         from ._columnar import format_rows
 
-        text, offsets = format_rows(table, cusps, threads)
+        text, offsets = format_rows(table, cusps, threads, scratch)
     else:
         text = _format_python(table, cusps)
         offsets = None
@@ -468,7 +476,7 @@ def format_chunk(
         offsets = np.concatenate([[0], ends])
     valid_before = np.cumsum(ok) - ok  # valid rows before each input row
     special = np.union1d(bad, np.flatnonzero(ok)[undefined]).tolist()
-    parts: list[bytes] = []
+    parts: list[bytes | memoryview] = []
     done = 0  # valid rows written
     for i in special:
         upto = int(valid_before[i])
