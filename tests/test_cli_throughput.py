@@ -190,14 +190,18 @@ def test_compiled_formatter_is_repr() -> None:
     vals = vals[: vals.size // 9 * 9]
     table = vals.reshape(-1, 9)
     ints = rng.integers(-5, 10**6, table.shape[0])
-    text, offsets = format_rows(table, ints)
     expected = "".join(
         ",".join(repr(v) for v in row) + f",{c},ok\n"
         for row, c in zip(table.tolist(), ints.tolist(), strict=True)
     )
-    assert text.decode() == expected
-    assert offsets[0] == 0 and offsets[-1] == len(text)
-    assert [text[a:b].count(b"\n") for a, b in itertools.pairwise(offsets)] == [1] * table.shape[0]
+    scratch: list[np.ndarray] = []
+    for threads, buf in ((True, None), (False, None), (False, scratch), (False, scratch)):
+        got, offsets = format_rows(table, ints, threads, buf)  # the second scratch: reused
+        text = bytes(got)
+        assert text.decode() == expected
+        assert offsets[0] == 0 and offsets[-1] == len(text)
+        rows = [text[a:b].count(b"\n") for a, b in itertools.pairwise(offsets.tolist())]
+        assert rows == [1] * table.shape[0]
 
 
 @needs_numba
