@@ -165,14 +165,24 @@ def test_a_small_push_is_ignored() -> None:
 def test_velocity_disturbance_is_rejected_by_feedback() -> None:
     h = 1.0 / RATE
     start = (-1.0, 1.0, 0.0)
+    k = 1.0 / max(0.1, 2.5 * h)
     for dv, dw in [(0.01, 0.0), (0.0, 0.02), (-0.02, 0.01)]:
+        # Tracking the designed run (the default): the bounded feedback (gain k) leaves the
+        # along-track steady state |dv| / k; its lateral loop (ey'' + k ey' + k^2/4 ey =
+        # v dw, linearised) settles at 4 |dw| v / k^2, at most that of the peak speed v.
+        # Open loop would be off by about |dv| tf.
         res = simulate_loop(TBGRobotController(5.0, 0.75), start, RATE, disturbance=(dv, dw))
         e_pos, e_head = final_errors(res)
-        # The terminal phase's bounded feedback (gain k = 1 / max(feedback_time, 2.5 h))
-        # leaves its steady state |dv| / k, and a turn disturbance a small lateral offset;
-        # open loop would be off by about |dv| tf. (Law (19)'s unbounded gain left only
+        v_peak = float(np.abs(res.u[:, 0]).max())
+        assert e_pos <= 1.1 * abs(dv) / k + 4.0 * abs(dw) * v_peak / k**2 + 1e-9
+        assert e_head <= 0.1
+        # The re-planning law until the terminal distance (track=False): the terminal phase
+        # leaves |dv| / k and a small lateral offset. (Law (19)'s unbounded gain left only
         # |dv| h, and blew up on a physical robot: issue 10.)
-        k = 1.0 / max(0.1, 2.5 * h)
+        res = simulate_loop(
+            TBGRobotController(5.0, 0.75, track=False), start, RATE, disturbance=(dv, dw)
+        )
+        e_pos, e_head = final_errors(res)
         assert e_pos <= 1.1 * abs(dv) / k + 1e-3 * abs(dw) + 1e-9
         assert e_head <= 0.1
     rng = np.random.default_rng(0)

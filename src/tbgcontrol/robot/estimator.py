@@ -56,9 +56,13 @@ class Estimator:
         self.filter_gain = filter_gain if noise is not None else 1.0
         self.learn = learn
         sxy, sth = noise if noise is not None else (0.0, 0.0)
-        # windows: one sample without noise; about 0.5 s with it, to average noise out
+        # windows: one sample without noise; about 0.5 s with it, to average noise out.
+        # Forgetting 0.95 per step (a memory of about 20 steps): a robot that lags its
+        # commands (motor torque, inertia) moves less than commanded while a turn builds
+        # up and more while it winds down; a shorter memory (0.8) read that lag as a gain
+        # and swung kw over 0.15-1.5 on the physics bench's two-wheel robot
         self._win = 1 if noise is None else max(1, math.ceil(0.5 / period))
-        self._lam = 0.8 if noise is None else 0.95
+        self._lam = 0.95
         self._thr_w = max(1e-3, 4.0 * sth)  # rad of commanded turn over the window
         self._thr_v = max(1e-3, 4.0 * sxy)  # m of commanded travel over the window
         self._prior = 1e-4 if noise is None else 1e-3

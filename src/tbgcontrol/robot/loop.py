@@ -12,14 +12,19 @@ Each tick goes through four stages:
    the robot learned from the measured motion (:mod:`~tbgcontrol.robot.estimator`).
 2. **Latency.** With ``latency=L``, the estimate is predicted ``L`` s ahead through the
    commands already sent, and the law is evaluated for the time the new command will act.
-3. **Law.** While the designed distance ``r0 xi(t)`` is above the terminal distance, the
-   exact sampled-data law (:mod:`~tbgcontrol.robot.sampled_law`) from the estimate, with
+3. **Law.** The exact sampled-data law (:mod:`~tbgcontrol.robot.sampled_law`), with
    ``alpha`` measured relative to its design ``alpha0 xi(t)`` and the direction of motion
    latched at the start, so that a start on ``alpha0 = +-pi`` or ``b1 = 0`` never flips
-   branch. Then the **terminal phase** (always on): a reference pose is dead-reckoned from
-   there along the sampled-data law's own commands (a consistent state, so its last two
-   arcs arrive exactly), and the command is the reference's plus a bounded feedback on the
-   estimate's deviation from it (gain ``1 / max(feedback_time, 2.5 periods)``). After
+   branch, evaluated on a **reference**: a pose dead-reckoned from the measured start
+   along the law's own commands (a consistent state, so its last two arcs arrive
+   exactly); the command is the reference's plus a bounded feedback on the estimate's
+   deviation from it (gain ``1 / max(feedback_time, 2.5 periods)``). Tracking the designed
+   run, rather than re-solving the law from every measured pose, keeps a robot that lags
+   its commands (motor torque, slip, inertia) on the design: re-solved from the lagging
+   pose, the tight loops of a run (a start behind the goal facing away) asked for ever
+   more turn and ended centimetres off on the physics bench. With ``track=False`` the law
+   runs from the estimate until the designed distance ``r0 xi(t)`` falls below the
+   terminal distance, and the reference (the **terminal phase**) starts there. After
    ``tf``, a bounded **final alignment** on the goal (heading, and the error along the
    heading) with a dead band; a push beyond ``retrigger`` starts a new run.
 4. **Safety.** Divided by the learned gains, then held inside ``limits`` (magnitudes scale
@@ -101,6 +106,11 @@ class TBGRobotController(Controller):
     headroom : float
         Fraction of each limit the planned run may use, in (0, 1]: the rest is left to the
         feedback (noise, slip, latency). Default 1; 0.85-0.9 on a real robot.
+    track : bool
+        Track the designed run from the start (default; see the module's "Law" stage).
+        False: the sampled-data law from each estimate until the terminal distance (the
+        exact re-planning law; a push mid-run is absorbed into a new path, but a robot
+        that lags its commands can fall behind in tight loops).
 
     Attributes
     ----------
@@ -144,6 +154,7 @@ class TBGRobotController(Controller):
         learn_slip: bool = True,
         align_time: float = 2.0,
         headroom: float = 1.0,
+        track: bool = True,
     ) -> None:
         self.clock = FastClock(tf, beta)
         load_tables()  # integrate_path's table: not inside the first tick's start()
@@ -174,6 +185,10 @@ class TBGRobotController(Controller):
             raise TBGInputError(f"headroom must lie in (0, 1], got {headroom!r}")
         self.latency = nonnegative_float(latency, "latency")
         self.learn_slip = bool(learn_slip)
+        self.track = bool(track)
+        # gains are learned while the law runs; on the reference too when tracking from the
+        # start without noise (under declared noise the reference is not learned on)
+        self._learn_ref = self.track and noise is None
         if retrigger is not None:
             retrigger = (
                 positive_float(retrigger[0], "retrigger position tolerance"),
@@ -287,6 +302,8 @@ class TBGRobotController(Controller):
             SANITY * max(pw, abs(self.alpha0) / tf, 1.0 / tf) if math.isfinite(pw) else math.inf
         )
         self._ref: tuple[float, float, float] | None = None
+        self._ref_tau = 0.0  # the time of the run the reference pose is at, s
+        self._ref_cmd = (0.0, 0.0)  # the reference's command since then
         self._holding = False  # aligned (or out of time): hold until a push re-triggers
         self._prev = (0.0, 0.0)
         self._cache = self._cache2 = (-1.0, 1.0, 0.0)  # (tau, xi, 1 - xi)
@@ -425,7 +442,7 @@ class TBGRobotController(Controller):
             tau = self.latency
             after = False
         terminal = self._ref is not None
-        e = est.update(t, m, not terminal, after, odo)
+        e = est.update(t, m, not terminal or (self._learn_ref and not after), after, odo)
         if self.latency > 0.0:
             e = est.propagate(e, t, t + self.latency)
         if after:
@@ -436,11 +453,14 @@ class TBGRobotController(Controller):
                 v, w = self._align(e, h, tau - tf)
         else:
             if not terminal and (
-                self.noise is not None
+                self.track
+                or self.noise is not None
                 or tau + 2.0 * h >= tf * (1.0 - 1e-12)
                 or self.r0 * self._xi(tau)[0] < self._r_term()
             ):
                 self._ref = e
+                self._ref_tau = tau
+                self._ref_cmd = (0.0, 0.0)
                 st["terminal"] = st["calls"]
                 terminal = True
             if terminal:
@@ -559,6 +579,14 @@ class TBGRobotController(Controller):
         """Reference along the sampled-data law's own arcs, plus bounded feedback."""
         ref = self._ref
         assert ref is not None
+        # the reference moves on by the time that really passed (a late tick holds the last
+        # command longer, on the robot as on the reference), never beyond tf
+        end = tau if tau < self.tf else self.tf
+        if end > self._ref_tau:
+            vr, wr = self._ref_cmd
+            ref = arc(ref[0], ref[1], ref[2], vr, wr, end - self._ref_tau)
+            self._ref = ref
+            self._ref_tau = end
         vr, wr = self._law(tau, ref, h)
         dx, dy = e[0] - ref[0], e[1] - ref[1]
         c, s = math.cos(ref[2]), math.sin(ref[2])
@@ -569,8 +597,7 @@ class TBGRobotController(Controller):
         vv = vr * vr
         v = vr - k * ex
         w = wr - k * eth - 0.25 * k * k * ey * vr / (vv if vv > 0.0025 else 0.0025)
-        step = self.tf - tau
-        self._ref = arc(ref[0], ref[1], ref[2], vr, wr, h if h < step else step)
+        self._ref_cmd = (vr, wr)
         return v, w
 
     def _align(self, e: tuple[float, float, float], h: float, late: float) -> tuple[float, float]:
