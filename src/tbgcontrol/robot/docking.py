@@ -127,6 +127,7 @@ class Phase:
     sign: float
     ctl: TBGRobotController | None = None
     creep: bool = False
+    creep_length: float = 0.0
     done: bool = False
 
 
@@ -383,6 +384,8 @@ class DockingController(Controller):
         # the shortest step at v_min this sample can make (the last one may be shorter)
         tol = 0.5 * self.v_min * (min(h, remaining) if remaining > 1e-12 else h)
         if ph.creep or self._creep_now(ph, t, length, h):
+            if not ph.creep:
+                ph.creep_length = length
             ph.creep = True
             if length <= tol or r == 0.0:
                 if last:
@@ -396,6 +399,9 @@ class DockingController(Controller):
                     speed = self.v_min if length >= tol else 0.0
                 v = ph.sign * speed
                 w = 2.0 * delta * speed / length
+            elif ph.kind == "approach":  # onto the straight approach line, at the creep speed
+                v = ph.sign * speed
+                w = self._cap_turn(v, _line_turn(y, th, v, ph.creep_length))
             else:  # along law (19)'s own path (its curvature), at the creep speed
                 v19, w19 = law19_scalar(-1.0, x, y, th)
                 v = ph.sign * speed
@@ -446,6 +452,20 @@ class DockingController(Controller):
         face = math.atan2(-y, -x) if ph.sign > 0 else math.atan2(y, x)
         return self._saturate(0.0, wrap(face - th) / h)
 
+    def _cap_turn(self, v: float, w: float) -> float:
+        """``w`` capped so that ``(v, w)`` is inside the speed and wheel limits as it is
+        (the creep keeps its speed ``v``; the turn yields)."""
+        lim = self.limits
+        if lim is None:
+            return w
+        cap = math.inf
+        if lim.omega_max is not None:
+            cap = lim.omega_max
+        if lim.wheel_speed_max is not None and self.robot is not None:
+            room = lim.wheel_speed_max * self.robot.wheel_radius - abs(v)
+            cap = min(cap, max(room, 0.0) / (0.5 * self.robot.track))
+        return max(-cap, min(cap, w))
+
     def _saturate(self, v: float, w: float) -> tuple[float, float]:
         lim = self.limits
         if lim is None:
@@ -473,7 +493,11 @@ class DockingController(Controller):
         if ph.kind == "turn":
             ph.goal = (float(pose[0]), float(pose[1]), ph.goal[2])
         tf = ph.t_end - ph.t_start
-        ctl = TBGRobotController(max(tf, 1e-9), self.beta, ph.goal, robot=self.robot)
+        # track=False: the re-planning law, which absorbs the deadband's start-up boost (a
+        # tracked reference would pull the boosted robot back, against the direction)
+        ctl = TBGRobotController(
+            max(tf, 1e-9), self.beta, ph.goal, robot=self.robot, track=False
+        )
         start = np.array([ph.goal[0], ph.goal[1], float(pose[2])]) if ph.kind == "turn" else pose
         ctl.start(ph.t_start, start)
         ph.ctl = ctl
@@ -574,6 +598,22 @@ def _arc_to_goal(x: float, y: float, th: float, sign: float) -> tuple[float, flo
         delta = math.copysign(math.pi / 2, delta)
     length = r * (delta / math.sin(delta) if abs(delta) > 1e-8 else 1.0 + delta * delta / 6.0)
     return length, delta  # the direction of motion (th, or th + pi backwards) turns by 2 delta
+
+
+def _line_turn(y: float, th: float, v: float, length: float) -> float:
+    """Turn rate (rad/s) that brings a robot at goal-frame lateral offset ``y`` (m) and
+    heading ``th`` (rad), driving at ``v`` (m/s, either sign), onto the goal's x-axis.
+
+    Critically damped in distance: ``y'' + 2 lam y' + lam^2 y = 0`` with ``'`` the
+    derivative along the path and ``lam = 4 / length`` (1/m), so that the offset and the
+    heading error are closed over the creep's ``length`` m (``y'' = w / v`` for small ``th``:
+    ``w = -2 lam |v| tan(th) - lam^2 v y / cos(th)``).
+    """
+    lam = 4.0 / length if length > 1e-6 else 4e6
+    c = math.cos(th)
+    if c < 0.1:  # beyond 84 degrees off the line: not a creep; turn toward it
+        c = 0.1
+    return -2.0 * lam * abs(v) * math.tan(max(-1.47, min(1.47, th))) - lam * lam * v * y / c
 
 
 def _from_goal(pose: FloatArray, goal: FloatArray) -> FloatArray:
