@@ -154,7 +154,9 @@ def test_no_command_in_the_deadband_and_arrival_on_time(approach: float, v_min: 
     assert _arrival(rows) <= 20.0 + 1e-9
     pos, head = _final_error(rows, GOAL)
     assert pos <= 0.5 * v_min / rate + 1e-9  # the stated deadband bound, v_min h / 2
-    assert head < (1e-6 if approach > 0 else 0.02)
+    # on the straight approach the creep steers onto the goal line: its heading is closed
+    # to far below the final alignment's tolerance (1 mrad), which then adds nothing
+    assert head < (1e-5 if approach > 0 else 0.02)
     assert ctl.finished(rows[-1, 0])
 
 
@@ -233,15 +235,11 @@ def test_bad_parameters() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=False,
-    reason="with the final robust loop the heading at tf + 2 periods is 0.8 deg on the start "
-    "(0, 0, pi) (target 0.5; 1.5 mm; aligned to 0.03 deg by tf + 1 s): issue #12 note",
-)
 def test_docking_on_the_physics_bench_meets_the_bench_targets() -> None:
     """The two-wheel robot of the physics bench (torque-limited motors, a caster), docking
-    forward with a straight approach and a motor deadband, ends within the bench's targets:
-    5 mm and 0.5 deg at tf + 2 periods and at tf + 1 s, within 1 cm / 1 deg by tf + 0.1 s."""
+    forward, in reverse and either way with a straight approach and a motor deadband, ends
+    within the bench's targets: 5 mm and 0.5 deg at tf + 2 periods and at tf + 1 s, within
+    1 cm / 1 deg by tf + 0.1 s; never the wrong way, never in the deadband."""
     pytest.importorskip("pybullet", reason="the physics extra is not installed")
     physics = pytest.importorskip("tbgcontrol.physics", reason="the physics bench is not merged")
     Bench, diffbot = physics.Bench, physics.diffbot
@@ -250,18 +248,27 @@ def test_docking_on_the_physics_bench_meets_the_bench_targets() -> None:
     robot = DifferentialDrive(spec.wheel_radius, spec.track)
     goal = (1.0, 0.5, 0.4)
     lim = Limits(wheel_speed_max=0.8 * spec.wheel_speed_max, v_max=0.5, omega_max=2.0)
-    for start in [(0.0, 0.0, math.pi), (0.2, -0.4, 1.0)]:
+    runs = [
+        ("forward", (0.0, 0.0, math.pi)),
+        ("forward", (0.2, -0.4, 1.0)),
+        ("reverse", (0.0, 0.0, math.pi)),  # a tf of 12 s is stretched for these two
+        ("reverse", (0.2, -0.4, 1.0)),
+        ("reverse", (2.0, 1.5, 0.0)),
+        ("any", (-0.5, 1.0, -1.0)),
+    ]
+    for direction, start in runs:
         ctl = DockingController(
             tf=12.0,
             beta=0.75,
             goal=goal,
-            direction="forward",
+            direction=direction,
             approach=0.3,
             v_min=0.05,
             limits=lim,
             robot=robot,
         )
-        with Bench(spec) as bench:
+        with Bench(spec) as bench, warnings.catch_warnings():
+            warnings.simplefilter("ignore", LimitWarning)
             res = bench.run(ctl, start, 50.0, 1.0, goal=goal)
         s = res.summary()
         assert s["finite"] == 1.0
@@ -270,5 +277,8 @@ def test_docking_on_the_physics_bench_meets_the_bench_targets() -> None:
         assert s["arrival"] <= 0.1, s
         assert s["peak_wheel"] <= spec.wheel_speed_max + 1e-9, s
         v = res.cmd[:, 0]
-        assert np.all(v >= 0.0)  # forward only
+        if direction == "forward":
+            assert np.all(v >= 0.0)
+        elif direction == "reverse":
+            assert np.all(v <= 0.0)
         assert not np.any((np.abs(v) > 0.0) & (np.abs(v) < 0.05))  # nothing in the deadband

@@ -9,6 +9,7 @@ robots the controller was not tuned on.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ pytest.importorskip(
 )
 
 from tbgcontrol.physics import Bench, RobotSpec, diffbot
+from tbgcontrol.robot import LimitWarning
 from tbgcontrol.physics.table import STARTS, Case, run_case
 
 pytestmark = pytest.mark.slow
@@ -45,11 +47,7 @@ def two_wheel() -> tuple[RobotSpec, Bench]:
 @pytest.mark.parametrize("rate", [50.0, 20.0])
 @pytest.mark.parametrize("tf", [4.0, 10.0])
 @pytest.mark.parametrize("start", THREE)
-def test_two_wheel_targets(two_wheel, start, tf, rate, latency, request) -> None:  # type: ignore[no-untyped-def]
-    if start == THREE[2] and tf == 4.0 and latency == 1:
-        # NOT met yet (docs/physics.md): the tight loop from behind at tf = 4 s with one tick
-        # of latency is sensitive (5-77 mm in runs differing by 1e-12 in the solve)
-        request.applymarker(pytest.mark.xfail(reason="issue 10 target not met yet"))
+def test_two_wheel_targets(two_wheel, start, tf, rate, latency) -> None:  # type: ignore[no-untyped-def]
     spec, bench = two_wheel
     res = run_case(Case("diffbot", start, tf, rate, latency, "tbg"), spec, bench)
     check_targets(res.summary(), spec)
@@ -81,30 +79,44 @@ OTHER = {
 }
 
 
-#: cases where the targets are NOT met yet (docs/physics.md): the commands saturate at the
-#: wheel limit in the tight loop from behind the goal at tf = 4 s (and once from b1 = 0 with
-#: 2 ticks of latency), the robot falls behind its design and ends centimetres off.
-NOT_YET = {
-    ("heavy", THREE[2], 0),
-    ("heavy", THREE[2], 2),
-    ("bigwheel", THREE[2], 0),
-    ("bigwheel", THREE[2], 2),
-    ("narrow", THREE[1], 2),
-    ("weak", THREE[2], 0),
-    ("weak", THREE[2], 2),
-}
-
 
 @pytest.mark.parametrize("latency", [0, 2])
 @pytest.mark.parametrize("start", THREE)
 @pytest.mark.parametrize("name", list(OTHER))
-def test_robots_not_tuned_on(name, start, latency, request) -> None:  # type: ignore[no-untyped-def]
-    if (name, start, latency) in NOT_YET:
-        request.applymarker(pytest.mark.xfail(reason="issue 10 target not met yet"))
+def test_robots_not_tuned_on(name, start, latency) -> None:  # type: ignore[no-untyped-def]
     spec = diffbot(name=name, **OTHER[name])  # type: ignore[arg-type]
     with Bench(spec) as bench:
         res = run_case(Case(name, start, 4.0, 50.0, latency, "tbg"), spec, bench)
     check_targets(res.summary(), spec)
+    assert res.extra["stats"]["fallback"] == 0
+
+
+def _perturbed(seed: int) -> tuple[str, tuple[float, float, float], float, float, int]:
+    """A run the table does not hold: a start of the table moved by a few cm and degrees,
+    tf drawn in [4, 10] s, 50 or 20 Hz (the variants at 50 Hz), 0-2 ticks of latency."""
+    rng = np.random.default_rng(seed)
+    name = ["diffbot", *OTHER][seed % (1 + len(OTHER))]
+    base = np.array(STARTS[THREE[seed % 3]])
+    start = base + rng.normal(0.0, [0.03, 0.03, 0.1])
+    tf = float(rng.uniform(4.0, 10.0))
+    rate = float(rng.choice([50.0, 20.0])) if name == "diffbot" else 50.0
+    return name, (float(start[0]), float(start[1]), float(start[2])), tf, rate, seed % 3
+
+
+@pytest.mark.parametrize("seed", range(15))
+def test_targets_on_starts_and_times_the_table_does_not_hold(seed: int) -> None:
+    from tbgcontrol.physics.laws import bench_controller, time_budget
+
+    name, start, tf, rate, latency = _perturbed(seed)
+    spec = diffbot() if name == "diffbot" else diffbot(name=name, **OTHER[name])  # type: ignore[arg-type]
+    goal = (0.0, 0.0, 0.0)
+    with warnings.catch_warnings(), Bench(spec) as bench:
+        warnings.simplefilter("ignore", LimitWarning)  # a tf too short is stretched
+        ctl = bench_controller("tbg", spec, start, goal, tf, 0.75, rate=rate, latency=latency)
+        t_end = time_budget(spec, start, goal, tf, 0.75)
+        res = bench.run(ctl, start, rate, latency=latency, t_end=t_end)
+    check_targets(res.summary(), spec)
+    assert res.extra["stats"]["fallback"] == 0
 
 
 @pytest.mark.parametrize("start", THREE[:2])

@@ -401,7 +401,7 @@ class DockingController(Controller):
                 w = 2.0 * delta * speed / length
             elif ph.kind == "approach":  # onto the straight approach line, at the creep speed
                 v = ph.sign * speed
-                w = self._cap_turn(v, _line_turn(y, th, v, ph.creep_length))
+                w = self._cap_turn(v, _line_turn(y, th, v, ph.creep_length, h))
             else:  # along law (19)'s own path (its curvature), at the creep speed
                 v19, w19 = law19_scalar(-1.0, x, y, th)
                 v = ph.sign * speed
@@ -600,16 +600,22 @@ def _arc_to_goal(x: float, y: float, th: float, sign: float) -> tuple[float, flo
     return length, delta  # the direction of motion (th, or th + pi backwards) turns by 2 delta
 
 
-def _line_turn(y: float, th: float, v: float, length: float) -> float:
+def _line_turn(y: float, th: float, v: float, length: float, h: float) -> float:
     """Turn rate (rad/s) that brings a robot at goal-frame lateral offset ``y`` (m) and
     heading ``th`` (rad), driving at ``v`` (m/s, either sign), onto the goal's x-axis.
 
     Critically damped in distance: ``y'' + 2 lam y' + lam^2 y = 0`` with ``'`` the
     derivative along the path and ``lam = 4 / length`` (1/m), so that the offset and the
     heading error are closed over the creep's ``length`` m (``y'' = w / v`` for small ``th``:
-    ``w = -2 lam |v| tan(th) - lam^2 v y / cos(th)``).
+    ``w = -2 lam |v| tan(th) - lam^2 v y / cos(th)``). In time the heading loop's gain is
+    ``2 lam |v|``: ``lam`` is capped so that it stays below ``1 / (2.5 h)`` (a sampled loop
+    of period ``h`` s overshoots beyond).
     """
+    th = wrap(th)
     lam = 4.0 / length if length > 1e-6 else 4e6
+    top = 1.0 / (5.0 * h * abs(v)) if v != 0.0 else lam
+    if lam > top:
+        lam = top
     c = math.cos(th)
     if c < 0.1:  # beyond 84 degrees off the line: not a creep; turn toward it
         c = 0.1
