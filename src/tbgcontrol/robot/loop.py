@@ -304,6 +304,7 @@ class TBGRobotController(Controller):
         self._ref: tuple[float, float, float] | None = None
         self._ref_tau = 0.0  # the time of the run the reference pose is at, s
         self._ref_cmd = (0.0, 0.0)  # the reference's command since then
+        self._k_h = self._k = math.nan  # the feedback gain of the period _k_h
         self._holding = False  # aligned (or out of time): hold until a push re-triggers
         self._prev = (0.0, 0.0)
         self._cache = self._cache2 = (-1.0, 1.0, 0.0)  # (tau, xi, 1 - xi)
@@ -579,21 +580,33 @@ class TBGRobotController(Controller):
         """Reference along the sampled-data law's own arcs, plus bounded feedback."""
         ref = self._ref
         assert ref is not None
+        rx, ry, rth = ref
         # the reference moves on by the time that really passed (a late tick holds the last
-        # command longer, on the robot as on the reference), never beyond tf
-        end = tau if tau < self.tf else self.tf
-        if end > self._ref_tau:
+        # command longer, on the robot as on the reference), never beyond tf: the exact arc
+        # of its last command (plant.arc, inlined: the hot path)
+        tf = self.tf
+        end = tau if tau < tf else tf
+        dt = end - self._ref_tau
+        if dt > 0.0:
             vr, wr = self._ref_cmd
-            ref = arc(ref[0], ref[1], ref[2], vr, wr, end - self._ref_tau)
-            self._ref = ref
+            half = 0.5 * wr * dt
+            d = vr * dt * (1.0 - half * half / 6.0 if -1e-4 < half < 1e-4 else math.sin(half) / half)
+            rx += d * math.cos(rth + half)
+            ry += d * math.sin(rth + half)
+            rth += 2.0 * half
+            ref = self._ref = (rx, ry, rth)
             self._ref_tau = end
         vr, wr = self._law(tau, ref, h)
-        dx, dy = e[0] - ref[0], e[1] - ref[1]
-        c, s = math.cos(ref[2]), math.sin(ref[2])
+        dx, dy = e[0] - rx, e[1] - ry
+        c, s = math.cos(rth), math.sin(rth)
         ex = c * dx + s * dy  # ahead of the reference
         ey = -s * dx + c * dy  # left of it
-        eth = wrap(e[2] - ref[2])
-        k = self._gain(h)
+        eth = e[2] - rth
+        if not -PI <= eth < PI:
+            eth = wrap(eth)
+        if h != self._k_h:
+            self._k_h, self._k = h, self._gain(h)
+        k = self._k
         vv = vr * vr
         v = vr - k * ex
         w = wr - k * eth - 0.25 * k * k * ey * vr / (vv if vv > 0.0025 else 0.0025)
