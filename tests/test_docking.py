@@ -234,6 +234,38 @@ def test_bad_parameters() -> None:
         DockingController(tf=5.0, approach=-1.0)
 
 
+@pytest.mark.parametrize("direction", ["forward", "reverse"])
+@pytest.mark.parametrize(("gain_v", "gain_w"), [(1.0, 1.0), (1.2, 0.9), (0.85, 1.1)])
+def test_docking_on_a_plant_that_lags_and_is_off_its_model(direction, gain_v, gain_w) -> None:  # type: ignore[no-untyped-def]
+    # a plant acting one tick late at gain times the command (a robot's motors and slip):
+    # the creep must stop where it passes the goal, not go round it and drive away (it
+    # did: 0.1 m off at tf + 2 s), and close the heading on the straight approach
+    h = 0.02
+    ctl = DockingController(
+        tf=15.0, beta=0.75, goal=GOAL, direction=direction, approach=0.3, v_min=0.05, limits=LIM
+    )
+    x, y, th = 0.0, 0.0, 0.3
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)  # reverse: tf is stretched
+        ctl.start(0.0, (x, y, th))
+    acting = (0.0, 0.0)
+    rows = []
+    for k in range(round((ctl.tf + 2.0) / h) + 1):
+        v, w = ctl.sample_command(k * h, (x, y, th), h)
+        rows.append((k * h, x, y, th, v, w))
+        x, y, th = _arc(x, y, th, gain_v * acting[0], gain_w * acting[1], h)
+        acting = (v, w)
+    arr = np.array(rows)
+    sign = 1.0 if direction == "forward" else -1.0
+    assert np.all(arr[:, 4] * sign >= 0.0)
+    assert not np.any((np.abs(arr[:, 4]) > 0.0) & (np.abs(arr[:, 4]) < 0.05))
+    for t in (ctl.tf + 2 * h, arr[-1, 0]):  # the bench's targets, and staying there
+        k = int(np.searchsorted(arr[:, 0], t + 1e-9)) - 1
+        q = to_goal_frame(arr[k, 1:4], GOAL)
+        assert math.hypot(q[0], q[1]) <= 5e-3
+        assert abs(math.remainder(q[2], 2 * math.pi)) <= math.radians(0.5)
+
+
 @pytest.mark.slow
 def test_docking_on_the_physics_bench_meets_the_bench_targets() -> None:
     """The two-wheel robot of the physics bench (torque-limited motors, a caster), docking

@@ -50,12 +50,25 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
   ``v_min`` at ``tf``. The creep follows law (19)'s path, whose ``alpha`` shrinks with ``r``,
   and lands along the circle arc of the last sample, so the heading error at arrival is the
   ``alpha`` left at the last sample (0 on the straight approach).
+* on the **straight approach** the creep holds the dock heading instead of law (19)'s
+  path: ``omega = -wrap(theta - theta_goal) / max(0.1 s, 2.5 h)`` (the robot loop's feedback
+  gain), the turn capped so that ``|v|`` stays at the creep speed inside the limits, and the
+  last step lands straight in. The lateral offset the run leaves (its tracking error on a
+  physical robot, about a millimetre on the bench) is kept; the heading, which the final
+  alignment would otherwise turn out after ``tf``, is closed before arrival. (Following law
+  (19)'s path, the creep's motor lag left 0.8-1.3 deg at ``tf`` + 2 periods on the bench.)
+* the creep stops where the goal no longer lies ahead along the direction of travel (a
+  robot coasting on its motors' lag passes it; going round, the creep drove away from it).
 
 **Final alignment.** After the last phase lands (on the design: at ``tf``), a residual
 heading error larger than ``ALIGN_TOL`` (1 mrad) is turned out on the spot (``v = 0``, half
 the error per sample), for at most ``ALIGN_TIME`` (1 s) past ``tf``: on a physical robot,
 motor lag leaves the creep's arc with a heading error of a degree or so. In the kinematic
 model the residual is below the tolerance and nothing is added.
+
+Each phase runs :class:`~tbgcontrol.TBGRobotController` with ``track=False`` (the law
+re-planned from every measured pose): it absorbs the deadband's start-up boost, which a
+tracked reference would pull back against the direction of motion.
 
 The direction is enforced on every command: a command of the wrong sign (the sampled law's
 final arc backs up if the target lies behind) is replaced by a turn on the spot and counted
@@ -79,7 +92,7 @@ from ..geometry import B1_TIE_TOL, to_goal_frame, wrap
 from ..law import law19_scalar
 from ..plant import DifferentialDrive
 from .limits import Limits, LimitWarning
-from .loop import TBGRobotController
+from .loop import FEEDBACK_PERIODS, TBGRobotController
 from .planning import plan
 
 DIRECTIONS = ("forward", "reverse", "any")
@@ -127,7 +140,6 @@ class Phase:
     sign: float
     ctl: TBGRobotController | None = None
     creep: bool = False
-    creep_length: float = 0.0
     done: bool = False
 
 
@@ -341,7 +353,10 @@ class DockingController(Controller):
             self._k = k
             self._begin_phase(k, p, continuous=False)
         last = k == len(self.phases) - 1
-        if last and (self._arrived or t >= ph.t_end - 1e-9 * h) and not self._aligned:
+        creeping = ph.creep and not self._arrived  # a creep still on its way, past tf too
+        if last and (self._arrived or (t >= ph.t_end - 1e-9 * h and not creeping)) and not (
+            self._aligned
+        ):
             align = self._align(p, h)
             if align is not None:
                 return align
@@ -384,10 +399,11 @@ class DockingController(Controller):
         # the shortest step at v_min this sample can make (the last one may be shorter)
         tol = 0.5 * self.v_min * (min(h, remaining) if remaining > 1e-12 else h)
         if ph.creep or self._creep_now(ph, t, length, h):
-            if not ph.creep:
-                ph.creep_length = length
             ph.creep = True
-            if length <= tol or r == 0.0:
+            # the goal's distance ahead along the direction of travel: a robot that lags its
+            # commands can coast past the goal, which the creep would then go round
+            ahead = -ph.sign * (x * math.cos(th) + y * math.sin(th))
+            if length <= tol or r == 0.0 or ahead <= tol:
                 if last:
                     self._arrived = True
                 return 0.0, 0.0
@@ -398,10 +414,13 @@ class DockingController(Controller):
                 if speed < self.v_min:
                     speed = self.v_min if length >= tol else 0.0
                 v = ph.sign * speed
-                w = 2.0 * delta * speed / length
-            elif ph.kind == "approach":  # onto the straight approach line, at the creep speed
+                if ph.kind == "approach":  # straight in: the heading matters, not 0.1 mm
+                    w = self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
+                else:
+                    w = 2.0 * delta * speed / length
+            elif ph.kind == "approach":  # the dock heading held, at the creep speed
                 v = ph.sign * speed
-                w = self._cap_turn(v, _line_turn(y, th, v, ph.creep_length, h))
+                w = self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
             else:  # along law (19)'s own path (its curvature), at the creep speed
                 v19, w19 = law19_scalar(-1.0, x, y, th)
                 v = ph.sign * speed
@@ -598,28 +617,6 @@ def _arc_to_goal(x: float, y: float, th: float, sign: float) -> tuple[float, flo
         delta = math.copysign(math.pi / 2, delta)
     length = r * (delta / math.sin(delta) if abs(delta) > 1e-8 else 1.0 + delta * delta / 6.0)
     return length, delta  # the direction of motion (th, or th + pi backwards) turns by 2 delta
-
-
-def _line_turn(y: float, th: float, v: float, length: float, h: float) -> float:
-    """Turn rate (rad/s) that brings a robot at goal-frame lateral offset ``y`` (m) and
-    heading ``th`` (rad), driving at ``v`` (m/s, either sign), onto the goal's x-axis.
-
-    Critically damped in distance: ``y'' + 2 lam y' + lam^2 y = 0`` with ``'`` the
-    derivative along the path and ``lam = 4 / length`` (1/m), so that the offset and the
-    heading error are closed over the creep's ``length`` m (``y'' = w / v`` for small ``th``:
-    ``w = -2 lam |v| tan(th) - lam^2 v y / cos(th)``). In time the heading loop's gain is
-    ``2 lam |v|``: ``lam`` is capped so that it stays below ``1 / (2.5 h)`` (a sampled loop
-    of period ``h`` s overshoots beyond).
-    """
-    th = wrap(th)
-    lam = 4.0 / length if length > 1e-6 else 4e6
-    top = 1.0 / (5.0 * h * abs(v)) if v != 0.0 else lam
-    if lam > top:
-        lam = top
-    c = math.cos(th)
-    if c < 0.1:  # beyond 84 degrees off the line: not a creep; turn toward it
-        c = 0.1
-    return -2.0 * lam * abs(v) * math.tan(max(-1.47, min(1.47, th))) - lam * lam * v * y / c
 
 
 def _from_goal(pose: FloatArray, goal: FloatArray) -> FloatArray:
