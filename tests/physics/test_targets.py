@@ -19,8 +19,8 @@ pytest.importorskip(
 )
 
 from tbgcontrol.physics import Bench, RobotSpec, diffbot
-from tbgcontrol.robot import LimitWarning
 from tbgcontrol.physics.table import STARTS, Case, run_case
+from tbgcontrol.robot import LimitWarning
 
 pytestmark = pytest.mark.slow
 THREE = list(STARTS)[:3]
@@ -77,7 +77,6 @@ OTHER = {
     "narrow": dict(track=0.2, mass=5.0, max_torque=1.0),
     "weak": dict(max_torque=0.6),
 }
-
 
 
 @pytest.mark.parametrize("latency", [0, 2])

@@ -354,9 +354,8 @@ class DockingController(Controller):
             self._begin_phase(k, p, continuous=False)
         last = k == len(self.phases) - 1
         creeping = ph.creep and not self._arrived  # a creep still on its way, past tf too
-        if last and (self._arrived or (t >= ph.t_end - 1e-9 * h and not creeping)) and not (
-            self._aligned
-        ):
+        due = self._arrived or (t >= ph.t_end - 1e-9 * h and not creeping)
+        if last and due and not self._aligned:
             align = self._align(p, h)
             if align is not None:
                 return align
@@ -514,9 +513,7 @@ class DockingController(Controller):
         tf = ph.t_end - ph.t_start
         # track=False: the re-planning law, which absorbs the deadband's start-up boost (a
         # tracked reference would pull the boosted robot back, against the direction)
-        ctl = TBGRobotController(
-            max(tf, 1e-9), self.beta, ph.goal, robot=self.robot, track=False
-        )
+        ctl = TBGRobotController(max(tf, 1e-9), self.beta, ph.goal, robot=self.robot, track=False)
         start = np.array([ph.goal[0], ph.goal[1], float(pose[2])]) if ph.kind == "turn" else pose
         ctl.start(ph.t_start, start)
         ph.ctl = ctl

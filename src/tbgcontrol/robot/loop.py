@@ -590,7 +590,8 @@ class TBGRobotController(Controller):
         if dt > 0.0:
             vr, wr = self._ref_cmd
             half = 0.5 * wr * dt
-            d = vr * dt * (1.0 - half * half / 6.0 if -1e-4 < half < 1e-4 else math.sin(half) / half)
+            sinc = 1.0 - half * half / 6.0 if -1e-4 < half < 1e-4 else math.sin(half) / half
+            d = vr * dt * sinc
             rx += d * math.cos(rth + half)
             ry += d * math.sin(rth + half)
             rth += 2.0 * half
