@@ -24,6 +24,10 @@ from .sampled_law import arc, wrap
 #: bounds of the learned gains
 KV_RANGE = (0.5, 1.5)
 KW_RANGE = (0.15, 1.5)
+#: the speed gain is learned only on commands whose turning radius exceeds this, m (a skid
+#: steer turning on the spot moves its reference point without driving, and the speed gain
+#: fell to its bound 0.5 on the bench's Husky)
+CURVE_RADIUS = 0.5
 
 
 class Estimator:
@@ -241,7 +245,9 @@ class Estimator:
             self._sww = lam * self._sww + iwb * iwb
             kw = self._sw / self._sww
             self.kw = KW_RANGE[0] if kw < KW_RANGE[0] else KW_RANGE[1] if kw > KW_RANGE[1] else kw
-        if (ivb > self._thr_v or ivb < -self._thr_v) and -0.05 < dth < 0.05:
+        aiv = ivb if ivb >= 0.0 else -ivb
+        aiw = iwb if iwb >= 0.0 else -iwb
+        if aiv > self._thr_v and -0.05 < dth < 0.05 and aiw * CURVE_RADIUS < aiv:
             # travel along the arc: its chord projected on the start heading, / sinc(dth)
             # (not while turning fast: a point off the turning centre then moves without
             # driving, and would pass for speed)
