@@ -132,9 +132,12 @@ def test_baselines_on_the_same_bench(two_wheel, start) -> None:  # type: ignore[
 @pytest.mark.parametrize("start", [THREE[0], list(STARTS)[3]])
 def test_husky_is_driven_safely(start) -> None:  # type: ignore[no-untyped-def]
     # Husky as shipped, told its geometric track: the accuracy target (2 cm, 2 deg)
-    # is NOT met yet (docs/physics.md); what must hold is safety: finite commands inside
-    # the wheel limit, no tip-over, no failed solve (it turns at 0.2-0.5 of the
-    # commanded rate)
+    # is NOT met yet (docs/physics.md: 59 mm / 0.25 deg from (-2, 1, 0), 22 mm / 0.3 deg
+    # from (1.5, -1, 2) at tf + 2 periods; the heading is brought home, the position is
+    # not: the turn gain is 0.15-0.5 and depends on the turn rate, a lateral offset near
+    # the end is steered out through a heading error of 15 deg, and turning that out near
+    # the goal moves the base 5 cm); what must hold is safety: finite commands inside the
+    # wheel limit, no tip-over, no failed solve
     from tbgcontrol.physics import husky
 
     spec = husky()
