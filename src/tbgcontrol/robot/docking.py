@@ -512,8 +512,13 @@ class DockingController(Controller):
             ph.goal = (float(pose[0]), float(pose[1]), ph.goal[2])
         tf = ph.t_end - ph.t_start
         # track=False: the re-planning law, which absorbs the deadband's start-up boost (a
-        # tracked reference would pull the boosted robot back, against the direction)
-        ctl = TBGRobotController(max(tf, 1e-9), self.beta, ph.goal, robot=self.robot, track=False)
+        # tracked reference would pull the boosted robot back, against the direction);
+        # learn_slip=False: the commands the robot gets are this controller's, directed,
+        # boosted and saturated, not the phase's (from those it learned a speed gain of
+        # 0.998 on an exact plant, and the last sample drove the wrong way by 2e-5 m/s)
+        ctl = TBGRobotController(
+            max(tf, 1e-9), self.beta, ph.goal, robot=self.robot, track=False, learn_slip=False
+        )
         start = np.array([ph.goal[0], ph.goal[1], float(pose[2])]) if ph.kind == "turn" else pose
         ctl.start(ph.t_start, start)
         ph.ctl = ctl
