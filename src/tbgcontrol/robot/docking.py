@@ -50,12 +50,25 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
   ``v_min`` at ``tf``. The creep follows law (19)'s path, whose ``alpha`` shrinks with ``r``,
   and lands along the circle arc of the last sample, so the heading error at arrival is the
   ``alpha`` left at the last sample (0 on the straight approach).
+* on the **straight approach** the creep holds the dock heading instead of law (19)'s
+  path: ``omega = -wrap(theta - theta_goal) / max(0.1 s, 2.5 h)`` (the robot loop's feedback
+  gain), the turn capped so that ``|v|`` stays at the creep speed inside the limits, and the
+  last step lands straight in. The lateral offset the run leaves (its tracking error on a
+  physical robot, about a millimetre on the bench) is kept; the heading, which the final
+  alignment would otherwise turn out after ``tf``, is closed before arrival. (Following law
+  (19)'s path, the creep's motor lag left 0.8-1.3 deg at ``tf`` + 2 periods on the bench.)
+* the creep stops where the goal no longer lies ahead along the direction of travel (a
+  robot coasting on its motors' lag passes it; going round, the creep drove away from it).
 
 **Final alignment.** After the last phase lands (on the design: at ``tf``), a residual
 heading error larger than ``ALIGN_TOL`` (1 mrad) is turned out on the spot (``v = 0``, half
 the error per sample), for at most ``ALIGN_TIME`` (1 s) past ``tf``: on a physical robot,
 motor lag leaves the creep's arc with a heading error of a degree or so. In the kinematic
 model the residual is below the tolerance and nothing is added.
+
+Each phase runs :class:`~tbgcontrol.TBGRobotController` with ``track=False`` (the law
+re-planned from every measured pose): it absorbs the deadband's start-up boost, which a
+tracked reference would pull back against the direction of motion.
 
 The direction is enforced on every command: a command of the wrong sign (the sampled law's
 final arc backs up if the target lies behind) is replaced by a turn on the spot and counted
@@ -79,7 +92,7 @@ from ..geometry import B1_TIE_TOL, to_goal_frame, wrap
 from ..law import law19_scalar
 from ..plant import DifferentialDrive
 from .limits import Limits, LimitWarning
-from .loop import TBGRobotController
+from .loop import FEEDBACK_PERIODS, TBGRobotController
 from .planning import plan
 
 DIRECTIONS = ("forward", "reverse", "any")
@@ -340,7 +353,9 @@ class DockingController(Controller):
             self._k = k
             self._begin_phase(k, p, continuous=False)
         last = k == len(self.phases) - 1
-        if last and (self._arrived or t >= ph.t_end - 1e-9 * h) and not self._aligned:
+        creeping = ph.creep and not self._arrived  # a creep still on its way, past tf too
+        due = self._arrived or (t >= ph.t_end - 1e-9 * h and not creeping)
+        if last and due and not self._aligned:
             align = self._align(p, h)
             if align is not None:
                 return align
@@ -384,7 +399,10 @@ class DockingController(Controller):
         tol = 0.5 * self.v_min * (min(h, remaining) if remaining > 1e-12 else h)
         if ph.creep or self._creep_now(ph, t, length, h):
             ph.creep = True
-            if length <= tol or r == 0.0:
+            # the goal's distance ahead along the direction of travel: a robot that lags its
+            # commands can coast past the goal, which the creep would then go round
+            ahead = -ph.sign * (x * math.cos(th) + y * math.sin(th))
+            if length <= tol or r == 0.0 or ahead <= tol:
                 if last:
                     self._arrived = True
                 return 0.0, 0.0
@@ -395,7 +413,13 @@ class DockingController(Controller):
                 if speed < self.v_min:
                     speed = self.v_min if length >= tol else 0.0
                 v = ph.sign * speed
-                w = 2.0 * delta * speed / length
+                if ph.kind == "approach":  # straight in: the heading matters, not 0.1 mm
+                    w = self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
+                else:
+                    w = 2.0 * delta * speed / length
+            elif ph.kind == "approach":  # the dock heading held, at the creep speed
+                v = ph.sign * speed
+                w = self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
             else:  # along law (19)'s own path (its curvature), at the creep speed
                 v19, w19 = law19_scalar(-1.0, x, y, th)
                 v = ph.sign * speed
@@ -446,6 +470,20 @@ class DockingController(Controller):
         face = math.atan2(-y, -x) if ph.sign > 0 else math.atan2(y, x)
         return self._saturate(0.0, wrap(face - th) / h)
 
+    def _cap_turn(self, v: float, w: float) -> float:
+        """``w`` capped so that ``(v, w)`` is inside the speed and wheel limits as it is
+        (the creep keeps its speed ``v``; the turn yields)."""
+        lim = self.limits
+        if lim is None:
+            return w
+        cap = math.inf
+        if lim.omega_max is not None:
+            cap = lim.omega_max
+        if lim.wheel_speed_max is not None and self.robot is not None:
+            room = lim.wheel_speed_max * self.robot.wheel_radius - abs(v)
+            cap = min(cap, max(room, 0.0) / (0.5 * self.robot.track))
+        return max(-cap, min(cap, w))
+
     def _saturate(self, v: float, w: float) -> tuple[float, float]:
         lim = self.limits
         if lim is None:
@@ -473,7 +511,14 @@ class DockingController(Controller):
         if ph.kind == "turn":
             ph.goal = (float(pose[0]), float(pose[1]), ph.goal[2])
         tf = ph.t_end - ph.t_start
-        ctl = TBGRobotController(max(tf, 1e-9), self.beta, ph.goal, robot=self.robot)
+        # track=False: the re-planning law, which absorbs the deadband's start-up boost (a
+        # tracked reference would pull the boosted robot back, against the direction);
+        # learn_slip=False: the commands the robot gets are this controller's, directed,
+        # boosted and saturated, not the phase's (from those it learned a speed gain of
+        # 0.998 on an exact plant, and the last sample drove the wrong way by 2e-5 m/s)
+        ctl = TBGRobotController(
+            max(tf, 1e-9), self.beta, ph.goal, robot=self.robot, track=False, learn_slip=False
+        )
         start = np.array([ph.goal[0], ph.goal[1], float(pose[2])]) if ph.kind == "turn" else pose
         ctl.start(ph.t_start, start)
         ph.ctl = ctl

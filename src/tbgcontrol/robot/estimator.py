@@ -24,6 +24,10 @@ from .sampled_law import arc, wrap
 #: bounds of the learned gains
 KV_RANGE = (0.5, 1.5)
 KW_RANGE = (0.15, 1.5)
+#: the speed gain is learned only on commands whose turning radius exceeds this, m (a skid
+#: steer turning on the spot moves its reference point without driving, and the speed gain
+#: fell to its bound 0.5 on the bench's Husky)
+CURVE_RADIUS = 0.5
 
 
 class Estimator:
@@ -56,9 +60,13 @@ class Estimator:
         self.filter_gain = filter_gain if noise is not None else 1.0
         self.learn = learn
         sxy, sth = noise if noise is not None else (0.0, 0.0)
-        # windows: one sample without noise; about 0.5 s with it, to average noise out
+        # windows: one sample without noise; about 0.5 s with it, to average noise out.
+        # Forgetting 0.95 per step (a memory of about 20 steps): a robot that lags its
+        # commands (motor torque, inertia) moves less than commanded while a turn builds
+        # up and more while it winds down; a shorter memory (0.8) read that lag as a gain
+        # and swung kw over 0.15-1.5 on the physics bench's two-wheel robot
         self._win = 1 if noise is None else max(1, math.ceil(0.5 / period))
-        self._lam = 0.8 if noise is None else 0.95
+        self._lam = 0.95
         self._thr_w = max(1e-3, 4.0 * sth)  # rad of commanded turn over the window
         self._thr_v = max(1e-3, 4.0 * sxy)  # m of commanded travel over the window
         self._prior = 1e-4 if noise is None else 1e-3
@@ -237,7 +245,9 @@ class Estimator:
             self._sww = lam * self._sww + iwb * iwb
             kw = self._sw / self._sww
             self.kw = KW_RANGE[0] if kw < KW_RANGE[0] else KW_RANGE[1] if kw > KW_RANGE[1] else kw
-        if (ivb > self._thr_v or ivb < -self._thr_v) and -0.05 < dth < 0.05:
+        aiv = ivb if ivb >= 0.0 else -ivb
+        aiw = iwb if iwb >= 0.0 else -iwb
+        if aiv > self._thr_v and -0.05 < dth < 0.05 and aiw * CURVE_RADIUS < aiv:
             # travel along the arc: its chord projected on the start heading, / sinc(dth)
             # (not while turning fast: a point off the turning centre then moves without
             # driving, and would pass for speed)
