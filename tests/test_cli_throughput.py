@@ -195,8 +195,8 @@ def test_compiled_formatter_is_repr() -> None:
         for row, c in zip(table.tolist(), ints.tolist(), strict=True)
     )
     scratch: list[np.ndarray] = []
-    for threads, buf in ((True, None), (False, None), (False, scratch), (False, scratch)):
-        got, offsets = format_rows(table, ints, threads, buf)  # the second scratch: reused
+    for buf in (None, scratch, scratch):
+        got, offsets = format_rows(table, ints, buf)  # the second scratch: reused
         text = bytes(got)
         assert text.decode() == expected
         assert offsets[0] == 0 and offsets[-1] == len(text)

@@ -1,4 +1,4 @@
-"""Compiled columnar CSV I/O of ``tbg batch``: numbers in, rows out, on threads.
+"""Compiled columnar CSV I/O of ``tbg batch``: numbers in (on threads), rows out.
 
 Loaded only with the compiled kernel (numba is running then anyway). Both halves give
 exactly what Python gives, or leave the value to Python:
@@ -38,8 +38,7 @@ from ..analysis._kernel import _jit, prange
 #: Distance (in units of the 17th digit) from an interval edge or a tie below which the
 #: double-double value is not trusted to decide and Python's ``repr`` is used instead.
 NEAR = 1e-6
-#: Bytes reserved per output row before compaction (9 floats of <= 24 characters, an int,
-#: ",ok\n").
+#: Bytes reserved per output row (9 floats of <= 24 characters, an int, ",ok\n").
 ROW_WIDTH = 256
 #: By the biased binary exponent ``e`` of a double: half its ulp, ``2^(e - 1076)``, and the
 #: decimal exponent of its first digit or one less, ``floor((e - 1023) log10 2)``.
@@ -239,24 +238,14 @@ def _put_row(
     return pos + 4
 
 
-@_jit(parallel=True)
-def _format_rows(
-    table: np.ndarray, ints: np.ndarray, pow10: np.ndarray, buf: np.ndarray, lens: np.ndarray
-) -> None:
-    """Row ``i`` at ``buf[i * ROW_WIDTH:]``, its length in ``lens[i]`` (-1: left to Python);
-    on threads."""
-    bits = table.view(np.uint64)
-    for i in prange(table.shape[0]):
-        end = _put_row(table, bits, i, ints, pow10, buf, i * ROW_WIDTH)
-        lens[i] = end - i * ROW_WIDTH if end >= 0 else -1
-
-
 @_jit()
-def _format_rows_serial(
+def _format_rows(
     table: np.ndarray, ints: np.ndarray, pow10: np.ndarray, buf: np.ndarray, lens: np.ndarray
 ) -> int:
     """The rows one after the other in ``buf``, their lengths in ``lens`` (-1: left to
-    Python, written as nothing); the total length. One thread (beside the kernel's)."""
+    Python, written as nothing); the total length. In the calling thread only: ``tbg batch``
+    runs it in a thread of its own beside the kernel's (numba's parallel regions must not
+    be entered from two threads at once)."""
     pos = 0
     bits = table.view(np.uint64)
     for i in range(table.shape[0]):
@@ -269,20 +258,8 @@ def _format_rows_serial(
     return pos
 
 
-@_jit(parallel=True)
-def _compact(buf: np.ndarray, lens: np.ndarray, offsets: np.ndarray, out: np.ndarray) -> None:
-    for i in prange(lens.size):
-        s = i * ROW_WIDTH
-        o = offsets[i]
-        for j in range(offsets[i + 1] - o):
-            out[o + j] = buf[s + j]
-
-
 def format_rows(
-    table: np.ndarray,
-    ints: np.ndarray,
-    threads: bool = True,
-    scratch: list[np.ndarray] | None = None,
+    table: np.ndarray, ints: np.ndarray, scratch: list[np.ndarray] | None = None
 ) -> tuple[bytes | memoryview, np.ndarray]:
     """CSV rows ``repr(table[i, 0]),...,ints[i],ok`` and where each starts.
 
@@ -292,13 +269,9 @@ def format_rows(
         Floats, written as Python's ``repr`` writes them.
     ints : ndarray, shape (n,)
         One integer per row, written after the floats.
-    threads : bool
-        On numba's threads (``False``: in the calling thread only, which may run beside a
-        parallel kernel call in another thread).
     scratch : list, optional
-        With ``threads=False``: a list holding a buffer that is reused from call to call
-        (fresh pages cost a fault each); the text is then a view of it, valid until the
-        next call with the same list.
+        A list holding a buffer that is reused from call to call (fresh pages cost a fault
+        each); the text is then a view of it, valid until the next call with the same list.
 
     Returns
     -------
@@ -310,7 +283,7 @@ def format_rows(
     table = np.ascontiguousarray(table, dtype=np.float64)
     ints = np.ascontiguousarray(ints, dtype=np.int64)
     n = table.shape[0]
-    if scratch is not None and not threads:
+    if scratch is not None:
         if not scratch or scratch[0].size < n * ROW_WIDTH:
             scratch[:] = [np.empty(n * ROW_WIDTH, dtype=np.uint8)]
         buf = scratch[0]
@@ -318,26 +291,14 @@ def format_rows(
         buf = np.empty(n * ROW_WIDTH, dtype=np.uint8)
     lens = np.empty(n, dtype=np.int64)
     offsets = np.zeros(n + 1, dtype=np.int64)
-    total = 0
-    if threads:
-        _format_rows(table, ints, pow10_table(), buf, lens)
-    else:
-        total = _format_rows_serial(table, ints, pow10_table(), buf, lens)
+    total = _format_rows(table, ints, pow10_table(), buf, lens)
     bad = np.flatnonzero(lens < 0)
     rows: dict[int, bytes] = {}
     for i in bad.tolist():  # rare: Python's own repr
         rows[i] = (",".join(repr(float(v)) for v in table[i]) + f",{int(ints[i])},ok\n").encode()
         lens[i] = 0
     np.cumsum(lens, out=offsets[1:])
-    text: bytes | memoryview
-    if threads:
-        out = np.empty(int(offsets[-1]), dtype=np.uint8)
-        _compact(buf, lens, offsets, out)
-        text = out.tobytes()
-    elif scratch is not None:
-        text = buf[:total].data  # a view: no copy
-    else:
-        text = buf[:total].tobytes()
+    text: bytes | memoryview = buf[:total].data if scratch is not None else buf[:total].tobytes()
     if not rows:
         return text, offsets
     parts = []

@@ -175,9 +175,7 @@ class _Writer:
         while (item := self.queue.get()) is not None:
             if self.error is None:
                 try:
-                    self.fo.write(
-                        format_chunk(*item, compiled=True, threads=False, scratch=self.scratch)
-                    )
+                    self.fo.write(format_chunk(*item, compiled=True, scratch=self.scratch))
                 except BaseException as exc:  # raised in the main thread
                     self.error = exc
 
@@ -445,13 +443,12 @@ def format_chunk(
     ok: np.ndarray,
     raw: dict[int, str],
     compiled: bool = False,
-    threads: bool = True,
     scratch: list[np.ndarray] | None = None,
 ) -> bytes | memoryview:
     """The output rows of one chunk, in input order (``res`` holds the valid rows only).
 
-    ``compiled``: by :func:`._columnar.format_rows` (on numba's threads unless ``threads`` is
-    false; ``scratch``: its reused buffer, see there), else by Python's ``repr``.
+    ``compiled``: by :func:`._columnar.format_rows` (``scratch``: its reused buffer, see
+    there), else by Python's ``repr``.
 
     Invalid rows get their cells and ``invalid``; valid rows whose ``min_abs_b1`` is NaN
     (a start at the goal position, where ``b1`` is undefined) get that cell empty.
@@ -463,7 +460,7 @@ def format_chunk(
     if compiled:
         from ._columnar import format_rows
 
-        text, offsets = format_rows(table, cusps, threads, scratch)
+        text, offsets = format_rows(table, cusps, scratch)
     else:
         text = _format_python(table, cusps)
         offsets = None
