@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -36,10 +37,10 @@ def check_targets(s: dict[str, float], spec: RobotSpec) -> None:
 
 
 @pytest.fixture(scope="module")
-def two_wheel() -> tuple[RobotSpec, Bench]:
+def two_wheel() -> Iterator[tuple[RobotSpec, Bench]]:
     spec = diffbot()
     bench = Bench(spec)
-    yield spec, bench  # type: ignore[misc]
+    yield spec, bench
     bench.close()
 
 
@@ -83,7 +84,7 @@ OTHER = {
 @pytest.mark.parametrize("start", THREE)
 @pytest.mark.parametrize("name", list(OTHER))
 def test_robots_not_tuned_on(name, start, latency) -> None:  # type: ignore[no-untyped-def]
-    spec = diffbot(name=name, **OTHER[name])  # type: ignore[arg-type]
+    spec = diffbot(name=name, **OTHER[name])
     with Bench(spec) as bench:
         res = run_case(Case(name, start, 4.0, 50.0, latency, "tbg"), spec, bench)
     check_targets(res.summary(), spec)
@@ -107,7 +108,7 @@ def test_targets_on_starts_and_times_the_table_does_not_hold(seed: int) -> None:
     from tbgcontrol.physics.laws import bench_controller, time_budget
 
     name, start, tf, rate, latency = _perturbed(seed)
-    spec = diffbot() if name == "diffbot" else diffbot(name=name, **OTHER[name])  # type: ignore[arg-type]
+    spec = diffbot() if name == "diffbot" else diffbot(name=name, **OTHER[name])
     goal = (0.0, 0.0, 0.0)
     with warnings.catch_warnings(), Bench(spec) as bench:
         warnings.simplefilter("ignore", LimitWarning)  # a tf too short is stretched
@@ -129,21 +130,39 @@ def test_baselines_on_the_same_bench(two_wheel, start) -> None:  # type: ignore[
         assert s["pos_tf2"] > 10 * tbg["pos_tf2"] or s["head_tf2"] > 10 * tbg["head_tf2"]
 
 
-@pytest.mark.parametrize("start", [THREE[0], list(STARTS)[3]])
-def test_husky_is_driven_safely(start) -> None:  # type: ignore[no-untyped-def]
-    # Husky as shipped, told its geometric track: the accuracy target (2 cm, 2 deg)
-    # is NOT met yet (docs/physics.md: 59 mm / 0.25 deg from (-2, 1, 0), 22 mm / 0.3 deg
-    # from (1.5, -1, 2) at tf + 2 periods; the heading is brought home, the position is
-    # not: the turn gain is 0.15-0.5 and depends on the turn rate, a lateral offset near
-    # the end is steered out through a heading error of 15 deg, and turning that out near
-    # the goal moves the base 5 cm); what must hold is safety: finite commands inside the
-    # wheel limit, no tip-over, no failed solve
+#: skid steers of the safety test: the Husky as shipped and one with weaker, slower motors
+HUSKIES = {"husky": {}, "husky-weak": dict(max_torque=25.0, wheel_speed_max=4.0)}
+
+
+@pytest.mark.parametrize("friction", [1.0, 0.6])
+@pytest.mark.parametrize(("tf", "rate"), [(6.0, 50.0), (10.0, 20.0)])
+@pytest.mark.parametrize("start", list(STARTS))
+@pytest.mark.parametrize("name", list(HUSKIES))
+def test_husky_is_driven_safely(name, start, tf, rate, friction) -> None:  # type: ignore[no-untyped-def]
+    # Husky (pybullet_data, as shipped) told its geometric track. The accuracy
+    # target (2 cm, 2 deg) is NOT met (docs/physics.md; /work/scratch/husky/grid.py):
+    # at tf + 1 s the heading is home (<= 0.1 deg) on the table's starts (-2, 1, 0) and
+    # (1.5, -1, 2), but the position is 2-17 cm off (55-66 mm from (-2, 1, 0) at tf 6-10 s,
+    # 22-171 mm from (1.5, -1, 2)), and the starts that need a full turn are far off:
+    # (0, 2, 0) 0.4-2 m and up to 94 deg, (-0.3, 0, pi) 2-59 cm and up to 12 deg (up to
+    # 73 deg on friction 0.6). Two measured causes: (1) the base frame is not the point
+    # a skid steer turns about: it slides sideways at 0.13-0.18 m times the yaw rate
+    # (no-slip point that far behind it), so the heading that lags its reference by 15 deg
+    # late in the run, turned out near the goal, moves the base 5 cm sideways (declaring
+    # that point, 0.18 m, brings (-2, 1, 0) to 0.4 mm but (1.5, -1, 2) to 7 cm);
+    # (2) the design's turn rates exceed what the robot can turn: at the wheel limit
+    # (3.7 rad/s of geometric turn) it turns 0.2-1.1 rad/s and falls 40-60 deg behind
+    # the reference on the starts that loop. What must hold is safety: finite commands
+    # inside the wheel speed and wheel acceleration limits, no tip-over, no failed solve.
     from tbgcontrol.physics import husky
 
-    spec = husky()
-    with Bench(spec) as bench:
-        res = run_case(Case("husky", start, 8.0, 50.0, 0, "tbg"), spec, bench)
+    spec = husky(**HUSKIES[name])
+    with Bench(spec, lateral_friction=friction) as bench:
+        res = run_case(Case(name, start, tf, rate, 0, "tbg"), spec, bench)
     s = res.summary()
-    assert s["finite"] == 1.0 and s["peak_wheel"] <= spec.wheel_speed_max + 1e-9
-    assert s["tip"] < 10.0
+    assert s["finite"] == 1.0 and np.isfinite(res.cmd).all()
+    assert s["peak_wheel"] <= spec.wheel_speed_max * (1.0 + 1e-12), s
+    steps = np.abs(np.diff(res.wheel_cmd, axis=0, prepend=0.0))
+    assert steps.max() <= spec.wheel_accel_max / rate * (1.0 + 1e-9), steps.max()
+    assert s["tip"] < 10.0, s
     assert res.extra["stats"]["fallback"] == 0
