@@ -94,6 +94,7 @@ from ..plant import DifferentialDrive
 from .limits import Limits, LimitWarning
 from .loop import FEEDBACK_PERIODS, TBGRobotController
 from .planning import plan
+from .sampled_law import FAILED, solve_arc
 
 DIRECTIONS = ("forward", "reverse", "any")
 #: Final alignment on the spot: heading tolerance (rad), position within which it runs (m),
@@ -112,6 +113,9 @@ _TURN_OFFSETS = (
     math.pi / 3,
     -math.pi / 3,
 )
+#: The creep plans its landing for speeds this fraction above ``v_min`` (its arc-length
+#: estimate is the circle's, not the held arcs' exact length).
+_CREEP_MARGIN = 0.02
 #: The unit limits that weigh the phases when sharing slack.
 _UNIT = {"v_max": 1.0, "omega_max": 1.0}
 
@@ -395,8 +399,7 @@ class DockingController(Controller):
         r = math.hypot(x, y)
         length, delta = _arc_to_goal(x, y, th, ph.sign)
         remaining = ph.t_end - t
-        # the shortest step at v_min this sample can make (the last one may be shorter)
-        tol = 0.5 * self.v_min * (min(h, remaining) if remaining > 1e-12 else h)
+        tol = 0.5 * self.v_min * h  # the deadband's position bound: half a step at v_min
         if ph.creep or self._creep_now(ph, t, length, h):
             ph.creep = True
             # the goal's distance ahead along the direction of travel: a robot that lags its
@@ -406,24 +409,7 @@ class DockingController(Controller):
                 if last:
                     self._arrived = True
                 return 0.0, 0.0
-            speed = self.v_min if remaining <= 1e-12 else max(self.v_min, length / remaining)
-            step = min(h, remaining) if remaining > 1e-12 else h
-            if speed * step >= length:  # the target is reached within this sample: land
-                speed = length / step
-                if speed < self.v_min:
-                    speed = self.v_min if length >= tol else 0.0
-                v = ph.sign * speed
-                if ph.kind == "approach":  # straight in: the heading matters, not 0.1 mm
-                    w = self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
-                else:
-                    w = 2.0 * delta * speed / length
-            elif ph.kind == "approach":  # the dock heading held, at the creep speed
-                v = ph.sign * speed
-                w = self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
-            else:  # along law (19)'s own path (its curvature), at the creep speed
-                v19, w19 = law19_scalar(-1.0, x, y, th)
-                v = ph.sign * speed
-                w = w19 * speed / abs(v19) if v19 != 0.0 else 0.0
+            v, w = self._creep(ph, x, y, th, length, delta, remaining, h)
             v, w = self._saturate(v, w)
             if 0.0 < abs(v) < self.v_min:  # the limits cut it below the deadband: stop
                 self.fallbacks += 1
@@ -439,6 +425,61 @@ class DockingController(Controller):
         if 0.0 < abs(v) < self.v_min:  # the limits cut it below the deadband: stop
             self.fallbacks += 1
             return 0.0, 0.0
+        return v, w
+
+    def _creep(
+        self,
+        ph: Phase,
+        x: float,
+        y: float,
+        th: float,
+        length: float,
+        delta: float,
+        remaining: float,
+        h: float,
+    ) -> tuple[float, float]:
+        """One sample of the final creep from goal-frame ``(x, y, th)`` (module doc).
+
+        The landing is planned ``m`` whole samples ahead, at most the whole samples left
+        before the phase's end (the last sample at or before it: never later), as many as
+        keep ``|v| >= v_min`` on the remaining arc length ``length``; each sample runs
+        ``length / m`` of it. On law (19)'s path the held arc is the sampled-data law's
+        (:func:`~tbgcontrol.robot.sampled_law.solve_arc`: radius ``r (m - 1) / m``,
+        ``alpha`` scaled with it, so ``alpha / r`` is law (19)'s constant); the sample
+        before the last aims at ``alpha = 0`` and the last drives the circle arc into the
+        goal, which lands with the goal heading. On the straight approach the dock heading
+        is held by feedback and the last step lands straight in.
+        """
+        n = math.floor(remaining / h + 1e-9)  # whole samples left before the phase's end
+        fit = math.floor(length / (self.v_min * h * (1.0 + _CREEP_MARGIN)))
+        m = min(n, fit) if n >= 1 else fit
+        lim = self.limits
+        if lim is not None and lim.v_max is not None:  # never faster than the limit allows
+            m = max(m, math.ceil(length / (lim.v_max * h)))
+        sign = ph.sign
+        if m <= 1:  # the last step: land (a step shorter than one at v_min: v_min or 0)
+            speed = length / h
+            if speed < self.v_min:
+                speed = self.v_min if length >= 0.5 * self.v_min * h else 0.0
+            v = sign * speed
+            if ph.kind == "approach":  # straight in: the heading matters, not 0.1 mm
+                return v, self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
+            return v, (2.0 * delta * speed / length if speed > 0.0 else 0.0)
+        speed = length / (m * h)
+        if ph.kind == "approach":  # the dock heading held, at the creep speed
+            v = sign * speed
+            return v, self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
+        rho = (m - 1.0) / m
+        alpha = wrap(th - 2.0 * math.atan2(y, x))  # 0 on the circles into the goal heading
+        a_t = 0.0 if m == 2 else alpha * rho
+        v, w, status = solve_arc(x, y, th, -1.0 / m, a_t, h, math.log(rho), sign)
+        if status == FAILED or v * sign <= 0.0:  # no arc: law (19)'s curvature, as it is
+            v19, w19 = law19_scalar(-1.0, x, y, th)
+            v = sign * speed
+            w = w19 * speed / abs(v19) if v19 != 0.0 else 0.0
+        elif abs(v) < self.v_min:  # the length estimate was short: same arc, at v_min
+            w *= self.v_min / abs(v)
+            v = math.copysign(self.v_min, v)
         return v, w
 
     def _creep_now(self, ph: Phase, t: float, length: float, h: float) -> bool:
@@ -462,11 +503,16 @@ class DockingController(Controller):
     def _directed(
         self, ph: Phase, v: float, w: float, p: FloatArray, h: float
     ) -> tuple[float, float]:
-        """Replace a command of the wrong sign by a turn on the spot toward the target."""
-        if self.direction == "any" or ph.sign == 0.0 or v * ph.sign >= 0.0:
+        """Replace a command of the wrong sign (against the phase's direction, which for
+        ``"any"`` is law (19)'s own, fixed at the start) by a turn on the spot: toward the
+        target if it is farther than ``ALIGN_RADIUS``, else onto the target's heading (at
+        the target a wrong-way sliver of the last arc must not turn the robot round)."""
+        if ph.sign == 0.0 or v * ph.sign >= 0.0:
             return self._saturate(v, w)
         self.fallbacks += 1
         x, y, th = (float(c) for c in to_goal_frame(p, np.asarray(ph.goal)))
+        if math.hypot(x, y) <= ALIGN_RADIUS:
+            return self._saturate(0.0, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
         face = math.atan2(-y, -x) if ph.sign > 0 else math.atan2(y, x)
         return self._saturate(0.0, wrap(face - th) / h)
 
