@@ -29,15 +29,13 @@ from .conftest import angles, finite
 
 
 def _arc(x: float, y: float, th: float, v: float, w: float, dt: float):  # type: ignore[no-untyped-def]
-    """Exact unicycle motion under constant (v, w)."""
-    if abs(w) < 1e-12:
-        return x + v * dt * math.cos(th), y + v * dt * math.sin(th), th
-    r = v / w
-    return (
-        x + r * (math.sin(th + w * dt) - math.sin(th)),
-        y - r * (math.cos(th + w * dt) - math.cos(th)),
-        th + w * dt,
-    )
+    """Exact unicycle motion under constant (v, w): the chord v dt sinc(w dt / 2) along the
+    mean heading (not r (sin(th + w dt) - sin th) with r = v / w, which loses 1e-5 m to
+    cancellation when w is 1e-12)."""
+    half = 0.5 * w * dt
+    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
+    d = v * dt * sinc
+    return x + d * math.cos(th + half), y + d * math.sin(th + half), th + 2.0 * half
 
 
 def _loop(ctl: DockingController, start, rate: float, overtime: float = 5.0):  # type: ignore[no-untyped-def]

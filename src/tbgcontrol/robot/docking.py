@@ -213,6 +213,7 @@ class DockingController(Controller):
         self.tf = math.nan
         self.delay = 0.0
         self.fallbacks = 0
+        self.turns = 0
         self._period: float | None = None
         self._k = 0
         self._arrived = False
@@ -320,6 +321,7 @@ class DockingController(Controller):
         self._aligned = False
         self._align_t = 0.0
         self.fallbacks = 0
+        self.turns = 0
         self._begin_phase(0, p0, continuous=True)
         for k in range(1, len(self.phases)):  # the design: each phase from the last's target
             self._begin_phase(k, np.asarray(self.phases[k - 1].goal), continuous=True)
@@ -373,7 +375,13 @@ class DockingController(Controller):
             v, w = ph.ctl.sample_command(t, q, min(h, max(ph.t_end - t, 1e-12)))
             return self._saturate(0.0 if ph.kind == "turn" else v, w)
         if self.v_min > 0.0:
-            return self._deadband(ph, t, p, h, last)
+            arrived = self._arrived
+            v, w = self._deadband(ph, t, p, h, last)
+            if self._arrived and not arrived and not self._aligned:  # landed now: align now
+                align = self._align(p, h)
+                if align is not None:
+                    return align
+            return v, w
         v, w = ph.ctl.sample_command(t, p, min(h, ph.t_end - t))
         return self._directed(ph, v, w, p, h)
 
@@ -410,11 +418,14 @@ class DockingController(Controller):
                     self._arrived = True
                 return 0.0, 0.0
             v, w = self._creep(ph, x, y, th, length, delta, remaining, h)
-            v, w = self._saturate(v, w)
-            if 0.0 < abs(v) < self.v_min:  # the limits cut it below the deadband: stop
-                self.fallbacks += 1
-                return 0.0, 0.0
-            return v, w
+            vs, ws = self._saturate(v, w)
+            if 0.0 < abs(vs) < self.v_min:
+                # the limits cut it below the deadband: the arc turns faster than they allow
+                # at v_min. Turn on the spot by half the arc's turn instead (toward its chord:
+                # the next arc is straighter); the alignment closes the heading at the goal
+                self.turns += 1
+                return self._saturate(0.0, 0.5 * w)
+            return vs, ws
         assert ph.ctl is not None
         v, w = ph.ctl.sample_command(t, p, min(h, remaining))
         v, w = self._directed(ph, v, w, p, h)
@@ -471,7 +482,7 @@ class DockingController(Controller):
             return v, self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
         rho = (m - 1.0) / m
         alpha = wrap(th - 2.0 * math.atan2(y, x))  # 0 on the circles into the goal heading
-        a_t = 0.0 if m == 2 else alpha * rho
+        a_t = 0.0 if m == 2 else alpha * rho * rho
         v, w, status = solve_arc(x, y, th, -1.0 / m, a_t, h, math.log(rho), sign)
         if status == FAILED or v * sign <= 0.0:  # no arc: law (19)'s curvature, as it is
             v19, w19 = law19_scalar(-1.0, x, y, th)
