@@ -25,6 +25,8 @@ from tbgcontrol import (
     to_goal_frame,
 )
 
+from tbgcontrol.robot.docking import ALIGN_TIME, ALIGN_TOL
+
 from .conftest import angles, finite
 
 
@@ -38,8 +40,10 @@ def _arc(x: float, y: float, th: float, v: float, w: float, dt: float):  # type:
     return x + d * math.cos(th + half), y + d * math.sin(th + half), th + 2.0 * half
 
 
-def _loop(ctl: DockingController, start, rate: float, overtime: float = 5.0):  # type: ignore[no-untyped-def]
-    """Samples at k h from 0 and at t0 + tf; returns rows (t, x, y, theta, v, omega)."""
+def _loop(ctl: DockingController, start, rate: float, overtime: float = 5.0, stuck=None):  # type: ignore[no-untyped-def]
+    """Samples at k h from 0 and at t0 + tf; returns rows (t, x, y, theta, v, omega). With
+    ``stuck = (t1, t2)`` the robot does not move over the holds that start in [t1, t2) (an
+    obstacle)."""
     h = 1.0 / rate
     x, y, th = (float(c) for c in start)
     ctl.start(0.0, (x, y, th))
@@ -57,7 +61,8 @@ def _loop(ctl: DockingController, start, rate: float, overtime: float = 5.0):  #
         if k + 1 >= len(times) and (ctl.finished(t) or t > tf + overtime):
             break
         dt = times[k + 1] - t if k + 1 < len(times) else h
-        x, y, th = _arc(x, y, th, v, w, dt)
+        if stuck is None or not stuck[0] <= t < stuck[1]:
+            x, y, th = _arc(x, y, th, v, w, dt)
         k += 1
     return np.array(rows)
 
@@ -158,6 +163,73 @@ def test_no_command_in_the_deadband_and_arrival_on_time(approach: float, v_min: 
     assert ctl.finished(rows[-1, 0])
 
 
+@pytest.mark.parametrize(
+    ("start", "direction"),
+    [
+        ((0.0, 0.0, 0.0), "reverse"),  # issue 12: landed with 1.6 mrad, aligned after tf
+        ((2.0, 0.2793, -0.784), "reverse"),  # law (19)'s last arcs beyond omega_max: stalled
+        ((2.7406, 0.6209, math.pi), "any"),  # its last arc cut by omega_max: 8 mrad left
+        ((1.7550, 0.5944, -math.pi / 2), "any"),
+    ],
+)
+def test_the_creep_lands_with_the_goal_heading_by_tf(start, direction) -> None:  # type: ignore[no-untyped-def]
+    # tf the shortest feasible one (not a whole number of periods): the deadband adds no
+    # time, and the heading at landing leaves nothing for the final alignment to do
+    rate = 20.0
+    ctl = DockingController(beta=0.75, goal=GOAL, direction=direction, v_min=0.04, limits=LIM)
+    rows = _loop(ctl, start, rate)
+    assert ctl.tf * rate % 1.0 > 1e-6  # tf is not on the sample grid
+    v = np.abs(rows[:, 4])
+    assert not np.any((v > 0.0) & (v < 0.04))
+    assert np.all(v <= 0.6 * (1 + 1e-9)) and np.all(np.abs(rows[:, 5]) <= 1.2 * (1 + 1e-9))
+    assert _arrival(rows) <= ctl.tf + 1e-9
+    moving_after = (rows[:, 0] > ctl.tf - 1e-9) & ((rows[:, 4] != 0.0) | (rows[:, 5] != 0.0))
+    assert not np.any(moving_after)  # no alignment sample after tf
+    pos, head = _final_error(rows, GOAL)
+    assert pos <= 0.5 * 0.04 / rate + 1e-9
+    assert head <= ALIGN_TOL
+
+
+def _circle_arc_length(pose, goal, sign: float) -> float:  # type: ignore[no-untyped-def]
+    """Length of the circle arc from ``pose`` through the goal position, tangent to the
+    direction of motion (``sign`` +1 forward, -1 backward): ``r delta / sin delta`` with
+    ``delta`` the angle from that direction to the line to the goal."""
+    q = to_goal_frame(np.asarray(pose, dtype=float), goal)
+    r = math.hypot(q[0], q[1])
+    heading = q[2] + (0.0 if sign > 0 else math.pi)
+    delta = math.remainder(math.atan2(-q[1], -q[0]) - heading, 2 * math.pi)
+    return r * (delta / math.sin(delta) if delta != 0.0 else 1.0)
+
+
+@pytest.mark.parametrize("direction", ["forward", "reverse"])
+def test_behind_the_design_the_delay_is_the_arc_left_at_tf_over_v_min(direction: str) -> None:
+    # an obstacle holds the robot for the last second before tf: the creep continues past tf
+    # at v_min (a little above: the landing is planned in whole samples at >= 1.02 v_min),
+    # so the delay is the arc length left at tf over v_min, to within one period
+    rate, v_min = 20.0, 0.05
+    h = 1.0 / rate
+    ctl = DockingController(
+        tf=20.0, beta=0.75, goal=GOAL, direction=direction, v_min=v_min, limits=LIM
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)  # reverse: tf is stretched
+        ctl.start(0.0, (0.0, 0.0, 0.3))
+        tf = ctl.tf
+        rows = _loop(ctl, (0.0, 0.0, 0.3), rate, stuck=(tf - 1.0, tf))
+    at_tf = rows[np.flatnonzero(np.abs(rows[:, 0] - tf) < 1e-9)[0]]
+    sign = 1.0 if direction == "forward" else -1.0
+    length = _circle_arc_length(at_tf[1:4], GOAL, sign)
+    assert length > 5 * v_min * h  # the obstacle did leave the robot behind
+    assert ctl.turns == 0
+    delay = _arrival(rows) - tf
+    assert length / (1.05 * v_min) - h <= delay <= length / v_min + 1e-9
+    v = np.abs(rows[:, 4])
+    assert not np.any((v > 0.0) & (v < v_min))
+    assert np.all(rows[:, 4] * sign >= 0.0)
+    pos, head = _final_error(rows, GOAL)
+    assert pos <= 0.5 * v_min * h + 1e-9 and head <= ALIGN_TOL
+
+
 def test_start_up_boost_keeps_the_curvature() -> None:
     ctl = DockingController(tf=20.0, beta=0.75, goal=GOAL, v_min=0.05)
     rows = _loop(ctl, (0.0, 0.0, 0.3), 20.0)
@@ -202,9 +274,15 @@ def test_random_docks(x, y, th, direction, approach, v_min) -> None:  # type: ig
         assert np.all(v >= 0.0) or np.all(v <= 0.0)
     assert not np.any((np.abs(v) > 0) & (np.abs(v) < v_min))
     assert np.all(np.isfinite(rows))
-    pos, _ = _final_error(rows, GOAL)
-    assert pos <= 0.5 * v_min / 20.0 + 1e-5  # + the terminal phase's accuracy (ideal plant)
-    assert _arrival(rows) <= ctl.tf + 1e-9
+    assert np.all(np.abs(v) <= 0.6 * (1 + 1e-9))
+    assert np.all(np.abs(rows[:, 5]) <= 1.2 * (1 + 1e-9))
+    pos, head = _final_error(rows, GOAL)
+    assert pos <= 0.5 * v_min / 20.0 + 1e-9  # the deadband's bound; 0 without one
+    assert head <= ALIGN_TOL
+    if ctl.turns == 0:  # no creep arc beyond the limits: the deadband adds no time
+        assert _arrival(rows) <= ctl.tf + 1e-9
+    else:  # the landing may follow tf, the alignment runs within ALIGN_TIME past it
+        assert _arrival(rows) <= ctl.tf + ALIGN_TIME + 1e-9
 
 
 def test_plan_dock_sums_the_phases_shortest_times() -> None:

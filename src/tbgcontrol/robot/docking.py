@@ -32,24 +32,36 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
   each sample at ``r(t_k) xi(t_k+1)/xi(t_k)`` from the *measured* pose, absorbs it;
 * at the end, once the speed that would finish the remaining path on time,
   ``v_req = L / (T_end - t)`` (``L`` the length of the circle arc through the target tangent
-  to the heading, which is close to law (19)'s remaining path there), would fall below
-  ``v_min`` by the next sample, the phase **creeps**: it follows law (19)'s own path (the
-  command's curvature ``omega / v`` is law (19)'s, which does not depend on the gain) at
-  ``|v| = max(v_min, L / (T_end - t))``, recomputed every sample, and lands the last sample
-  on the target along the circle arc. On the design, ``v_req`` at that
-  point is ``(1 - beta)`` times law (19)'s own speed there, so the creep is slower than the
-  law (within the limits the law respects) and, since ``L / (T_end - t)`` stays constant
-  along the arc, it ends **exactly at** ``T_end``: the arrival delay is 0 on the design (in
-  the kinematic model), never positive. Ahead of the design (a disturbance, the start-up
-  boost) it runs at ``v_min`` and arrives early (by less than the time left when the creep
-  began), then holds ``v = 0``; if the last step would be shorter than
-  one sample at ``v_min``, the command whose end is nearer the target is taken (``v_min`` or
-  0), so the final position error from the deadband is at most ``v_min h / 2``. Behind the
-  design (an obstacle, a slipping wheel) the final creep continues past ``tf`` at ``v_min``
-  until the target is within ``v_min h / 2``: the delay is the remaining arc length over
-  ``v_min`` at ``tf``. The creep follows law (19)'s path, whose ``alpha`` shrinks with ``r``,
-  and lands along the circle arc of the last sample, so the heading error at arrival is the
-  ``alpha`` left at the last sample (0 on the straight approach).
+  to the heading, which is close to the remaining path there), would fall below ``v_min`` by
+  the next sample, the phase **creeps**. Every sample it plans the landing ``m`` whole
+  samples ahead: ``m`` is the number of whole samples left before ``T_end`` (so the landing
+  is at the last sample at or before ``T_end``, never after it), or fewer, as many as keep
+  ``L / (m h) >= 1.02 v_min``; the sample runs ``L / m`` of the way, ``|v| = L / (m h)``.
+  The held arc is the sampled-data law's (:func:`~tbgcontrol.robot.sampled_law.solve_arc`):
+  it ends at the radius ``r (m - 1) / m`` with ``alpha`` (the heading relative to the
+  circles into the goal heading) shrunk by the square of that ratio; the sample before the
+  last aims at ``alpha = 0`` and the last drives that circle's arc into the goal, so the
+  creep lands with the goal heading (to rounding). Law (19)'s own path, on which ``alpha``
+  shrinks like ``r``, curves like ``ln r`` at the goal: at ``|v| >= v_min`` its last arcs
+  turned faster than ``omega_max`` allows and the creep stalled; ``alpha ~ r^2`` ends on a
+  circle of finite curvature. If an arc still needs more turn than the limits allow at
+  ``v_min``, that sample turns on the spot by half the arc's turn instead (counted in
+  :attr:`turns`), and the final alignment closes what is left at the goal.
+
+  **Arrival time** (kinematic model, every command executed): the deadband adds **nothing**:
+  the creep lands at the last sample at or before ``T_end`` (exactly at ``T_end`` when the
+  phase ends on the sample grid, as when ``tf`` is a whole number of periods), ahead of the
+  design (the start-up boost, a disturbance) earlier, by less than the time left when the
+  creep began, then holds ``v = 0``; no alignment sample follows (the heading left is far
+  below ``ALIGN_TOL``). Only where samples turned on the spot (:attr:`turns` > 0) may the
+  landing come after ``T_end`` (as behind the design, below) and the alignment run (within
+  ``ALIGN_TIME`` past ``tf``). **Behind
+  the design** (an obstacle, a slipping wheel) the creep continues past ``T_end`` at
+  ``v_min <= |v| = L / (m h)`` with ``m`` the most whole samples at ``>= 1.02 v_min``: it
+  lands ``m h <= L / (1.02 v_min)`` after its first sample past ``T_end`` (``L`` measured
+  there), so the delay is at most ``L(tf) / v_min`` plus the time to that sample. The
+  final position error from the deadband is at most ``v_min h / 2`` (a last step shorter
+  than one at ``v_min`` takes ``v_min`` or 0, whichever end is nearer the target).
 * on the **straight approach** the creep holds the dock heading instead of law (19)'s
   path: ``omega = -wrap(theta - theta_goal) / max(0.1 s, 2.5 h)`` (the robot loop's feedback
   gain), the turn capped so that ``|v|`` stays at the creep speed inside the limits, and the
@@ -60,19 +72,22 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
 * the creep stops where the goal no longer lies ahead along the direction of travel (a
   robot coasting on its motors' lag passes it; going round, the creep drove away from it).
 
-**Final alignment.** After the last phase lands (on the design: at ``tf``), a residual
-heading error larger than ``ALIGN_TOL`` (1 mrad) is turned out on the spot (``v = 0``, half
-the error per sample), for at most ``ALIGN_TIME`` (1 s) past ``tf``: on a physical robot,
-motor lag leaves the creep's arc with a heading error of a degree or so. In the kinematic
-model the residual is below the tolerance and nothing is added.
+**Final alignment.** After the last phase lands (on the design: at the last sample at or
+before ``tf``), a residual heading error larger than ``ALIGN_TOL`` (1 mrad) is turned out on
+the spot (``v = 0``, half the error per sample, from the landing sample on), for at most
+``ALIGN_TIME`` (1 s) past ``tf``: on a physical robot, motor lag leaves the creep's arc with a
+heading error of a degree or so. In the kinematic model the creep lands with the goal
+heading and nothing is added (see the arrival time above).
 
 Each phase runs :class:`~tbgcontrol.TBGRobotController` with ``track=False`` (the law
 re-planned from every measured pose): it absorbs the deadband's start-up boost, which a
 tracked reference would pull back against the direction of motion.
 
-The direction is enforced on every command: a command of the wrong sign (the sampled law's
-final arc backs up if the target lies behind) is replaced by a turn on the spot and counted
-in :attr:`fallbacks`.
+The direction is enforced on every command (for ``"any"``: law (19)'s sign, fixed at the
+start): a command of the wrong sign (the sampled law's final arc backs up if the target lies
+behind) is replaced by a turn on the spot, toward the target if it is farther than
+``ALIGN_RADIUS``, else onto the target's heading (a wrong-way sliver of 1e-6 m/s at the
+target, turned toward it, turned the robot by 9 mrad), and counted in :attr:`fallbacks`.
 """
 
 from __future__ import annotations
@@ -213,6 +228,7 @@ class DockingController(Controller):
         self.tf = math.nan
         self.delay = 0.0
         self.fallbacks = 0
+        #: creep samples turned on the spot because the limits cut the arc below ``v_min``
         self.turns = 0
         self._period: float | None = None
         self._k = 0
