@@ -24,7 +24,6 @@ from tbgcontrol import (
     plan_dock,
     to_goal_frame,
 )
-
 from tbgcontrol.robot.docking import ALIGN_TIME, ALIGN_TOL
 
 from .conftest import angles, finite
