@@ -219,7 +219,6 @@ def test_behind_the_design_the_delay_is_the_arc_left_at_tf_over_v_min(direction:
     sign = 1.0 if direction == "forward" else -1.0
     length = _circle_arc_length(at_tf[1:4], GOAL, sign)
     assert length > 5 * v_min * h  # the obstacle did leave the robot behind
-    assert ctl.turns == 0
     delay = _arrival(rows) - tf
     assert length / (1.05 * v_min) - h <= delay <= length / v_min + 1e-9
     v = np.abs(rows[:, 4])
@@ -278,7 +277,7 @@ def test_random_docks(x, y, th, direction, approach, v_min) -> None:  # type: ig
     pos, head = _final_error(rows, GOAL)
     assert pos <= 0.5 * v_min / 20.0 + 1e-9  # the deadband's bound; 0 without one
     assert head <= ALIGN_TOL
-    if ctl.turns == 0:  # no creep arc beyond the limits: the deadband adds no time
+    if ctl.limited == 0:  # no creep arc beyond the limits: the deadband adds no time
         assert _arrival(rows) <= ctl.tf + 1e-9
     else:  # the landing may follow tf, the alignment runs within ALIGN_TIME past it
         assert _arrival(rows) <= ctl.tf + ALIGN_TIME + 1e-9

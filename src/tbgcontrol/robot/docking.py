@@ -44,21 +44,23 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
   creep lands with the goal heading (to rounding). Law (19)'s own path, on which ``alpha``
   shrinks like ``r``, curves like ``ln r`` at the goal: at ``|v| >= v_min`` its last arcs
   turned faster than ``omega_max`` allows and the creep stalled; ``alpha ~ r^2`` ends on a
-  circle of finite curvature. If an arc still needs more turn than the limits allow at
-  ``v_min``, that sample turns on the spot by half the arc's turn instead (counted in
-  :attr:`turns`), and the final alignment closes what is left at the goal.
+  circle of finite curvature. An arc that still needs more turn than the limits allow is
+  scaled into them (counted in :attr:`limited`), or, if that would put ``|v|`` below
+  ``v_min``, that sample turns on the spot by half the arc's turn instead; the landing then
+  misses the goal heading and the final alignment closes it at the goal.
 
   **Arrival time** (kinematic model, every command executed): the deadband adds **nothing**:
-  the creep lands at the last sample at or before ``T_end`` (exactly at ``T_end`` when the
-  phase ends on the sample grid, as when ``tf`` is a whole number of periods), ahead of the
-  design (the start-up boost, a disturbance) earlier, by less than the time left when the
-  creep began, then holds ``v = 0``; no alignment sample follows (the heading left is far
-  below ``ALIGN_TOL``). Only where samples turned on the spot (:attr:`turns` > 0) may the
-  landing come after ``T_end`` (as behind the design, below) and the alignment run (within
-  ``ALIGN_TIME`` past ``tf``). **Behind
-  the design** (an obstacle, a slipping wheel) the creep continues past ``T_end`` at
-  ``v_min <= |v| = L / (m h)`` with ``m`` the most whole samples at ``>= 1.02 v_min``: it
-  lands ``m h <= L / (1.02 v_min)`` after its first sample past ``T_end`` (``L`` measured
+  the creep lands at the last sample at or before ``T_end`` (or at ``T_end`` itself, if the
+  whole samples leave fewer than two steps or need more than ``v_max``: a loop that samples
+  there, as the phases assume), earlier ahead of the design (the start-up boost, a
+  disturbance: by less than the time left when the creep began), then holds ``v = 0``; no
+  alignment sample follows (the heading left is far below ``ALIGN_TOL``). Only where the
+  limits cut creep arcs (:attr:`limited` > 0) may the landing come after ``T_end`` (as
+  behind the design, below) and the alignment run (within ``ALIGN_TIME`` past ``tf``).
+  **Behind the design** (an obstacle, a slipping wheel) the creep continues past ``T_end``
+  at ``v_min <= |v| = L / (m h)``, ``m`` the most whole samples at ``>= 1.02 v_min`` (or
+  the fewest at ``<= v_max``): it lands ``m h <= L / (1.02 v_min)`` after its first sample
+  past ``T_end`` (``L`` measured
   there), so the delay is at most ``L(tf) / v_min`` plus the time to that sample. The
   final position error from the deadband is at most ``v_min h / 2`` (a last step shorter
   than one at ``v_min`` takes ``v_min`` or 0, whichever end is nearer the target).
@@ -228,8 +230,8 @@ class DockingController(Controller):
         self.tf = math.nan
         self.delay = 0.0
         self.fallbacks = 0
-        #: creep samples turned on the spot because the limits cut the arc below ``v_min``
-        self.turns = 0
+        #: creep samples whose arc the limits cut (scaled, or turned on the spot)
+        self.limited = 0
         self._period: float | None = None
         self._k = 0
         self._arrived = False
@@ -337,7 +339,7 @@ class DockingController(Controller):
         self._aligned = False
         self._align_t = 0.0
         self.fallbacks = 0
-        self.turns = 0
+        self.limited = 0
         self._begin_phase(0, p0, continuous=True)
         for k in range(1, len(self.phases)):  # the design: each phase from the last's target
             self._begin_phase(k, np.asarray(self.phases[k - 1].goal), continuous=True)
@@ -435,11 +437,12 @@ class DockingController(Controller):
                 return 0.0, 0.0
             v, w = self._creep(ph, x, y, th, length, delta, remaining, h)
             vs, ws = self._saturate(v, w)
+            if (vs, ws) != (v, w) and ph.kind != "approach":
+                self.limited += 1  # the arc turns faster than the limits allow: it is cut
             if 0.0 < abs(vs) < self.v_min:
-                # the limits cut it below the deadband: the arc turns faster than they allow
-                # at v_min. Turn on the spot by half the arc's turn instead (toward its chord:
-                # the next arc is straighter); the alignment closes the heading at the goal
-                self.turns += 1
+                # the limits cut it below the deadband: turn on the spot by half the arc's
+                # turn instead (toward its chord: the next arc is straighter); the final
+                # alignment closes the heading at the goal
                 return self._saturate(0.0, 0.5 * w)
             return vs, ws
         assert ph.ctl is not None
@@ -467,39 +470,49 @@ class DockingController(Controller):
     ) -> tuple[float, float]:
         """One sample of the final creep from goal-frame ``(x, y, th)`` (module doc).
 
-        The landing is planned ``m`` whole samples ahead, at most the whole samples left
-        before the phase's end (the last sample at or before it: never later), as many as
-        keep ``|v| >= v_min`` on the remaining arc length ``length``; each sample runs
-        ``length / m`` of it. On law (19)'s path the held arc is the sampled-data law's
-        (:func:`~tbgcontrol.robot.sampled_law.solve_arc`: radius ``r (m - 1) / m``,
-        ``alpha`` scaled with it, so ``alpha / r`` is law (19)'s constant); the sample
+        The landing is planned ``land`` s ahead: on the last whole sample at or before the
+        phase's end, or sooner, as many whole samples as keep ``|v| >= 1.02 v_min`` on the
+        remaining arc length ``length``; at the phase's end itself if that is the only time
+        inside ``[v_min, v_max]``; behind the design, as soon as ``v_max`` and ``v_min``
+        allow. Each sample runs ``h / land`` of the way. Off the straight approach the held
+        arc is the sampled-data law's (:func:`~tbgcontrol.robot.sampled_law.solve_arc`):
+        radius ``r (1 - h / land)``, ``alpha`` by the square of that ratio; the sample
         before the last aims at ``alpha = 0`` and the last drives the circle arc into the
         goal, which lands with the goal heading. On the straight approach the dock heading
         is held by feedback and the last step lands straight in.
         """
         n = math.floor(remaining / h + 1e-9)  # whole samples left before the phase's end
         fit = math.floor(length / (self.v_min * h * (1.0 + _CREEP_MARGIN)))
-        m = min(n, fit) if n >= 1 else fit
         lim = self.limits
-        if lim is not None and lim.v_max is not None:  # never faster than the limit allows
-            m = max(m, math.ceil(length / (lim.v_max * h)))
+        v_cap = lim.v_max if lim is not None and lim.v_max is not None else math.inf
+        # the time to the landing: on the last whole sample at or before the phase's end (or
+        # sooner, at >= 1.02 v_min); else at the end itself (a loop that samples there, as
+        # the phases assume); else (behind) as soon as v_max allows
+        land = min(n, fit) * h if n >= 1 else 0.0
+        # the end itself when the whole samples give one step or none (the sample before
+        # the last aims at the goal heading: two steps land with it) or too fast a one
+        short = land <= h * (1.0 + 1e-9) or length / land > v_cap
+        if short and remaining > max(land, 1e-9 * h) and self.v_min <= length / remaining <= v_cap:
+            land = remaining
+        if (n < 1 and land == 0.0) or (land > 0.0 and length / land > v_cap):  # behind
+            land = max(fit, math.ceil(length / (v_cap * h))) * h
         sign = ph.sign
-        if m <= 1:  # the last step: land (a step shorter than one at v_min: v_min or 0)
-            speed = length / h
+        if land <= h * (1.0 + 1e-9):  # the last step: land (shorter than one at v_min: v_min or 0)
+            speed = length / (land if land > 0.0 else h)
             if speed < self.v_min:
                 speed = self.v_min if length >= 0.5 * self.v_min * h else 0.0
             v = sign * speed
             if ph.kind == "approach":  # straight in: the heading matters, not 0.1 mm
                 return v, self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
             return v, (2.0 * delta * speed / length if speed > 0.0 else 0.0)
-        speed = length / (m * h)
+        speed = length / land
         if ph.kind == "approach":  # the dock heading held, at the creep speed
             v = sign * speed
             return v, self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
-        rho = (m - 1.0) / m
+        rho = 1.0 - h / land
         alpha = wrap(th - 2.0 * math.atan2(y, x))  # 0 on the circles into the goal heading
-        a_t = 0.0 if m == 2 else alpha * rho * rho
-        v, w, status = solve_arc(x, y, th, -1.0 / m, a_t, h, math.log(rho), sign)
+        a_t = 0.0 if land <= 2.0 * h * (1.0 + 1e-9) else alpha * rho * rho
+        v, w, status = solve_arc(x, y, th, -h / land, a_t, h, math.log(rho), sign)
         if status == FAILED or v * sign <= 0.0:  # no arc: law (19)'s curvature, as it is
             v19, w19 = law19_scalar(-1.0, x, y, th)
             v = sign * speed
@@ -514,7 +527,7 @@ class DockingController(Controller):
         sample (on the design, ``L`` shrinks by ``xi(t + h) / xi(t)`` over it)."""
         assert ph.ctl is not None
         t_next = t + h
-        if t_next >= ph.t_end - 1e-9 * h:
+        if t + 2.0 * h >= ph.t_end - 1e-9 * h:  # at the latest: two whole samples to land in
             return True
         tau = t - ph.t_start
         xi_now, _ = ph.ctl.clock.pair(tau)
