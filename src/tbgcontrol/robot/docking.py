@@ -491,8 +491,12 @@ class DockingController(Controller):
         land = min(n, fit) * h if n >= 1 else 0.0
         # the end itself when the whole samples give one step or none (the sample before
         # the last aims at the goal heading: two steps land with it) or too fast a one
+        # (if it leaves a last step of half a sample at least: a shorter one needs the
+        # last arc's turn in too short a time)
         short = land <= h * (1.0 + 1e-9) or length / land > v_cap
-        if short and remaining > max(land, 1e-9 * h) and self.v_min <= length / remaining <= v_cap:
+        usable = n < 1 or remaining - n * h >= 0.5 * h
+        fits = self.v_min <= length / remaining <= v_cap if remaining > 1e-9 * h else False
+        if short and usable and fits and remaining > land:
             land = remaining
         if (n < 1 and land == 0.0) or (land > 0.0 and length / land > v_cap):  # behind
             land = max(fit, math.ceil(length / (v_cap * h))) * h
@@ -527,7 +531,7 @@ class DockingController(Controller):
         sample (on the design, ``L`` shrinks by ``xi(t + h) / xi(t)`` over it)."""
         assert ph.ctl is not None
         t_next = t + h
-        if t + 2.0 * h >= ph.t_end - 1e-9 * h:  # at the latest: two whole samples to land in
+        if t + 3.0 * h > ph.t_end + 1e-9 * h:  # at the latest: two whole samples to land in
             return True
         tau = t - ph.t_start
         xi_now, _ = ph.ctl.clock.pair(tau)
