@@ -490,16 +490,18 @@ class DockingController(Controller):
         # the phases assume); else (behind) as soon as v_max allows
         land = min(n, fit) * h if n >= 1 else 0.0
         # the end itself when the whole samples give one step or none (the sample before
-        # the last aims at the goal heading: two steps land with it) or too fast a one
-        # (if it leaves a last step of half a sample at least: a shorter one needs the
-        # last arc's turn in too short a time)
-        short = land <= h * (1.0 + 1e-9) or length / land > v_cap
-        usable = n < 1 or remaining - n * h >= 0.5 * h
-        fits = self.v_min <= length / remaining <= v_cap if remaining > 1e-9 * h else False
-        if short and usable and fits and remaining > land:
+        # the last aims at the goal heading: two steps land with it), if that leaves a last
+        # step of half a sample at least (a shorter one must turn the last arc in too short
+        # a time), or when they need more than v_max
+        few = land <= h * (1.0 + 1e-9)
+        fast = land > 0.0 and length / land > v_cap
+        fits = remaining > land and self.v_min <= length / remaining <= v_cap
+        if (few or fast) and fits and (fast or n < 1 or remaining - n * h >= 0.5 * h):
             land = remaining
-        if (n < 1 and land == 0.0) or (land > 0.0 and length / land > v_cap):  # behind
+        elif n < 1 and land == 0.0:  # behind, past the end: at v_min (v_max if need be)
             land = max(fit, math.ceil(length / (v_cap * h))) * h
+        elif fast:  # behind: as soon as v_max allows
+            land = math.ceil(length / (v_cap * h)) * h
         sign = ph.sign
         if land <= h * (1.0 + 1e-9):  # the last step: land (shorter than one at v_min: v_min or 0)
             speed = length / (land if land > 0.0 else h)
