@@ -33,7 +33,8 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
 * at the end, once the speed that would finish the remaining path on time,
   ``v_req = L / (T_end - t)`` (``L`` the length of the circle arc through the target tangent
   to the heading, which is close to the remaining path there), would fall below ``v_min`` by
-  the next sample, the phase **creeps**. Every sample it plans the landing ``m`` whole
+  the next sample, or at the latest when two whole samples are left before ``T_end``, the
+  phase **creeps**. Every sample it plans the landing ``m`` whole
   samples ahead: ``m`` is the number of whole samples left before ``T_end`` (so the landing
   is at the last sample at or before ``T_end``, never after it), or fewer, as many as keep
   ``L / (m h) >= 1.02 v_min``; the sample runs ``L / m`` of the way, ``|v| = L / (m h)``.
@@ -530,7 +531,8 @@ class DockingController(Controller):
 
     def _creep_now(self, ph: Phase, t: float, length: float, h: float) -> bool:
         """Whether the speed that finishes on time would fall below ``v_min`` by the next
-        sample (on the design, ``L`` shrinks by ``xi(t + h) / xi(t)`` over it)."""
+        sample (on the design, ``L`` shrinks by ``xi(t + h) / xi(t)`` over it), or at most
+        two whole samples are left (the creep lands in two steps, with the goal heading)."""
         assert ph.ctl is not None
         t_next = t + h
         if t + 3.0 * h > ph.t_end + 1e-9 * h:  # at the latest: two whole samples to land in
