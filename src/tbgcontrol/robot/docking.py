@@ -32,24 +32,39 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
   each sample at ``r(t_k) xi(t_k+1)/xi(t_k)`` from the *measured* pose, absorbs it;
 * at the end, once the speed that would finish the remaining path on time,
   ``v_req = L / (T_end - t)`` (``L`` the length of the circle arc through the target tangent
-  to the heading, which is close to law (19)'s remaining path there), would fall below
-  ``v_min`` by the next sample, the phase **creeps**: it follows law (19)'s own path (the
-  command's curvature ``omega / v`` is law (19)'s, which does not depend on the gain) at
-  ``|v| = max(v_min, L / (T_end - t))``, recomputed every sample, and lands the last sample
-  on the target along the circle arc. On the design, ``v_req`` at that
-  point is ``(1 - beta)`` times law (19)'s own speed there, so the creep is slower than the
-  law (within the limits the law respects) and, since ``L / (T_end - t)`` stays constant
-  along the arc, it ends **exactly at** ``T_end``: the arrival delay is 0 on the design (in
-  the kinematic model), never positive. Ahead of the design (a disturbance, the start-up
-  boost) it runs at ``v_min`` and arrives early (by less than the time left when the creep
-  began), then holds ``v = 0``; if the last step would be shorter than
-  one sample at ``v_min``, the command whose end is nearer the target is taken (``v_min`` or
-  0), so the final position error from the deadband is at most ``v_min h / 2``. Behind the
-  design (an obstacle, a slipping wheel) the final creep continues past ``tf`` at ``v_min``
-  until the target is within ``v_min h / 2``: the delay is the remaining arc length over
-  ``v_min`` at ``tf``. The creep follows law (19)'s path, whose ``alpha`` shrinks with ``r``,
-  and lands along the circle arc of the last sample, so the heading error at arrival is the
-  ``alpha`` left at the last sample (0 on the straight approach).
+  to the heading, which is close to the remaining path there), would fall below ``v_min`` by
+  the next sample, or at the latest when two whole samples are left before ``T_end``, the
+  phase **creeps**. Every sample it plans the landing ``m`` whole
+  samples ahead: ``m`` is the number of whole samples left before ``T_end`` (so the landing
+  is at the last sample at or before ``T_end``, never after it), or fewer, as many as keep
+  ``L / (m h) >= 1.02 v_min``; the sample runs ``L / m`` of the way, ``|v| = L / (m h)``.
+  The held arc is the sampled-data law's (:func:`~tbgcontrol.robot.sampled_law.solve_arc`):
+  it ends at the radius ``r (m - 1) / m`` with ``alpha`` (the heading relative to the
+  circles into the goal heading) shrunk by the square of that ratio; the sample before the
+  last aims at ``alpha = 0`` and the last drives that circle's arc into the goal, so the
+  creep lands with the goal heading (to rounding). Law (19)'s own path, on which ``alpha``
+  shrinks like ``r``, curves like ``ln r`` at the goal: at ``|v| >= v_min`` its last arcs
+  turned faster than ``omega_max`` allows and the creep stalled; ``alpha ~ r^2`` ends on a
+  circle of finite curvature. An arc that still needs more turn than the limits allow is
+  scaled into them (counted in :attr:`limited`), or, if that would put ``|v|`` below
+  ``v_min``, that sample turns on the spot by half the arc's turn instead; the landing then
+  misses the goal heading and the final alignment closes it at the goal.
+
+  **Arrival time** (kinematic model, every command executed): the deadband adds **nothing**:
+  the creep lands at the last sample at or before ``T_end`` (or at ``T_end`` itself, if the
+  whole samples leave fewer than two steps or need more than ``v_max``: a loop that samples
+  there, as the phases assume), earlier ahead of the design (the start-up boost, a
+  disturbance: by less than the time left when the creep began), then holds ``v = 0``; no
+  alignment sample follows (the heading left is far below ``ALIGN_TOL``). Only where the
+  limits cut creep arcs (:attr:`limited` > 0) may the landing come after ``T_end`` (as
+  behind the design, below) and the alignment run (within ``ALIGN_TIME`` past ``tf``).
+  **Behind the design** (an obstacle, a slipping wheel) the creep continues past ``T_end``
+  at ``v_min <= |v| = L / (m h)``, ``m`` the most whole samples at ``>= 1.02 v_min`` (or
+  the fewest at ``<= v_max``): it lands ``m h <= L / (1.02 v_min)`` after its first sample
+  past ``T_end`` (``L`` measured
+  there), so the delay is at most ``L(tf) / v_min`` plus the time to that sample. The
+  final position error from the deadband is at most ``v_min h / 2`` (a last step shorter
+  than one at ``v_min`` takes ``v_min`` or 0, whichever end is nearer the target).
 * on the **straight approach** the creep holds the dock heading instead of law (19)'s
   path: ``omega = -wrap(theta - theta_goal) / max(0.1 s, 2.5 h)`` (the robot loop's feedback
   gain), the turn capped so that ``|v|`` stays at the creep speed inside the limits, and the
@@ -60,19 +75,22 @@ rounded to whole samples (at least two per phase) at the first :meth:`sample_com
 * the creep stops where the goal no longer lies ahead along the direction of travel (a
   robot coasting on its motors' lag passes it; going round, the creep drove away from it).
 
-**Final alignment.** After the last phase lands (on the design: at ``tf``), a residual
-heading error larger than ``ALIGN_TOL`` (1 mrad) is turned out on the spot (``v = 0``, half
-the error per sample), for at most ``ALIGN_TIME`` (1 s) past ``tf``: on a physical robot,
-motor lag leaves the creep's arc with a heading error of a degree or so. In the kinematic
-model the residual is below the tolerance and nothing is added.
+**Final alignment.** After the last phase lands (on the design: at the last sample at or
+before ``tf``), a residual heading error larger than ``ALIGN_TOL`` (1 mrad) is turned out on
+the spot (``v = 0``, half the error per sample, from the landing sample on), for at most
+``ALIGN_TIME`` (1 s) past ``tf``: on a physical robot, motor lag leaves the creep's arc with a
+heading error of a degree or so. In the kinematic model the creep lands with the goal
+heading and nothing is added (see the arrival time above).
 
 Each phase runs :class:`~tbgcontrol.TBGRobotController` with ``track=False`` (the law
 re-planned from every measured pose): it absorbs the deadband's start-up boost, which a
 tracked reference would pull back against the direction of motion.
 
-The direction is enforced on every command: a command of the wrong sign (the sampled law's
-final arc backs up if the target lies behind) is replaced by a turn on the spot and counted
-in :attr:`fallbacks`.
+The direction is enforced on every command (for ``"any"``: law (19)'s sign, fixed at the
+start): a command of the wrong sign (the sampled law's final arc backs up if the target lies
+behind) is replaced by a turn on the spot, toward the target if it is farther than
+``ALIGN_RADIUS``, else onto the target's heading (a wrong-way sliver of 1e-6 m/s at the
+target, turned toward it, turned the robot by 9 mrad), and counted in :attr:`fallbacks`.
 """
 
 from __future__ import annotations
@@ -94,6 +112,7 @@ from ..plant import DifferentialDrive
 from .limits import Limits, LimitWarning
 from .loop import FEEDBACK_PERIODS, TBGRobotController
 from .planning import plan
+from .sampled_law import FAILED, solve_arc
 
 DIRECTIONS = ("forward", "reverse", "any")
 #: Final alignment on the spot: heading tolerance (rad), position within which it runs (m),
@@ -112,6 +131,9 @@ _TURN_OFFSETS = (
     math.pi / 3,
     -math.pi / 3,
 )
+#: The creep plans its landing for speeds this fraction above ``v_min`` (its arc-length
+#: estimate is the circle's, not the held arcs' exact length).
+_CREEP_MARGIN = 0.02
 #: The unit limits that weigh the phases when sharing slack.
 _UNIT = {"v_max": 1.0, "omega_max": 1.0}
 
@@ -209,6 +231,8 @@ class DockingController(Controller):
         self.tf = math.nan
         self.delay = 0.0
         self.fallbacks = 0
+        #: creep samples whose arc the limits cut (scaled, or turned on the spot)
+        self.limited = 0
         self._period: float | None = None
         self._k = 0
         self._arrived = False
@@ -316,6 +340,7 @@ class DockingController(Controller):
         self._aligned = False
         self._align_t = 0.0
         self.fallbacks = 0
+        self.limited = 0
         self._begin_phase(0, p0, continuous=True)
         for k in range(1, len(self.phases)):  # the design: each phase from the last's target
             self._begin_phase(k, np.asarray(self.phases[k - 1].goal), continuous=True)
@@ -369,7 +394,13 @@ class DockingController(Controller):
             v, w = ph.ctl.sample_command(t, q, min(h, max(ph.t_end - t, 1e-12)))
             return self._saturate(0.0 if ph.kind == "turn" else v, w)
         if self.v_min > 0.0:
-            return self._deadband(ph, t, p, h, last)
+            arrived = self._arrived
+            v, w = self._deadband(ph, t, p, h, last)
+            if self._arrived and not arrived and not self._aligned:  # landed now: align now
+                align = self._align(p, h)
+                if align is not None:
+                    return align
+            return v, w
         v, w = ph.ctl.sample_command(t, p, min(h, ph.t_end - t))
         return self._directed(ph, v, w, p, h)
 
@@ -395,8 +426,7 @@ class DockingController(Controller):
         r = math.hypot(x, y)
         length, delta = _arc_to_goal(x, y, th, ph.sign)
         remaining = ph.t_end - t
-        # the shortest step at v_min this sample can make (the last one may be shorter)
-        tol = 0.5 * self.v_min * (min(h, remaining) if remaining > 1e-12 else h)
+        tol = 0.5 * self.v_min * h  # the deadband's position bound: half a step at v_min
         if ph.creep or self._creep_now(ph, t, length, h):
             ph.creep = True
             # the goal's distance ahead along the direction of travel: a robot that lags its
@@ -406,29 +436,16 @@ class DockingController(Controller):
                 if last:
                     self._arrived = True
                 return 0.0, 0.0
-            speed = self.v_min if remaining <= 1e-12 else max(self.v_min, length / remaining)
-            step = min(h, remaining) if remaining > 1e-12 else h
-            if speed * step >= length:  # the target is reached within this sample: land
-                speed = length / step
-                if speed < self.v_min:
-                    speed = self.v_min if length >= tol else 0.0
-                v = ph.sign * speed
-                if ph.kind == "approach":  # straight in: the heading matters, not 0.1 mm
-                    w = self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
-                else:
-                    w = 2.0 * delta * speed / length
-            elif ph.kind == "approach":  # the dock heading held, at the creep speed
-                v = ph.sign * speed
-                w = self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
-            else:  # along law (19)'s own path (its curvature), at the creep speed
-                v19, w19 = law19_scalar(-1.0, x, y, th)
-                v = ph.sign * speed
-                w = w19 * speed / abs(v19) if v19 != 0.0 else 0.0
-            v, w = self._saturate(v, w)
-            if 0.0 < abs(v) < self.v_min:  # the limits cut it below the deadband: stop
-                self.fallbacks += 1
-                return 0.0, 0.0
-            return v, w
+            v, w = self._creep(ph, x, y, th, length, delta, remaining, h)
+            vs, ws = self._saturate(v, w)
+            if (vs, ws) != (v, w) and ph.kind != "approach":
+                self.limited += 1  # the arc turns faster than the limits allow: it is cut
+            if 0.0 < abs(vs) < self.v_min:
+                # the limits cut it below the deadband: turn on the spot by half the arc's
+                # turn instead (toward its chord: the next arc is straighter); the final
+                # alignment closes the heading at the goal
+                return self._saturate(0.0, 0.5 * w)
+            return vs, ws
         assert ph.ctl is not None
         v, w = ph.ctl.sample_command(t, p, min(h, remaining))
         v, w = self._directed(ph, v, w, p, h)
@@ -441,12 +458,84 @@ class DockingController(Controller):
             return 0.0, 0.0
         return v, w
 
+    def _creep(
+        self,
+        ph: Phase,
+        x: float,
+        y: float,
+        th: float,
+        length: float,
+        delta: float,
+        remaining: float,
+        h: float,
+    ) -> tuple[float, float]:
+        """One sample of the final creep from goal-frame ``(x, y, th)`` (module doc).
+
+        The landing is planned ``land`` s ahead: on the last whole sample at or before the
+        phase's end, or sooner, as many whole samples as keep ``|v| >= 1.02 v_min`` on the
+        remaining arc length ``length``; at the phase's end itself if that is the only time
+        inside ``[v_min, v_max]``; behind the design, as soon as ``v_max`` and ``v_min``
+        allow. Each sample runs ``h / land`` of the way. Off the straight approach the held
+        arc is the sampled-data law's (:func:`~tbgcontrol.robot.sampled_law.solve_arc`):
+        radius ``r (1 - h / land)``, ``alpha`` by the square of that ratio; the sample
+        before the last aims at ``alpha = 0`` and the last drives the circle arc into the
+        goal, which lands with the goal heading. On the straight approach the dock heading
+        is held by feedback and the last step lands straight in.
+        """
+        n = math.floor(remaining / h + 1e-9)  # whole samples left before the phase's end
+        fit = math.floor(length / (self.v_min * h * (1.0 + _CREEP_MARGIN)))
+        lim = self.limits
+        v_cap = lim.v_max if lim is not None and lim.v_max is not None else math.inf
+        # the time to the landing: on the last whole sample at or before the phase's end (or
+        # sooner, at >= 1.02 v_min); else at the end itself (a loop that samples there, as
+        # the phases assume); else (behind) as soon as v_max allows
+        land = min(n, fit) * h if n >= 1 else 0.0
+        # the end itself when the whole samples give one step or none (the sample before
+        # the last aims at the goal heading: two steps land with it), if that leaves a last
+        # step of half a sample at least (a shorter one must turn the last arc in too short
+        # a time), or when they need more than v_max
+        few = land <= h * (1.0 + 1e-9)
+        fast = land > 0.0 and length / land > v_cap
+        fits = remaining > land and self.v_min <= length / remaining <= v_cap
+        if (few or fast) and fits and (fast or n < 1 or remaining - n * h >= 0.5 * h):
+            land = remaining
+        elif n < 1 and land == 0.0:  # behind, past the end: at v_min (v_max if need be)
+            land = max(fit, math.ceil(length / (v_cap * h))) * h
+        elif fast:  # behind: as soon as v_max allows
+            land = math.ceil(length / (v_cap * h)) * h
+        sign = ph.sign
+        if land <= h * (1.0 + 1e-9):  # the last step: land (shorter than one at v_min: v_min or 0)
+            speed = length / (land if land > 0.0 else h)
+            if speed < self.v_min:
+                speed = self.v_min if length >= 0.5 * self.v_min * h else 0.0
+            v = sign * speed
+            if ph.kind == "approach":  # straight in: the heading matters, not 0.1 mm
+                return v, self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
+            return v, (2.0 * delta * speed / length if speed > 0.0 else 0.0)
+        speed = length / land
+        if ph.kind == "approach":  # the dock heading held, at the creep speed
+            v = sign * speed
+            return v, self._cap_turn(v, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
+        rho = 1.0 - h / land
+        alpha = wrap(th - 2.0 * math.atan2(y, x))  # 0 on the circles into the goal heading
+        a_t = 0.0 if land <= 2.0 * h * (1.0 + 1e-9) else alpha * rho * rho
+        v, w, status = solve_arc(x, y, th, -h / land, a_t, h, math.log(rho), sign)
+        if status == FAILED or v * sign <= 0.0:  # no arc: law (19)'s curvature, as it is
+            v19, w19 = law19_scalar(-1.0, x, y, th)
+            v = sign * speed
+            w = w19 * speed / abs(v19) if v19 != 0.0 else 0.0
+        elif abs(v) < self.v_min:  # the length estimate was short: same arc, at v_min
+            w *= self.v_min / abs(v)
+            v = math.copysign(self.v_min, v)
+        return v, w
+
     def _creep_now(self, ph: Phase, t: float, length: float, h: float) -> bool:
         """Whether the speed that finishes on time would fall below ``v_min`` by the next
-        sample (on the design, ``L`` shrinks by ``xi(t + h) / xi(t)`` over it)."""
+        sample (on the design, ``L`` shrinks by ``xi(t + h) / xi(t)`` over it), or at most
+        two whole samples are left (the creep lands in two steps, with the goal heading)."""
         assert ph.ctl is not None
         t_next = t + h
-        if t_next >= ph.t_end - 1e-9 * h:
+        if t + 3.0 * h > ph.t_end + 1e-9 * h:  # at the latest: two whole samples to land in
             return True
         tau = t - ph.t_start
         xi_now, _ = ph.ctl.clock.pair(tau)
@@ -462,11 +551,16 @@ class DockingController(Controller):
     def _directed(
         self, ph: Phase, v: float, w: float, p: FloatArray, h: float
     ) -> tuple[float, float]:
-        """Replace a command of the wrong sign by a turn on the spot toward the target."""
-        if self.direction == "any" or ph.sign == 0.0 or v * ph.sign >= 0.0:
+        """Replace a command of the wrong sign (against the phase's direction, which for
+        ``"any"`` is law (19)'s own, fixed at the start) by a turn on the spot: toward the
+        target if it is farther than ``ALIGN_RADIUS``, else onto the target's heading (at
+        the target a wrong-way sliver of the last arc must not turn the robot round)."""
+        if ph.sign == 0.0 or v * ph.sign >= 0.0:
             return self._saturate(v, w)
         self.fallbacks += 1
         x, y, th = (float(c) for c in to_goal_frame(p, np.asarray(ph.goal)))
+        if math.hypot(x, y) <= ALIGN_RADIUS:
+            return self._saturate(0.0, -wrap(th) / max(0.1, FEEDBACK_PERIODS * h))
         face = math.atan2(-y, -x) if ph.sign > 0 else math.atan2(y, x)
         return self._saturate(0.0, wrap(face - th) / h)
 
