@@ -361,6 +361,8 @@ api_betas = st.one_of(st.floats(0.05, 0.95), st.sampled_from([1e-9, 0.5, 1 - 1e-
 @given(start=poses_finite, goal=goals, tf=api_tfs, beta=api_betas)
 @example(start=[3.0, 4.0, 1e17], goal=[0.0, 0.0, 0.0], tf=1.0, beta=0.75)
 @example(start=[1e-300, 0.0, 0.0], goal=[0.0, 0.0, 0.0], tf=1.0, beta=0.75)
+# singular start 1e22 m out: b1 from the poses cancels to 0 (found by the long form)
+@example(start=[0.0, 0.0, 0.0], goal=[0.0, -1e22, 0.0], tf=1.0, beta=0.875)
 def test_fuzz_api_simulate(start: list[float], goal: list[float], tf: float, beta: float) -> None:
     _simulate_api_property(start, goal, tf, beta)
 

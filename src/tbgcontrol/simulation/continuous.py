@@ -27,7 +27,7 @@ from .._validate import FloatArray
 from ..clock import FastClock
 from ..controllers.base import Controller
 from ..geometry import reduced_start
-from ..law import integrate_path, law19_scalar, psi_of, reduced_pose
+from ..law import integrate_path, law19_scalar, psi_of, reduced_pose, reduced_rates
 from ..plant import unicycle_rates
 from ..timebase import TimeBaseGenerator
 
@@ -163,9 +163,21 @@ def integrate_reduced_tbg(
         psi = psi_of(path.u_at(s), path.c_sign)
         return reduced_pose(q0, psi_start, a0, s, psi)
 
+    def commands_at(times: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Law (19)'s ``(v, omega)`` from the reduced state: ``b1 = cos psi`` from the path,
+        not from the pose (where it cancels to 0 when ``r0`` is huge and ``b1`` tiny)."""
+        s = tb.log_xi(times)
+        psi = psi_of(path.u_at(s), path.c_sign)
+        v, w, _, _ = reduced_rates(s, np.sin(psi), np.cos(psi), a0, tb.beta)
+        with np.errstate(over="ignore", invalid="ignore"):
+            v, w = v * (r0 / tb.tf), w / tb.tf
+        inside = (s < 0.0) & np.isfinite(s) & np.isfinite(v) & np.isfinite(w)
+        return np.where(inside, v, 0.0), np.where(inside, w, 0.0)
+
     info = {
         "success": True,
         "message": f"reduced ODE: {len(path.w)} steps, {path.touched} cusps",
         "nfev": path.nfev,
+        "commands": commands_at,
     }
     return pose_at, info

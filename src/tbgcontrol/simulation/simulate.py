@@ -249,8 +249,14 @@ def simulate(
         pose[0] = p_in  # the exact start, not its round trip through the goal frame
     if how.startswith("reduced"):
         assert isinstance(controller, TBGController)
-        # the reduced form is law (19) exactly: its commands, without the robot's b1 floor
-        v, w = law19(controller.clock.gain_array(times), pose_goal, _EXACT_FLOOR)
+        # the reduced form is law (19) exactly: its commands, without the robot's b1 floor;
+        # where they overflow (b1 from a pose millions of km out cancels to 0), law (19)'s
+        # commands from the reduced state itself (b1 = cos psi of the path)
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            v, w = law19(controller.clock.gain_array(times), pose_goal, _EXACT_FLOOR)
+        bad = ~(np.isfinite(v) & np.isfinite(w))
+        if bad.any() and "commands" in info:
+            v[bad], w[bad] = (c[bad] for c in info["commands"](times))
     else:
         v, w = controller.law(times, pose_goal)
     return SimulationResult(
