@@ -320,3 +320,40 @@ def test_cli_batch_kernel_path_same_file(tmp_path: Path, monkeypatch: pytest.Mon
     assert outs[0] == outs[1]
     rows = sum(1 for line in lines if line.strip())  # blank lines are not rows (issue #13)
     assert outs[0].count(b"\n") == 1 + rows
+
+
+# -- regression: today's outputs against those of commit ca2fa18 (issue #14) ------------------
+REFERENCE = Path(__file__).parent / "data" / "batch_atlas_ca2fa18.npz"
+
+
+def _check_against_reference(engine: str) -> None:
+    """simulate_batch and compute_atlas on the fixed inputs of ``make_reference_outputs.py``
+    give the outputs of commit ca2fa18 to 1e-12 relative (the kernel's rework changed how,
+    not what, it computes)."""
+    from . import make_reference_outputs as mk
+
+    ref = np.load(REFERENCE)
+    starts = ref["starts"]
+    np.testing.assert_array_equal(starts, mk.reference_starts())  # the same inputs
+    for beta, tf, n in mk.CASES:
+        got = simulate_batch(starts[:n], ref["goal"], tf, beta, engine=engine, workers=2)
+        for f in mk.BATCH_FIELDS:
+            np.testing.assert_allclose(
+                getattr(got, f), ref[f"batch_{beta}_{f}"], rtol=1e-12, atol=0.0,
+                equal_nan=True, err_msg=f"beta={beta} {f}",
+            )  # fmt: skip
+    atlas = compute_atlas(mk.ATLAS_BETA, mk.ATLAS_RES, engine=engine, workers=2)
+    for f in mk.ATLAS_FIELDS:
+        np.testing.assert_allclose(
+            getattr(atlas, f), ref[f"atlas_{f}"], rtol=1e-12, atol=0.0, err_msg=f"atlas {f}"
+        )
+
+
+def test_outputs_unchanged_from_ca2fa18_numpy() -> None:
+    _check_against_reference("numpy")
+
+
+@needs_numba
+@pytest.mark.slow
+def test_outputs_unchanged_from_ca2fa18_kernel() -> None:
+    _check_against_reference("kernel")
