@@ -126,8 +126,7 @@ def rk4_update(u: float, h: float, k1: float, k23: float, k4: float) -> float:
 @_jit()
 def observe(
     u: float,
-    root: float,
-    cs: float,
+    ic: float,
     a0: float,
     nb: float,
     g: float,
@@ -135,15 +134,14 @@ def observe(
     e: float,
     ems: float,
 ) -> tuple[float, float, float]:
-    """``(|v| tf/r0, |omega| tf, (dv/dt) tf^2/r0)`` at one grid point, as
-    :func:`tbgcontrol.law.reduced_rates` computes them.
+    """``(|v| tf/r0, |omega| tf, (dv/dt) tf^2/r0)`` at one grid point, in the order of the
+    numpy engine (:func:`tbgcontrol.analysis.batch._observe`).
 
-    ``root = |cos psi|``, ``nb = -|xi'| tf``, ``g = (xi'/xi) tf``, ``sh = d ln|xi'|/ds``,
-    ``e = e^s``, ``ems = e^-s``.
+    ``ic = 1/cos psi`` (the one division of the grid point), ``nb = -|xi'| tf``,
+    ``g = (xi'/xi) tf``, ``sh = d ln|xi'|/ds``, ``e = e^s``, ``ems = e^-s``.
     """
-    c = cs * root
-    tan_psi = u / c
-    v = nb / c
+    tan_psi = u * ic
+    v = nb * ic
     w = nb * (a0 + 2.0 * tan_psi * ems)
     turn = a0 * e + tan_psi  # d psi / ds
     acc = g * v * (sh + tan_psi * turn)
@@ -165,20 +163,48 @@ def peak_value(yp: float, y: float, yn: float, kb: int, n: int) -> float:
     return max(refined, y)
 
 
+#: Rows of a block's work array ``wk`` (``(N_WK, BLOCK)``: one column per run of the block).
+W_U = 0  # u = sin psi at the current grid point
+W_CS = 1  # sign of cos psi (+-1)
+W_A0 = 2  # alpha0
+W_COEF = 3  # alpha0 * cs
+W_MINB = 4  # min |cos psi| so far
+W_INV = 5  # 1 / |cos psi| at the current grid point
+W_K1 = 6  # RK4 stages
+W_K23 = 7
+W_UT = 8
+W_TOUCH = 9  # steps that reached |u| = 1 (a float count)
+W_F0 = 10  # Simpson: the w = 0 and w = 1 densities, the odd and even sums
+W_ODD = 11
+W_EVEN = 12
+W_FAR = 13  # the long steps' sum
+W_INVP = 14  # 1 / |cos psi| at the previous grid point (long steps)
+W_ARAW = 15  # dv/dt at the current grid point, and at k = 1, 2 (for the value at t = 0)
+W_ACC1 = 16
+W_ACC2 = 17
+W_BV = 18  # the largest sample so far of |v|, |omega|, |dv/dt|
+W_BW = 19
+W_BA = 20
+N_WK = 21
+
+
 @_jit()
-def _argmax_rows(buf: np.ndarray, m: int, first: int, best: np.ndarray, kb: np.ndarray) -> None:
-    """First argmax over rows ``first..`` of ``buf[:, :m]`` into ``best``, ``kb``."""
-    for i in range(m):
-        best[i] = buf[first, i]
-        kb[i] = first
-    for k in range(first + 1, buf.shape[0]):
-        row = buf[k]
-        for i in range(m):
-            r = row[i]
-            bi = best[i]
-            gt = r > bi
-            best[i] = r if gt else bi
-            kb[i] = k if gt else kb[i]
+def first_index(buf: np.ndarray, q: int, i: int, y: float, start: int) -> int:
+    """The first grid index ``k >= start`` with ``buf[k, q, i] == y`` (the first argmax of
+    the samples when ``y`` is their maximum, which is among them)."""
+    k = start
+    while buf[k, q, i] != y:
+        k += 1
+    return k
+
+
+@_jit()
+def _refined(buf: np.ndarray, q: int, i: int, kb: int, y: float) -> float:
+    """:func:`peak_value` of sample column ``(q, i)`` of ``buf`` at its argmax ``kb``."""
+    n = buf.shape[0]
+    yp = buf[kb - 1, q, i] if kb > 0 else 0.0
+    yn = buf[kb + 1, q, i] if kb < n - 1 else 0.0
+    return peak_value(yp, y, yn, kb, n)
 
 
 @_jit()
@@ -202,133 +228,137 @@ def run_chunk(
     ``t = 0`` is 0 (``beta > 1/2``), 2 extrapolate it linearly (``beta = 1/2``).
     ``out`` rows (:data:`O_U` ...): ``u`` at the end, peak v, peak omega, peak accel, path
     length, min ``|b1|``.
+
+    A block is always ``BLOCK`` runs wide (the last one padded with copies of its last run,
+    whose results are dropped): every inner loop then has a fixed trip count over the rows of
+    one ``(N_WK, BLOCK)`` work array, which the compiler vectorises without masked stores.
+    Per grid point one loop computes ``|cos psi|``, its reciprocal (the point's one
+    division), the samples of ``|v|``, ``|omega|``, ``|dv/dt|`` into a ``(grid, 3, BLOCK)``
+    buffer, their running maxima and the first RK4 stage; the three other stages follow,
+    one loop each. At the end of the block the first grid index holding each maximum is
+    looked up (that is the first argmax) and refined by the parabola through its neighbours;
+    the acceleration's value at ``t = 0`` (from the samples at k = 1, 2) goes in front.
     """
     n = tab.shape[1]
-    bs = min(BLOCK, hi - lo)
-    u = np.empty(bs)
-    coef = np.empty(bs)
-    root = np.empty(bs)
-    k1 = np.empty(bs)
-    k23 = np.empty(bs)
-    ut = np.empty(bs)
-    touched = np.empty(bs, dtype=np.int64)
-    minb = np.empty(bs)
-    f0 = np.empty(bs)
-    odd = np.empty(bs)
-    even = np.empty(bs)
-    far = np.empty(bs)
-    inv_prev = np.empty(bs)
-    vbuf = np.empty((n, bs))
-    wbuf = np.empty((n, bs))
-    abuf = np.empty((n, bs))
-    best = np.empty(bs)
-    kb = np.empty(bs, dtype=np.int64)
+    wk = np.empty((N_WK, BLOCK))
+    buf = np.empty((n, 3, BLOCK))
     hw = tab[T_HW, 0]
     for b0 in range(lo, hi, BLOCK):
         m = min(BLOCK, hi - b0)
-        csb = cs[b0 : b0 + m]
-        a0b = a0[b0 : b0 + m]
-        for i in range(m):
-            u[i] = u0[b0 + i]
-            coef[i] = a0b[i] * csb[i]
-            minb[i] = absc0[b0 + i]
-            touched[i] = 0
-            odd[i] = 0.0
-            even[i] = 0.0
-            far[i] = 0.0
-            vbuf[0, i] = 0.0  # xi' = 0 at t = 0: v(0) = omega(0) = 0, also from b1 = 0
-            wbuf[0, i] = 0.0
-            abuf[0, i] = 0.0
+        for i in range(BLOCK):
+            j = b0 + min(i, m - 1)
+            wk[W_U, i] = u0[j]
+            wk[W_CS, i] = cs[j]
+            wk[W_A0, i] = a0[j]
+            wk[W_COEF, i] = a0[j] * cs[j]
+            wk[W_MINB, i] = absc0[j]
+            wk[W_TOUCH, i] = 0.0
+            wk[W_ODD, i] = 0.0
+            wk[W_EVEN, i] = 0.0
+            wk[W_FAR, i] = 0.0
+            wk[W_BV, i] = 0.0  # xi' = 0 at t = 0: v(0) = omega(0) = 0, also from b1 = 0
+            wk[W_BW, i] = 0.0
+            wk[W_BA, i] = -1.0  # below any sample: its maximum is over k >= 1
+            buf[0, 0, i] = 0.0
+            buf[0, 1, i] = 0.0
         for k in range(n):
             e0 = tab[T_E0, k]
-            for i in range(m):
-                r = math.sqrt(max(1.0 - u[i] * u[i], 0.0))
-                root[i] = r
-                minb[i] = min(minb[i], r)
             if k == 0:
-                for i in range(m):
-                    f0[i] = 0.0 if root[i] > 0.0 else singular_density
+                for i in range(BLOCK):
+                    ui = wk[W_U, i]
+                    r = math.sqrt(max(1.0 - ui * ui, 0.0))
+                    mb = wk[W_MINB, i] + 0.0  # (+ 0.0: a select, not a masked store)
+                    wk[W_MINB, i] = r if r < mb else mb
+                    wk[W_F0, i] = 0.0 if r > 0.0 else singular_density
+                    wk[W_K1, i] = r * (wk[W_COEF, i] * e0) + ui
             else:
                 nb = tab[T_NB, k]
                 g = tab[T_G, k]
                 sh = tab[T_SH, k]
                 ems = tab[T_EMS, k]
-                vrow = vbuf[k]
-                wrow = wbuf[k]
-                arow = abuf[k]
-                for i in range(m):
-                    vrow[i], wrow[i], arow[i] = observe(
-                        u[i], root[i], csb[i], a0b[i], nb, g, sh, e0, ems
-                    )
+                for i in range(BLOCK):
+                    ui = wk[W_U, i]
+                    r = math.sqrt(max(1.0 - ui * ui, 0.0))
+                    mb = wk[W_MINB, i] + 0.0  # (+ 0.0: a select, not a masked store)
+                    wk[W_MINB, i] = r if r < mb else mb
+                    q = 1.0 / r
+                    wk[W_INV, i] = q
+                    yv, yw, a = observe(ui, wk[W_CS, i] * q, wk[W_A0, i], nb, g, sh, e0, ems)
+                    ya = abs(a) if math.isfinite(a) else 0.0
+                    wk[W_ARAW, i] = a
+                    buf[k, 0, i] = yv
+                    buf[k, 1, i] = yw
+                    buf[k, 2, i] = ya
+                    b = wk[W_BV, i] + 0.0
+                    wk[W_BV, i] = yv if yv > b else b
+                    b = wk[W_BW, i] + 0.0
+                    wk[W_BW, i] = yw if yw > b else b
+                    b = wk[W_BA, i] + 0.0
+                    wk[W_BA, i] = ya if ya > b else b
+                    wk[W_K1, i] = r * (wk[W_COEF, i] * e0) + ui
+                if k <= 2:
+                    row = W_ACC1 if k == 1 else W_ACC2
+                    for i in range(BLOCK):
+                        wk[row, i] = wk[W_ARAW, i]
                 if k <= n_near:
                     wf = tab[T_WF, k]
-                    tgt = f0 if k == n_near else (odd if k % 2 == 1 else even)
-                    for i in range(m):
-                        tgt[i] += e0 / root[i] * wf
+                    row = W_F0 if k == n_near else (W_ODD if k % 2 == 1 else W_EVEN)
+                    for i in range(BLOCK):
+                        wk[row, i] += e0 * wk[W_INV, i] * wf
                     if k == n_near:
-                        for i in range(m):
-                            inv_prev[i] = 1.0 / root[i]
+                        for i in range(BLOCK):
+                            wk[W_INVP, i] = wk[W_INV, i]
                 else:
                     de = tab[T_DE, k - 1]
-                    for i in range(m):
-                        inv = 1.0 / root[i]
-                        far[i] += de * (0.5 * (inv + inv_prev[i]))
-                        inv_prev[i] = inv
+                    for i in range(BLOCK):
+                        q = wk[W_INV, i]
+                        wk[W_FAR, i] += de * (0.5 * (q + wk[W_INVP, i]))
+                        wk[W_INVP, i] = q
             if k == n - 1:
                 break
             h = tab[T_H, k]
             em = tab[T_EM, k]
             e1 = tab[T_E0, k + 1]
             hh = 0.5 * h
-            for i in range(m):
-                s1 = root[i] * (coef[i] * e0) + u[i]
-                k1[i] = s1
-                ut[i] = u[i] + hh * s1
-            for i in range(m):
-                s2 = rate(em, ut[i], coef[i])
-                k23[i] = s2
-                ut[i] = u[i] + hh * s2
-            for i in range(m):
-                s3 = rate(em, ut[i], coef[i])
-                k23[i] += s3
-                ut[i] = u[i] + h * s3
-            for i in range(m):
-                un = rk4_update(u[i], h, k1[i], k23[i], rate(e1, ut[i], coef[i]))
-                touched[i] += abs(un) >= 1.0
-                u[i] = min(max(un, -1.0), 1.0)
+            for i in range(BLOCK):
+                s2 = rate(em, wk[W_U, i] + hh * wk[W_K1, i], wk[W_COEF, i])
+                wk[W_K23, i] = s2
+                wk[W_UT, i] = wk[W_U, i] + hh * s2
+            for i in range(BLOCK):
+                s3 = rate(em, wk[W_UT, i], wk[W_COEF, i])
+                wk[W_K23, i] += s3
+                wk[W_UT, i] = wk[W_U, i] + h * s3
+            for i in range(BLOCK):
+                ui = wk[W_U, i]
+                k4 = rate(e1, wk[W_UT, i], wk[W_COEF, i])
+                un = rk4_update(ui, h, wk[W_K1, i], wk[W_K23, i], k4)
+                wk[W_TOUCH, i] += 1.0 if abs(un) >= 1.0 else 0.0
+                wk[W_U, i] = min(max(un, -1.0), 1.0)
         for i in range(m):
             j = b0 + i
-            out[O_U, j] = u[i]
-            out[O_LEN, j] = hw / 3.0 * ((f0[i] + 4.0 * odd[i]) + 2.0 * even[i]) + far[i]
-            out[O_B1, j] = minb[i]
-            cusps[j] = touched[i]
-        for buf, row in ((vbuf, O_V), (wbuf, O_W)):
-            _argmax_rows(buf, m, 0, best, kb)
-            for i in range(m):
-                kk = kb[i]
-                yp = buf[kk - 1, i] if kk > 0 else 0.0
-                yn = buf[kk + 1, i] if kk < n - 1 else 0.0
-                out[row, b0 + i] = peak_value(yp, best[i], yn, kk, n)
-        if accel_mode == 0:
-            for i in range(m):
-                out[O_A, b0 + i] = math.inf
-        else:
-            for i in range(m):
-                a1 = abuf[1, i]
-                a2 = abuf[2, i]
-                a_0 = 2.0 * a1 - a2 if accel_mode == 2 else 0.0
-                abuf[0, i] = abs(a_0) if math.isfinite(a_0) else 0.0
-            for k in range(1, n):
-                arow = abuf[k]
-                for i in range(m):
-                    a = arow[i]
-                    arow[i] = abs(a) if math.isfinite(a) else 0.0
-            _argmax_rows(abuf, m, 0, best, kb)
-            for i in range(m):
-                kk = kb[i]
-                yp = abuf[kk - 1, i] if kk > 0 else 0.0
-                yn = abuf[kk + 1, i] if kk < n - 1 else 0.0
-                out[O_A, b0 + i] = peak_value(yp, best[i], yn, kk, n)
+            out[O_U, j] = wk[W_U, i]
+            out[O_LEN, j] = (
+                hw / 3.0 * ((wk[W_F0, i] + 4.0 * wk[W_ODD, i]) + 2.0 * wk[W_EVEN, i])
+                + wk[W_FAR, i]
+            )
+            out[O_B1, j] = wk[W_MINB, i]
+            cusps[j] = int(wk[W_TOUCH, i])
+            y = wk[W_BV, i]
+            out[O_V, j] = _refined(buf, 0, i, first_index(buf, 0, i, y, 0), y)
+            y = wk[W_BW, i]
+            out[O_W, j] = _refined(buf, 1, i, first_index(buf, 1, i, y, 0), y)
+            if accel_mode == 0:
+                out[O_A, j] = math.inf
+                continue
+            # the sample at t = 0 (index 0) in front of those of k >= 1
+            a_0 = 2.0 * wk[W_ACC1, i] - wk[W_ACC2, i] if accel_mode == 2 else 0.0
+            y0 = abs(a_0) if math.isfinite(a_0) else 0.0
+            buf[0, 2, i] = y0
+            y = wk[W_BA, i]
+            if y0 >= y:  # the first of equal maxima: index 0, an end
+                out[O_A, j] = y0
+            else:
+                out[O_A, j] = _refined(buf, 2, i, first_index(buf, 2, i, y, 1), y)
 
 
 @_jit(parallel=True)

@@ -48,7 +48,7 @@ from .._progress import worker_initializer
 from .._validate import FloatArray, open_unit, poses, positive_float, single_pose
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, from_goal_frame, reduced_start, to_goal_frame
-from ..law import reduced_rate, reduced_rates
+from ..law import reduced_rate
 from ..timebase import beta_constant, profile
 
 #: Grid: ``N_NEAR`` RK4 steps on s in [-6, 0] (s = -6 w^2), ``N_FAR`` steps on [-40, -6].
@@ -372,11 +372,11 @@ def _integrate_chunk(psi0: FloatArray, a0: FloatArray, beta: float) -> ReducedRu
             touched += over
             u = np.clip(u, -1.0, 1.0)
         us[k + 1] = u
-    e1 = np.exp(s)
-    es = e1[:, None]
-    c = cs * np.sqrt(np.maximum(1.0 - us * us, 0.0))
-    abs_c = np.abs(c)
-    vhat, what, ahat, _ = reduced_rates(s[:, None], us, c, a0, beta)
+    es = ex[:, None]
+    abs_c = np.sqrt(np.maximum(1.0 - us * us, 0.0))
+    with np.errstate(divide="ignore"):  # 1/0 only at a singular start (row 0, replaced)
+        inv = 1.0 / abs_c  # the one division per grid point, shared below
+    vhat, what, ahat = _observe(s, us, cs * inv, a0, beta)
     vhat[0] = 0.0  # xi' = 0 at t = 0: v(0) = 0 and omega(0) = 0, also for a singular start
     what[0] = 0.0
     # dv/dt at t = 0 is 0/0 on the grid: its limit is 0 for beta > 1/2, infinite for beta < 1/2
@@ -389,24 +389,46 @@ def _integrate_chunk(psi0: FloatArray, a0: FloatArray, beta: float) -> ReducedRu
     # path length int e^s / |cos psi| ds, Simpson in w on the near grid (smooth there even
     # for a singular start, whose integrand ~ 1/sqrt(-s)), trapezoid on the far grid
     w = np.linspace(0.0, 1.0, N_NEAR + 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dens = es[: N_NEAR + 1] / abs_c[: N_NEAR + 1] * (-2.0 * S_NEAR * w)[:, None]
+    with np.errstate(invalid="ignore"):
+        dens = es[: N_NEAR + 1] * inv[: N_NEAR + 1] * (-2.0 * S_NEAR * w)[:, None]
     dens[0] = np.where(abs_c[0] > 0.0, 0.0, _singular_density(a0))
     near = _simpson(dens, w[1] - w[0])
     # long steps: e^s integrated exactly over each, times the mean of 1/|cos psi|
-    inv = 1.0 / abs_c[N_NEAR:]
-    far = np.sum(np.diff(-es[N_NEAR:], axis=0) * 0.5 * (inv[1:] + inv[:-1]), axis=0)
+    far_inv = inv[N_NEAR:]
+    far = np.sum(np.diff(-es[N_NEAR:], axis=0) * 0.5 * (far_inv[1:] + far_inv[:-1]), axis=0)
     psi_end = np.where(cs > 0, np.arcsin(us[-1]), np.pi - np.arcsin(us[-1]))
     psi_start = np.where(cs > 0, np.arcsin(us[0]), np.pi - np.arcsin(us[0]))
     return ReducedRuns(
         dpsi=psi_end - psi_start,
-        peak_v=_peak(np.abs(vhat)),
-        peak_omega=_peak(np.abs(what)),
+        peak_v=_peak(vhat),
+        peak_omega=_peak(what),
         peak_accel=peak_accel,
         path_length=near + far,
         min_abs_b1=np.minimum(np.min(abs_c, axis=0), np.abs(np.cos(psi0))),
         cusps=touched,
     )
+
+
+def _observe(
+    s: FloatArray, us: FloatArray, ic: FloatArray, a0: FloatArray, beta: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``|v| tf/r0``, ``|omega| tf``, ``(dv/dt) tf^2/r0`` on the grid ``s`` (rows) for the runs
+    (columns) with ``u = sin psi`` = ``us`` and ``ic = 1/cos psi``.
+
+    :func:`tbgcontrol.law.reduced_rates` with its two divisions by ``cos psi`` replaced by
+    products with ``ic``, in the order of :func:`._kernel.observe` (the same bits). Row 0
+    (``s = 0``) is inf or NaN: the caller sets it.
+    """
+    bell, g, shape = profile(s, beta)
+    nb, g, shape = (-bell)[:, None], g[:, None], shape[:, None]
+    ems = np.exp(-s)[:, None]
+    with np.errstate(invalid="ignore", over="ignore"):
+        tan = us * ic
+        v = nb * ic
+        w = nb * (a0 + 2.0 * tan * ems)
+        turn = a0 * np.exp(s)[:, None] + tan  # d psi/ds
+        acc = g * v * (shape + tan * turn)
+    return np.abs(v), np.abs(w), acc
 
 
 def _singular_density(a0: FloatArray) -> FloatArray:
