@@ -31,6 +31,9 @@ from typing import Any, TypeVar, cast
 
 import numpy as np
 
+from ..geometry import _BIG_ANGLE as BIG_ANGLE
+from ..geometry import B1_TIE_TOL, PI_TIE_TOL, TWO_PI
+
 try:  # the extra "fast"; without it the same functions run interpreted
     import numba
 
@@ -107,8 +110,9 @@ T_HW = 8  # column 0: the step in w of the near grid
 T_EMS = 9  # e^{-s[k]}
 N_TAB = 10
 
-#: Rows of ``out``.
+#: Rows of ``out`` (:data:`O_U` holds ``psi_end - psi0`` after :func:`integrate_many`).
 O_U, O_V, O_W, O_A, O_LEN, O_B1 = range(6)
+O_DPSI = O_U
 
 
 @_jit()
@@ -361,11 +365,39 @@ def run_chunk(
                 out[O_A, j] = _refined(buf, 2, i, first_index(buf, 2, i, y, 1), y)
 
 
+@_jit()
+def wrap(a: float) -> float:
+    """:func:`tbgcontrol.geometry.wrap_angle` of one angle (rad), in its order of operations:
+    ``fmod`` by ``2 pi`` (a direction by ``atan2(sin, cos)`` beyond ``BIG_ANGLE``), into
+    ``[-pi, pi)``, within ``PI_TIE_TOL`` of ``+pi`` to ``-pi``."""
+    if abs(a) > BIG_ANGLE:
+        w = math.atan2(math.sin(a), math.cos(a))
+    else:
+        w = np.fmod(a, TWO_PI)
+    if w < -math.pi:
+        w += TWO_PI
+    return w - TWO_PI if w >= math.pi - PI_TIE_TOL else w
+
+
+@_jit()
+def branch(psi0: float) -> tuple[float, float, float]:
+    """``(u0, cs, |cos psi0|)`` of a start: ``u0 = sin psi0``, ``cs`` the sign of
+    ``b1 = cos psi0`` with the tie ``|b1| <= B1_TIE_TOL`` forward (-1)."""
+    c = math.cos(psi0)
+    return math.sin(psi0), (1.0 if c > B1_TIE_TOL else -1.0), abs(c)
+
+
+@_jit()
+def turn_of(u_end: float, u0: float, cs: float) -> float:
+    """``psi_end - psi0`` on the branch ``cs`` from ``u = sin psi`` at both ends."""
+    if cs > 0.0:
+        return math.asin(u_end) - math.asin(u0)
+    return (math.pi - math.asin(u_end)) - (math.pi - math.asin(u0))
+
+
 @_jit(parallel=True)
 def integrate_many(
-    u0: np.ndarray,
-    cs: np.ndarray,
-    absc0: np.ndarray,
+    psi0: np.ndarray,
     a0: np.ndarray,
     tab: np.ndarray,
     n_near: int,
@@ -374,11 +406,121 @@ def integrate_many(
     out: np.ndarray,
     cusps: np.ndarray,
 ) -> None:
-    """:func:`run_chunk` over all runs, work items of ``BLOCKS_PER_ITEM`` blocks on the threads."""
-    n = u0.size
+    """:func:`run_chunk` over all runs given ``(psi0, alpha0)``, work items of
+    ``BLOCKS_PER_ITEM`` blocks on the threads; row :data:`O_U` of ``out`` ends as
+    ``psi_end - psi0`` (:data:`O_DPSI`)."""
+    n = psi0.size
     item = BLOCK * BLOCKS_PER_ITEM
     n_items = (n + item - 1) // item
     for b in prange(n_items):
         lo = b * item
         hi = min(lo + item, n)
-        run_chunk(lo, hi, u0, cs, absc0, a0, tab, n_near, accel_mode, singular_density, out, cusps)
+        u0 = np.empty(hi - lo)
+        cs = np.empty(hi - lo)
+        absc0 = np.empty(hi - lo)
+        for j in range(lo, hi):
+            u0[j - lo], cs[j - lo], absc0[j - lo] = branch(psi0[j])
+        o = out[:, lo:hi]
+        run_chunk(
+            0, hi - lo, u0, cs, absc0, a0[lo:hi], tab, n_near, accel_mode,
+            singular_density, o, cusps[lo:hi],
+        )  # fmt: skip
+        for j in range(hi - lo):
+            o[O_DPSI, j] = turn_of(o[O_U, j], u0[j], cs[j])
+
+
+@_jit(parallel=True)
+def simulate_many(
+    p: np.ndarray,
+    g: np.ndarray,
+    tab: np.ndarray,
+    n_near: int,
+    accel_mode: int,
+    singular_density: float,
+    consts: np.ndarray,
+    final: np.ndarray,
+    res: np.ndarray,
+    cusps: np.ndarray,
+) -> int:
+    """:func:`tbgcontrol.analysis.batch.simulate_batch` from world starts ``p`` ``(N, 3)`` to
+    the goal ``g``: goal frame, reduced start, :func:`run_chunk`, final pose and the peaks in
+    units, in the numpy engine's order of operations (the same bits).
+
+    ``consts = (xi_end, bell_peak, tf, tf**2, heading_reduce)``; ``res`` rows: peak v, peak omega, peak accel,
+    path length, min ``|b1|``. Returns the number of starts whose goal-frame pose is not
+    finite (overflow; the caller then lets the numpy engine raise).
+    """
+    n = p.shape[0]
+    xi_end, bell_peak, tf, tf2, heading_reduce = consts[0], consts[1], consts[2], consts[3], consts[4]
+    om = 1.0 - xi_end
+    g0, g1, g2 = g[0], g[1], g[2]
+    cg = math.cos(g2)
+    sg = math.sin(g2)
+    big_goal = abs(g2) > heading_reduce
+    item = BLOCK * BLOCKS_PER_ITEM
+    n_items = (n + item - 1) // item
+    bad = np.zeros(n_items, dtype=np.int64)
+    for b in prange(n_items):
+        lo = b * item
+        hi = min(lo + item, n)
+        m = hi - lo
+        u0 = np.empty(m)
+        cs = np.empty(m)
+        absc0 = np.empty(m)
+        a0 = np.empty(m)
+        r0 = np.empty(m)
+        phi0 = np.empty(m)
+        q2 = np.empty(m)
+        for j in range(m):
+            x, y, th = p[lo + j, 0], p[lo + j, 1], p[lo + j, 2]
+            dx = x - g0
+            dy = y - g1
+            qx = cg * dx + sg * dy
+            qy = (-sg) * dx + cg * dy
+            if big_goal or abs(th) > heading_reduce:  # the heading as a direction
+                c = math.cos(th)
+                s = math.sin(th)
+                qt = math.atan2(s * cg - c * sg, c * cg + s * sg)
+            else:
+                qt = th - g2
+            if not (math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qt)):
+                bad[b] += 1
+                qx, qy, qt = 1.0, 0.0, 0.0
+            r = math.hypot(qx, qy)
+            ph = math.atan2(qy, qx)
+            r0[j] = r
+            phi0[j] = ph
+            q2[j] = qt
+            a0[j] = wrap(qt - 2.0 * ph) if r > 0.0 else wrap(qt)
+            u0[j], cs[j], absc0[j] = branch(wrap(qt - ph))
+        o = np.empty((6, m))
+        cu = np.empty(m, dtype=np.int64)
+        run_chunk(0, m, u0, cs, absc0, a0, tab, n_near, accel_mode, singular_density, o, cu)
+        for j in range(m):
+            k = lo + j
+            dpsi = turn_of(o[O_U, j], u0[j], cs[j])
+            r = r0[j]
+            at_goal = r == 0.0
+            # at the goal position: a turn on the spot, theta = theta0 - alpha0 (1 - xi)
+            turn = (-a0[j]) * om if at_goal else 2.0 * dpsi + a0[j] * om
+            phi_f = phi0[j] + dpsi + a0[j] * om
+            r_f = r * xi_end
+            fx = r_f * math.cos(phi_f)
+            fy = r_f * math.sin(phi_f)
+            final[k, 0] = g0 + cg * fx - sg * fy
+            final[k, 1] = g1 + sg * fx + cg * fy
+            final[k, 2] = (q2[j] + turn) + g2
+            if at_goal:
+                res[0, k] = 0.0
+                res[1, k] = abs(a0[j]) * bell_peak / tf
+                res[2, k] = 0.0
+                res[4, k] = math.nan
+                cusps[k] = 0
+            else:
+                res[0, k] = o[O_V, j] * r / tf
+                res[1, k] = o[O_W, j] / tf
+                res[2, k] = o[O_A, j] * r / tf2
+                res[4, k] = o[O_B1, j]
+                cusps[k] = cu[j]
+            res[3, k] = o[O_LEN, j] * r
+    return int(bad.sum())

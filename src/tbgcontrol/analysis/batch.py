@@ -56,6 +56,9 @@ N_NEAR = 120
 N_FAR = 20
 S_NEAR = -6.0
 S_END = -40.0
+#: Limit of the path-length density ``e^s / |cos psi| ds/dw`` at ``w = 0`` for a start with
+#: ``cos psi0 = 0`` (see :func:`_singular_density`).
+SINGULAR_DENSITY = math.sqrt(-2.0 * S_NEAR)
 
 
 def s_grid(n_near: int = N_NEAR, n_far: int = N_FAR) -> FloatArray:
@@ -203,8 +206,7 @@ def integrate_reduced(
     for name, arr in (("psi0", psi0), ("alpha0", a0)):
         if not np.all(np.isfinite(arr)):
             raise TBGInputError(f"{name} must be finite, got {arr[~np.isfinite(arr)][0]!r}")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise TBGInputError(f"workers must be an integer >= 1, got {workers!r}")
+    workers = _workers(workers)
     if choose_engine(engine, psi0.size) == "kernel":
         return _integrate_compiled(psi0, a0, beta, workers, progress)
     bounds = [(i, min(i + CHUNK, psi0.size)) for i in range(0, psi0.size, CHUNK)] or [(0, 0)]
@@ -224,6 +226,12 @@ def integrate_reduced(
     return ReducedRuns(
         *(np.concatenate([getattr(p, f) for p in parts]) for f in ReducedRuns.__dataclass_fields__)
     )
+
+
+def _workers(workers: int) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise TBGInputError(f"workers must be an integer >= 1, got {workers!r}")
+    return workers
 
 
 def grid_table(beta: float) -> FloatArray:
@@ -258,8 +266,12 @@ def _kernel_inputs(
     """``(u0, cs, |cos psi0|, grid table, accel mode)`` for :func:`._kernel.integrate_many`."""
     cos0 = np.cos(psi0)
     cs = np.where(cos0 > B1_TIE_TOL, 1.0, -1.0)  # the documented tie: b1 = 0 drives forward
-    mode = 0 if beta < 0.5 else (2 if beta == 0.5 else 1)
-    return np.sin(psi0), cs, np.abs(cos0), grid_table(beta), mode
+    return np.sin(psi0), cs, np.abs(cos0), grid_table(beta), _accel_mode(beta)
+
+
+def _accel_mode(beta: float) -> int:
+    """The kernel's ``accel_mode``: 0 for ``beta < 1/2``, 2 at ``1/2``, 1 above."""
+    return 0 if beta < 0.5 else (2 if beta == 0.5 else 1)
 
 
 def _reduced_from_kernel(
@@ -290,7 +302,7 @@ def _integrate_compiled(
 ) -> ReducedRuns:
     from . import _kernel as K
 
-    u0, cs, absc0, tab, mode = _kernel_inputs(psi0, beta)
+    tab, mode = grid_table(beta), _accel_mode(beta)
     n = psi0.size
     out = np.empty((6, n))
     cusps = np.zeros(n, dtype=np.int64)
@@ -299,21 +311,20 @@ def _integrate_compiled(
         for i in range(0, n, step):
             j = min(i + step, n)
             K.integrate_many(
-                u0[i:j],
-                cs[i:j],
-                absc0[i:j],
-                a0[i:j],
-                tab,
-                N_NEAR,
-                mode,
-                math.sqrt(-2.0 * S_NEAR),
-                out[:, i:j],
-                cusps[i:j],
+                psi0[i:j], a0[i:j], tab, N_NEAR, mode, SINGULAR_DENSITY, out[:, i:j], cusps[i:j]
             )
             K.state["compiled_ran"] = K.HAVE_NUMBA
             if progress:
                 progress(j, n)
-    return _reduced_from_kernel(out, cusps, u0, cs)
+    return ReducedRuns(
+        dpsi=out[K.O_DPSI],
+        peak_v=out[K.O_V],
+        peak_omega=out[K.O_W],
+        peak_accel=out[K.O_A],
+        path_length=out[K.O_LEN],
+        min_abs_b1=out[K.O_B1],
+        cusps=cusps,
+    )
 
 
 def integrate_interpreted(psi0: ArrayLike, alpha0: ArrayLike, beta: float) -> ReducedRuns:
@@ -330,7 +341,7 @@ def integrate_interpreted(psi0: ArrayLike, alpha0: ArrayLike, beta: float) -> Re
     out = np.empty((6, psi.size))
     cusps = np.zeros(psi.size, dtype=np.int64)
     K.python_source(K.run_chunk)(
-        0, psi.size, u0, cs, absc0, a0, tab, N_NEAR, mode, math.sqrt(-2.0 * S_NEAR), out, cusps
+        0, psi.size, u0, cs, absc0, a0, tab, N_NEAR, mode, SINGULAR_DENSITY, out, cusps
     )
     return _reduced_from_kernel(out, cusps, u0, cs)
 
@@ -536,6 +547,10 @@ def simulate_batch(
     p = poses(starts, "starts").reshape(-1, 3)
     g = single_pose(goal, "goal")
     tf = positive_float(tf, "tf")
+    if choose_engine(engine, p.shape[0]) == "kernel":
+        compiled = _simulate_compiled(p, g, tf, open_unit(beta, "beta"), _workers(workers))
+        if compiled is not None:
+            return compiled
     q = _goal_frame_starts(p, g)
     r0, phi0, psi0, a0 = reduced_start(q)
     red = integrate_reduced(psi0, a0, beta, workers=workers, engine=engine)
@@ -560,4 +575,39 @@ def simulate_batch(
         path_length=red.path_length * r0,
         min_abs_b1=np.where(at_goal, np.nan, red.min_abs_b1),
         cusps=np.where(at_goal, 0, red.cusps),
+    )
+
+
+def _simulate_compiled(
+    p: FloatArray, g: FloatArray, tf: float, beta: float, workers: int
+) -> BatchResult | None:
+    """:func:`simulate_batch` on the compiled kernel, start to final pose in one pass
+    (:func:`._kernel.simulate_many`, the operations of the numpy path above in its order);
+    ``None`` if a goal-frame pose overflows (the numpy path then reports it)."""
+    from . import _kernel as K
+
+    n = p.shape[0]
+    final = np.empty((n, 3))
+    res = np.empty((5, n))
+    cusps = np.empty(n, dtype=np.int64)
+    consts = np.array(
+        [math.exp(S_END), beta_constant(beta) * 4.0**-beta, tf, tf**2, HEADING_REDUCE]
+    )
+    with K.threads(workers):
+        bad = K.simulate_many(
+            np.ascontiguousarray(p), g, grid_table(beta), N_NEAR, _accel_mode(beta),
+            SINGULAR_DENSITY, consts, final, res, cusps,
+        )  # fmt: skip
+    K.state["compiled_ran"] = K.HAVE_NUMBA
+    if bad:
+        return None
+    return BatchResult(
+        start=p,
+        final_pose=final,
+        peak_v=res[0],
+        peak_omega=res[1],
+        peak_accel=res[2],
+        path_length=res[3],
+        min_abs_b1=res[4],
+        cusps=cusps,
     )
