@@ -159,19 +159,19 @@ def test_atlas(tmp_path: Path) -> None:
     assert atlas.path_length[i, j] == pytest.approx(1.0, rel=1e-7)
     assert np.all(atlas.clear)
     write_atlas(atlas, tmp_path, ("png", "svg"))
-    data = np.load(tmp_path / "atlas.npz")
-    for k in (
-        "psi0",
-        "alpha0",
-        "peak_v",
-        "peak_omega",
-        "peak_accel",
-        "path_length",
-        "min_abs_b1",
-        "cusps",
-    ):
-        assert k in data
-    assert data["peak_v"].shape == (32, 32)
+    with np.load(tmp_path / "atlas.npz") as data:  # closed: no ResourceWarning
+        for k in (
+            "psi0",
+            "alpha0",
+            "peak_v",
+            "peak_omega",
+            "peak_accel",
+            "path_length",
+            "min_abs_b1",
+            "cusps",
+        ):
+            assert k in data
+        assert data["peak_v"].shape == (32, 32)
     assert (tmp_path / "atlas.png").exists() and (tmp_path / "atlas.svg").exists()
     md = (tmp_path / "atlas.md").read_text()
     assert "never reached" in md and "alpha0 = +-pi" in md
