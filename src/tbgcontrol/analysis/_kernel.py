@@ -183,13 +183,12 @@ W_ODD = 11
 W_EVEN = 12
 W_FAR = 13  # the long steps' sum
 W_INVP = 14  # 1 / |cos psi| at the previous grid point (long steps)
-W_ARAW = 15  # dv/dt at the current grid point, and at k = 1, 2 (for the value at t = 0)
-W_ACC1 = 16
-W_ACC2 = 17
-W_BV = 18  # the largest sample so far of |v|, |omega|, |dv/dt|
-W_BW = 19
-W_BA = 20
-N_WK = 21
+W_ACC1 = 15  # dv/dt at k = 1, 2 (for its value at t = 0)
+W_ACC2 = 16
+W_BV = 17  # the largest sample so far of |v|, |omega|, |dv/dt|
+W_BW = 18
+W_BA = 19
+N_WK = 20
 
 
 @_jit()
@@ -265,6 +264,7 @@ def run_chunk(
             wk[W_BA, i] = -1.0  # below any sample: its maximum is over k >= 1
             buf[0, 0, i] = 0.0
             buf[0, 1, i] = 0.0
+            buf[0, 2, i] = -1.0  # (set at the end of the block)
         for k in range(n):
             e0 = tab[T_E0, k]
             if k == 0:
@@ -280,30 +280,28 @@ def run_chunk(
                 g = tab[T_G, k]
                 sh = tab[T_SH, k]
                 ems = tab[T_EMS, k]
-                for i in range(BLOCK):
+                for i in range(BLOCK):  # the divider's part: |cos psi|, its reciprocal
                     ui = wk[W_U, i]
                     r = math.sqrt(max(1.0 - ui * ui, 0.0))
                     mb = wk[W_MINB, i] + 0.0  # (+ 0.0: a select, not a masked store)
                     wk[W_MINB, i] = r if r < mb else mb
-                    q = 1.0 / r
-                    wk[W_INV, i] = q
-                    yv, yw, a = observe(ui, wk[W_CS, i] * q, wk[W_A0, i], nb, g, sh, e0, ems)
+                    wk[W_INV, i] = 1.0 / r
+                    wk[W_K1, i] = r * (wk[W_COEF, i] * e0) + ui
+                for i in range(BLOCK):  # the samples
+                    q = wk[W_INV, i]
+                    yv, yw, a = observe(
+                        wk[W_U, i], wk[W_CS, i] * q, wk[W_A0, i], nb, g, sh, e0, ems
+                    )
                     ya = abs(a) if math.isfinite(a) else 0.0
-                    wk[W_ARAW, i] = a
                     buf[k, 0, i] = yv
                     buf[k, 1, i] = yw
                     buf[k, 2, i] = ya
-                    b = wk[W_BV, i] + 0.0
-                    wk[W_BV, i] = yv if yv > b else b
-                    b = wk[W_BW, i] + 0.0
-                    wk[W_BW, i] = yw if yw > b else b
-                    b = wk[W_BA, i] + 0.0
-                    wk[W_BA, i] = ya if ya > b else b
-                    wk[W_K1, i] = r * (wk[W_COEF, i] * e0) + ui
-                if k <= 2:
+                if k <= 2:  # dv/dt itself (signed, unfiltered) at k = 1, 2, again
                     row = W_ACC1 if k == 1 else W_ACC2
                     for i in range(BLOCK):
-                        wk[row, i] = wk[W_ARAW, i]
+                        q = wk[W_INV, i]
+                        a = observe(wk[W_U, i], wk[W_CS, i] * q, wk[W_A0, i], nb, g, sh, e0, ems)[2]
+                        wk[row, i] = a
                 if k <= n_near:
                     wf = tab[T_WF, k]
                     row = W_F0 if k == n_near else (W_ODD if k % 2 == 1 else W_EVEN)
@@ -319,25 +317,41 @@ def run_chunk(
                         wk[W_FAR, i] += de * (0.5 * (q + wk[W_INVP, i]))
                         wk[W_INVP, i] = q
             if k == n - 1:
+                for i in range(BLOCK):
+                    for q, row in ((0, W_BV), (1, W_BW), (2, W_BA)):
+                        y = buf[k, q, i]
+                        b = wk[row, i]
+                        wk[row, i] = y if y > b else b
                 break
             h = tab[T_H, k]
             em = tab[T_EM, k]
             e1 = tab[T_E0, k + 1]
             hh = 0.5 * h
+            # the three other stages, one sqrt-bound loop each; each also takes one of the
+            # point's samples into its running maximum (work the divider leaves room for)
             for i in range(BLOCK):
                 s2 = rate(em, wk[W_U, i] + hh * wk[W_K1, i], wk[W_COEF, i])
                 wk[W_K23, i] = s2
                 wk[W_UT, i] = wk[W_U, i] + hh * s2
+                y = buf[k, 0, i]
+                b = wk[W_BV, i] + 0.0  # (+ 0.0: a select, not a masked store)
+                wk[W_BV, i] = y if y > b else b
             for i in range(BLOCK):
                 s3 = rate(em, wk[W_UT, i], wk[W_COEF, i])
                 wk[W_K23, i] += s3
                 wk[W_UT, i] = wk[W_U, i] + h * s3
+                y = buf[k, 1, i]
+                b = wk[W_BW, i] + 0.0
+                wk[W_BW, i] = y if y > b else b
             for i in range(BLOCK):
                 ui = wk[W_U, i]
                 k4 = rate(e1, wk[W_UT, i], wk[W_COEF, i])
                 un = rk4_update(ui, h, wk[W_K1, i], wk[W_K23, i], k4)
                 wk[W_TOUCH, i] += 1.0 if abs(un) >= 1.0 else 0.0
                 wk[W_U, i] = min(max(un, -1.0), 1.0)
+                y = buf[k, 2, i]
+                b = wk[W_BA, i] + 0.0
+                wk[W_BA, i] = y if y > b else b
         for i in range(m):
             j = b0 + i
             out[O_U, j] = wk[W_U, i]
