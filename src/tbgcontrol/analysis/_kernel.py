@@ -188,17 +188,10 @@ W_ACC2 = 16
 W_BV = 17  # the largest sample so far of |v|, |omega|, |dv/dt|
 W_BW = 18
 W_BA = 19
-N_WK = 20
-
-
-@_jit()
-def first_index(buf: np.ndarray, q: int, i: int, y: float, start: int) -> int:
-    """The first grid index ``k >= start`` with ``buf[k, q, i] == y`` (the first argmax of
-    the samples when ``y`` is their maximum, which is among them)."""
-    k = start
-    while buf[k, q, i] != y:
-        k += 1
-    return k
+W_KV = 20  # their grid indices (floats)
+W_KW = 21
+W_KA = 22
+N_WK = 23
 
 
 @_jit()
@@ -262,6 +255,9 @@ def run_chunk(
             wk[W_BV, i] = 0.0  # xi' = 0 at t = 0: v(0) = omega(0) = 0, also from b1 = 0
             wk[W_BW, i] = 0.0
             wk[W_BA, i] = -1.0  # below any sample: its maximum is over k >= 1
+            wk[W_KV, i] = 0.0
+            wk[W_KW, i] = 0.0
+            wk[W_KA, i] = 0.0
             buf[0, 0, i] = 0.0
             buf[0, 1, i] = 0.0
             buf[0, 2, i] = -1.0  # (set at the end of the block)
@@ -320,13 +316,15 @@ def run_chunk(
                 for i in range(BLOCK):
                     for q, row in ((0, W_BV), (1, W_BW), (2, W_BA)):
                         y = buf[k, q, i]
-                        b = wk[row, i]
-                        wk[row, i] = y if y > b else b
+                        if y > wk[row, i]:
+                            wk[row, i] = y
+                            wk[row + 3, i] = float(k)
                 break
             h = tab[T_H, k]
             em = tab[T_EM, k]
             e1 = tab[T_E0, k + 1]
             hh = 0.5 * h
+            kf = float(k)
             # the three other stages, one sqrt-bound loop each; each also takes one of the
             # point's samples into its running maximum (work the divider leaves room for)
             for i in range(BLOCK):
@@ -335,14 +333,20 @@ def run_chunk(
                 wk[W_UT, i] = wk[W_U, i] + hh * s2
                 y = buf[k, 0, i]
                 b = wk[W_BV, i] + 0.0  # (+ 0.0: a select, not a masked store)
-                wk[W_BV, i] = y if y > b else b
+                gt = y > b
+                wk[W_BV, i] = y if gt else b
+                kb = wk[W_KV, i] + 0.0
+                wk[W_KV, i] = kf if gt else kb
             for i in range(BLOCK):
                 s3 = rate(em, wk[W_UT, i], wk[W_COEF, i])
                 wk[W_K23, i] += s3
                 wk[W_UT, i] = wk[W_U, i] + h * s3
                 y = buf[k, 1, i]
                 b = wk[W_BW, i] + 0.0
-                wk[W_BW, i] = y if y > b else b
+                gt = y > b
+                wk[W_BW, i] = y if gt else b
+                kb = wk[W_KW, i] + 0.0
+                wk[W_KW, i] = kf if gt else kb
             for i in range(BLOCK):
                 ui = wk[W_U, i]
                 k4 = rate(e1, wk[W_UT, i], wk[W_COEF, i])
@@ -351,7 +355,10 @@ def run_chunk(
                 wk[W_U, i] = min(max(un, -1.0), 1.0)
                 y = buf[k, 2, i]
                 b = wk[W_BA, i] + 0.0
-                wk[W_BA, i] = y if y > b else b
+                gt = y > b
+                wk[W_BA, i] = y if gt else b
+                kb = wk[W_KA, i] + 0.0
+                wk[W_KA, i] = kf if gt else kb
         for i in range(m):
             j = b0 + i
             out[O_U, j] = wk[W_U, i]
@@ -362,9 +369,9 @@ def run_chunk(
             out[O_B1, j] = wk[W_MINB, i]
             cusps[j] = int(wk[W_TOUCH, i])
             y = wk[W_BV, i]
-            out[O_V, j] = _refined(buf, 0, i, first_index(buf, 0, i, y, 0), y)
+            out[O_V, j] = _refined(buf, 0, i, int(wk[W_KV, i]), y)
             y = wk[W_BW, i]
-            out[O_W, j] = _refined(buf, 1, i, first_index(buf, 1, i, y, 0), y)
+            out[O_W, j] = _refined(buf, 1, i, int(wk[W_KW, i]), y)
             if accel_mode == 0:
                 out[O_A, j] = math.inf
                 continue
@@ -376,7 +383,7 @@ def run_chunk(
             if y0 >= y:  # the first of equal maxima: index 0, an end
                 out[O_A, j] = y0
             else:
-                out[O_A, j] = _refined(buf, 2, i, first_index(buf, 2, i, y, 1), y)
+                out[O_A, j] = _refined(buf, 2, i, int(wk[W_KA, i]), y)
 
 
 @_jit()
