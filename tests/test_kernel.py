@@ -357,3 +357,54 @@ def test_outputs_unchanged_from_ca2fa18_numpy() -> None:
 @pytest.mark.slow
 def test_outputs_unchanged_from_ca2fa18_kernel() -> None:
     _check_against_reference("kernel")
+
+
+# -- the compiled one-pass simulate_batch: its source, interpreted ---------------------------
+def test_kernel_wrap_is_geometry_wrap() -> None:
+    """The kernel's scalar wrap gives geometry.wrap_angle's bits (ties and huge angles too)."""
+    from tbgcontrol.analysis import _kernel as K
+    from tbgcontrol.geometry import PI_TIE_TOL, wrap_angle
+
+    rng = np.random.default_rng(11)
+    pi = math.pi
+    a = np.concatenate(
+        [
+            rng.uniform(-20, 20, 300),
+            rng.uniform(-1e9, 1e9, 50),
+            [0.0, -0.0, pi, -pi, pi - PI_TIE_TOL, pi - 2 * PI_TIE_TOL, 3 * pi, -3 * pi],
+            [2 * pi, -2 * pi, 1e6, -1e6, np.nextafter(1e6, 2e6), 1e17, -3e300],
+        ]
+    )
+    wrap = K.python_source(K.wrap)
+    got = np.array([wrap(float(x)) for x in a])
+    np.testing.assert_array_equal(got, wrap_angle(a))
+
+
+def test_kernel_simulate_source_matches_numpy_engine() -> None:
+    """simulate_batch's compiled pass (its source, interpreted) gives the numpy path's numbers:
+    at the goal, exactly singular, huge start and goal headings, three accel modes."""
+    from tbgcontrol.analysis import _kernel as K
+    from tbgcontrol.analysis.batch import _simulate_compiled
+
+    rng = np.random.default_rng(12)
+    p = np.column_stack([rng.uniform(-5, 5, 14), rng.uniform(-5, 5, 14), rng.uniform(-4, 4, 14)])
+    many = K.python_source(K.simulate_many, BLOCK=4)
+    for goal, beta in (((1.0, -2.0, 0.5), 0.75), ((0.0, 0.0, 0.0), 0.5), ((2.0, 1.0, 3e6), 0.3)):
+        q = p.copy()
+        q[0, :2] = goal[:2]  # at the goal position
+        d = q[1, :2] - np.asarray(goal[:2])
+        q[1, 2] = math.atan2(d[1], d[0]) + math.pi / 2  # exactly singular
+        q[2, 2] = 5e7  # a huge heading
+        ref = simulate_batch(q, goal, 1.7, beta, engine="numpy")
+        got = _simulate_compiled(q, np.asarray(goal), 1.7, beta, 1, many=many)
+        assert got is not None
+        for f in ("final_pose", "peak_v", "peak_omega", "peak_accel", "path_length",
+                  "min_abs_b1", "cusps"):  # fmt: skip
+            np.testing.assert_allclose(
+                getattr(got, f), getattr(ref, f), rtol=RTOL, atol=0.0, equal_nan=True, err_msg=f
+            )
+    huge = np.array([[1e308, -1e308, 0.0]])  # the goal frame overflows: left to numpy
+    with np.errstate(over="ignore", invalid="ignore"):  # (numpy scalars, interpreted)
+        assert _simulate_compiled(huge, np.array([-1e308, 1e308, 0.0]), 1.0, 0.7, 1, many=many) is None
+    with pytest.raises(TBGInputError, match="finite"), np.errstate(over="ignore"):
+        simulate_batch(huge, (-1e308, 1e308, 0.0), 1.0, 0.7, engine="numpy")

@@ -66,15 +66,20 @@ prange = numba.prange if HAVE_NUMBA else range
 state = {"compiled_ran": False}
 
 
-def python_source(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """``fn`` as plain Python, and so every kernel function it calls (no compilation)."""
+def python_source(fn: Callable[..., Any], **overrides: Any) -> Callable[..., Any]:
+    """``fn`` as plain Python, and so every kernel function it calls (no compilation).
+
+    ``overrides`` replace module constants in it (e.g. ``BLOCK=4``: narrower blocks, the same
+    numbers, less interpreted work for a handful of runs).
+    """
     py = getattr(fn, "py_func", fn)
     env = dict(py.__globals__)
     for name in py.__code__.co_names:  # the globals it uses
         obj = env.get(name)
         if obj is not None and obj is not fn and hasattr(obj, "py_func"):
-            env[name] = python_source(obj)
+            env[name] = python_source(obj, **overrides)
     env["prange"] = range
+    env.update(overrides)
     return types.FunctionType(py.__code__, env, py.__name__, py.__defaults__, py.__closure__)
 
 

@@ -327,10 +327,16 @@ def _integrate_compiled(
     )
 
 
+#: Block width of :func:`integrate_interpreted` (the compiled kernel's is ``_kernel.BLOCK``;
+#: the width only groups the runs, every run's numbers are the same).
+INTERPRETED_BLOCK = 4
+
+
 def integrate_interpreted(psi0: ArrayLike, alpha0: ArrayLike, beta: float) -> ReducedRuns:
     """The kernel's own source run by the Python interpreter (no numba): for a few runs.
 
-    The same functions the compiler translates; the tests hold both against the numpy engine.
+    The same functions the compiler translates (blocks of :data:`INTERPRETED_BLOCK` runs);
+    the tests hold both against the numpy engine.
     """
     from . import _kernel as K
 
@@ -340,7 +346,7 @@ def integrate_interpreted(psi0: ArrayLike, alpha0: ArrayLike, beta: float) -> Re
     u0, cs, absc0, tab, mode = _kernel_inputs(psi, beta)
     out = np.empty((6, psi.size))
     cusps = np.zeros(psi.size, dtype=np.int64)
-    K.python_source(K.run_chunk)(
+    K.python_source(K.run_chunk, BLOCK=INTERPRETED_BLOCK)(
         0, psi.size, u0, cs, absc0, a0, tab, N_NEAR, mode, SINGULAR_DENSITY, out, cusps
     )
     return _reduced_from_kernel(out, cusps, u0, cs)
@@ -579,12 +585,20 @@ def simulate_batch(
 
 
 def _simulate_compiled(
-    p: FloatArray, g: FloatArray, tf: float, beta: float, workers: int
+    p: FloatArray,
+    g: FloatArray,
+    tf: float,
+    beta: float,
+    workers: int,
+    many: Callable[..., int] | None = None,
 ) -> BatchResult | None:
     """:func:`simulate_batch` on the compiled kernel, start to final pose in one pass
     (:func:`._kernel.simulate_many`, the operations of the numpy path above in its order);
-    ``None`` if a goal-frame pose overflows (the numpy path then reports it)."""
+    ``None`` if a goal-frame pose overflows (the numpy path then reports it). ``many``
+    replaces ``simulate_many`` (the tests pass its interpreted source)."""
     from . import _kernel as K
+
+    many = many or K.simulate_many
 
     n = p.shape[0]
     final = np.empty((n, 3))
@@ -594,7 +608,7 @@ def _simulate_compiled(
         [math.exp(S_END), beta_constant(beta) * 4.0**-beta, tf, tf**2, HEADING_REDUCE]
     )
     with K.threads(workers):
-        bad = K.simulate_many(
+        bad = many(
             np.ascontiguousarray(p), g, grid_table(beta), N_NEAR, _accel_mode(beta),
             SINGULAR_DENSITY, consts, final, res, cusps,
         )  # fmt: skip
