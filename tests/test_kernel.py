@@ -406,5 +406,5 @@ def test_kernel_simulate_source_matches_numpy_engine() -> None:
     huge = np.array([[1e308, -1e308, 0.0]])  # the goal frame overflows: left to numpy
     with np.errstate(over="ignore", invalid="ignore"):  # (numpy scalars, interpreted)
         assert _simulate_compiled(huge, np.array([-1e308, 1e308, 0.0]), 1.0, 0.7, 1, many=many) is None
-    with pytest.raises(TBGInputError, match="finite"), np.errstate(over="ignore"):
+    with pytest.raises(TBGInputError, match="finite"), np.errstate(all="ignore"):
         simulate_batch(huge, (-1e308, 1e308, 0.0), 1.0, 0.7, engine="numpy")
