@@ -6,10 +6,11 @@ Run alone: ``python benchmarks/bench_batch.py [--quick]``; ``benchmarks/run.py``
 least disturbed); the floor is measured in the same run as the kernel.
 
 The per-core floor: the kernel's own count of square roots and divisions per run (from its
-grid: one ``sqrt`` per grid point and three per RK4 step, two divisions per point and one
-more for the path length) times the time numpy's vector ``sqrt`` and divide take per element
-on in-cache arrays on this core, now. The other ~7 000 flops per run are not counted, so the
-fraction is an upper bound of how far the kernel could still go.
+grid: one ``sqrt`` per grid point and three per RK4 step; one division per grid point after
+the start, ``1/|cos psi|``, shared by ``tan psi``, ``v`` and the path length, and one per
+parabola refinement of the three peaks) times the time numpy's vector ``sqrt`` and divide
+take per element on in-cache arrays on this core, now. The other ~7 000 flops per run are not
+counted, so the fraction is an upper bound of how far the kernel could still go.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -41,9 +43,9 @@ def best(fn: Callable[[], object], repeat: int = 3) -> float:
 
 
 def op_counts() -> tuple[int, int]:
-    """``(sqrt, div)`` per run of the kernel, from its grid."""
+    """``(sqrt, div)`` per run of the kernel, from its grid (``n`` points, ``n - 1`` steps)."""
     n = N_NEAR + N_FAR + 1
-    return n + 3 * (n - 1), 2 * (n - 1) + N_NEAR + N_FAR
+    return n + 3 * (n - 1), (n - 1) + 3
 
 
 def vector_op_times() -> tuple[float, float]:
@@ -187,7 +189,7 @@ def linearity_rows(quick: bool) -> list[dict[str, object]]:
     per = {}
     for n in sizes:
         p, a = psi[:n], alpha[:n]
-        t = best(lambda p=p, a=a: integrate_reduced(p, a, 0.75, workers=2, engine="kernel"), 3)
+        t = best(partial(integrate_reduced, p, a, 0.75, workers=2, engine="kernel"), 3)
         per[n] = t / n
     big, mid = sizes[-1], sizes[-2]
     return [

@@ -19,6 +19,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,9 +40,7 @@ def reference_starts(n: int = 2000, seed: int = 14) -> np.ndarray:
     """World starts ``(n, 3)`` around :data:`GOAL`: random, 2% at the goal position, 2% exactly
     singular (heading across the line to the goal), and a few odd headings."""
     rng = np.random.default_rng(seed)
-    p = np.column_stack(
-        [rng.uniform(-10, 10, n), rng.uniform(-10, 10, n), rng.uniform(-4, 4, n)]
-    )
+    p = np.column_stack([rng.uniform(-10, 10, n), rng.uniform(-10, 10, n), rng.uniform(-4, 4, n)])
     k = n // 50
     p[:k, :2] = GOAL[:2]  # a turn on the spot
     d = p[k : 2 * k, :2] - np.asarray(GOAL[:2])
@@ -65,7 +64,8 @@ def emit(path: Path) -> None:
     atlas = compute_atlas(ATLAS_BETA, ATLAS_RES, engine="numpy")
     for f in ATLAS_FIELDS:
         data[f"atlas_{f}"] = np.asarray(getattr(atlas, f))
-    np.savez_compressed(path, **data)
+    save: Any = np.savez_compressed  # (numpy's stub types **kwds as its options)
+    save(path, **data)
 
 
 def main() -> None:

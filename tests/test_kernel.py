@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from tbgcontrol.analysis import batch as engine_mod
 from tbgcontrol.analysis.atlas import compute_atlas
 from tbgcontrol.analysis.batch import (
+    Engine,
     ReducedRuns,
     choose_engine,
     integrate_interpreted,
@@ -326,7 +327,7 @@ def test_cli_batch_kernel_path_same_file(tmp_path: Path, monkeypatch: pytest.Mon
 REFERENCE = Path(__file__).parent / "data" / "batch_atlas_ca2fa18.npz"
 
 
-def _check_against_reference(engine: str) -> None:
+def _check_against_reference(engine: Engine) -> None:
     """simulate_batch and compute_atlas on the fixed inputs of ``make_reference_outputs.py``
     give the outputs of commit ca2fa18 to 1e-12 relative (the kernel's rework changed how,
     not what, it computes)."""
@@ -405,6 +406,7 @@ def test_kernel_simulate_source_matches_numpy_engine() -> None:
             )
     huge = np.array([[1e308, -1e308, 0.0]])  # the goal frame overflows: left to numpy
     with np.errstate(over="ignore", invalid="ignore"):  # (numpy scalars, interpreted)
-        assert _simulate_compiled(huge, np.array([-1e308, 1e308, 0.0]), 1.0, 0.7, 1, many=many) is None
+        far = np.array([-1e308, 1e308, 0.0])
+        assert _simulate_compiled(huge, far, 1.0, 0.7, 1, many=many) is None
     with pytest.raises(TBGInputError, match="finite"), np.errstate(all="ignore"):
         simulate_batch(huge, (-1e308, 1e308, 0.0), 1.0, 0.7, engine="numpy")

@@ -4,21 +4,30 @@ The mathematics of a run is written once, as plain scalar functions of the ``mat
 (:func:`rate`, :func:`rk4_update`, :func:`observe`, :func:`peak_value`) and one driver,
 :func:`run_chunk`, that walks the fixed grid in ``s = ln xi`` for a chunk of runs. With numba
 installed (extra ``fast``) they are compiled (``numba.njit``, on-disk cache: the compile happens
-once per install) and :func:`integrate_many` spreads the chunks over threads (``prange``).
+once per install) and :func:`integrate_many` (from ``(psi0, alpha0)``) and
+:func:`simulate_many` (from world starts to final poses, the whole of
+:func:`tbgcontrol.analysis.batch.simulate_batch`) spread work items over threads (``prange``).
 Without numba the same source runs interpreted (slow: for a handful of runs, and for the tests
 that check the compiled code against its own source).
 
-The driver advances a block of runs stage by stage (k1 of every run, then k2, ...): each inner
-loop is short and independent across runs, so the compiler vectorises it and the core is bound
-by the throughput of its vector ``sqrt`` and divide, not by their latency.
+The driver advances a block of ``BLOCK`` runs stage by stage: per grid point one loop over the
+block for ``|cos psi|``, its reciprocal (the point's only division: ``tan psi``, ``v`` and the
+path length all multiply by it) and RK4 stage 1; one loop for the samples of ``|v|``,
+``|omega|``, ``|dv/dt|``; one loop per remaining RK4 stage, which also takes one sample each
+into its running first argmax. Each loop is short and independent across runs, over the rows
+of one fixed-width work array, so the compiler vectorises it (AVX2 here) without masked stores,
+and the core is bound by the throughput of its vector ``sqrt`` and divide. Nothing of size
+(grid x runs) is kept: the samples of a block stay in a (grid, 3, BLOCK) buffer, read back only
+for the two neighbours of each maximum.
 
 Conventions follow the numpy engine (:mod:`tbgcontrol.analysis.batch`): ``u = sin(psi)``,
 ``du/ds = u + alpha0 e^s cos psi`` with ``cos psi = cs sqrt(1 - u^2)``, ``cs = +-1`` fixed along
 the run; classical RK4 on the grid; the peaks of ``|v| tf/r0``, ``|omega| tf``,
-``|dv/dt| tf^2/r0`` are the largest grid value refined by the parabola through it and its
-neighbours; the path length is Simpson in ``w`` on the near grid and ``e^s`` exact times the
-mean of ``1/|cos psi|`` on the long steps. Every operation is in the engine's order, so both
-give the same numbers to the last bit on the same machine (the tests check it).
+``|dv/dt| tf^2/r0`` are the largest grid value (the first of equal ones) refined by the
+parabola through it and its neighbours; the path length is Simpson in ``w`` on the near grid
+and ``e^s`` exact times the mean of ``1/|cos psi|`` on the long steps. Every operation is in
+the engine's order, so both give the same numbers to the last bit on the same machine (the
+tests check it).
 """
 
 from __future__ import annotations
@@ -85,22 +94,29 @@ def python_source(fn: Callable[..., Any], **overrides: Any) -> Callable[..., Any
 
 @contextmanager
 def threads(n: int) -> Iterator[None]:
-    """Run the compiled kernel on ``n`` threads (at most ``NUMBA_NUM_THREADS``) inside."""
+    """Run the compiled kernel on ``n`` threads (at most ``NUMBA_NUM_THREADS``) inside, the
+    work items handed out :data:`ITEMS_PER_GRAB` at a time (dynamically: on a shared machine a
+    thread that loses its core does not hold the others up at the end)."""
     if not HAVE_NUMBA:
         yield
         return
     prev = numba.get_num_threads()
+    prev_chunk = numba.get_parallel_chunksize()
     numba.set_num_threads(max(1, min(n, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1)))))
+    numba.set_parallel_chunksize(ITEMS_PER_GRAB)
     try:
         yield
     finally:
+        numba.set_parallel_chunksize(prev_chunk)
         numba.set_num_threads(prev)
 
 
-#: Runs advanced together along the grid (their per-point samples stay in L2).
+#: Runs advanced together along the grid (their (grid, 3, BLOCK) samples stay in L2).
 BLOCK = 64
 #: Blocks per work item of a thread (its buffers are allocated once per item).
 BLOCKS_PER_ITEM = 16
+#: Work items a thread takes at a time (``numba.set_parallel_chunksize``).
+ITEMS_PER_GRAB = 4
 
 #: Rows of the grid table ``tab`` (one column per grid point k = 0 .. n-1).
 T_H = 0  # s[k+1] - s[k]            (column n-1 unused)
@@ -232,13 +248,15 @@ def run_chunk(
 
     A block is always ``BLOCK`` runs wide (the last one padded with copies of its last run,
     whose results are dropped): every inner loop then has a fixed trip count over the rows of
-    one ``(N_WK, BLOCK)`` work array, which the compiler vectorises without masked stores.
-    Per grid point one loop computes ``|cos psi|``, its reciprocal (the point's one
-    division), the samples of ``|v|``, ``|omega|``, ``|dv/dt|`` into a ``(grid, 3, BLOCK)``
-    buffer, their running maxima and the first RK4 stage; the three other stages follow,
-    one loop each. At the end of the block the first grid index holding each maximum is
-    looked up (that is the first argmax) and refined by the parabola through its neighbours;
-    the acceleration's value at ``t = 0`` (from the samples at k = 1, 2) goes in front.
+    one ``(N_WK, BLOCK)`` work array, which the compiler vectorises. Per grid point: one loop
+    computes ``|cos psi|``, its reciprocal (the point's one division) and the first RK4 stage;
+    one the samples of ``|v|``, ``|omega|``, ``|dv/dt|`` into a ``(grid, 3, BLOCK)`` buffer;
+    one the path length's term; then one loop per RK4 stage 2, 3, 4, each of which also takes
+    one of the three samples into its running first argmax (value and grid index: a select on
+    ``y > best``, written back whole, ``+ 0.0`` keeping the compiler from turning it into a
+    masked store, slow on this core). At the end of the block each maximum is refined by the
+    parabola through its neighbours in the buffer; the acceleration's value at ``t = 0`` (from
+    its samples at k = 1, 2) goes in front of its argmax.
     """
     n = tab.shape[1]
     wk = np.empty((N_WK, BLOCK))
@@ -368,8 +386,7 @@ def run_chunk(
             j = b0 + i
             out[O_U, j] = wk[W_U, i]
             out[O_LEN, j] = (
-                hw / 3.0 * ((wk[W_F0, i] + 4.0 * wk[W_ODD, i]) + 2.0 * wk[W_EVEN, i])
-                + wk[W_FAR, i]
+                hw / 3.0 * ((wk[W_F0, i] + 4.0 * wk[W_ODD, i]) + 2.0 * wk[W_EVEN, i]) + wk[W_FAR, i]
             )
             out[O_B1, j] = wk[W_MINB, i]
             cusps[j] = int(wk[W_TOUCH, i])
@@ -396,10 +413,7 @@ def wrap(a: float) -> float:
     """:func:`tbgcontrol.geometry.wrap_angle` of one angle (rad), in its order of operations:
     ``fmod`` by ``2 pi`` (a direction by ``atan2(sin, cos)`` beyond ``BIG_ANGLE``), into
     ``[-pi, pi)``, within ``PI_TIE_TOL`` of ``+pi`` to ``-pi``."""
-    if abs(a) > BIG_ANGLE:
-        w = math.atan2(math.sin(a), math.cos(a))
-    else:
-        w = np.fmod(a, TWO_PI)
+    w = math.atan2(math.sin(a), math.cos(a)) if abs(a) > BIG_ANGLE else np.fmod(a, TWO_PI)
     if w < -math.pi:
         w += TWO_PI
     return w - TWO_PI if w >= math.pi - PI_TIE_TOL else w
@@ -472,12 +486,13 @@ def simulate_many(
     the goal ``g``: goal frame, reduced start, :func:`run_chunk`, final pose and the peaks in
     units, in the numpy engine's order of operations (the same bits).
 
-    ``consts = (xi_end, bell_peak, tf, tf**2, heading_reduce)``; ``res`` rows: peak v, peak omega, peak accel,
-    path length, min ``|b1|``. Returns the number of starts whose goal-frame pose is not
-    finite (overflow; the caller then lets the numpy engine raise).
+    ``consts = (xi_end, bell_peak, tf, tf**2, heading_reduce)``; ``res`` rows: peak v, peak
+    omega, peak accel, path length, min ``|b1|``. Returns the number of starts whose
+    goal-frame pose is not finite (overflow; the caller then lets the numpy engine raise).
     """
     n = p.shape[0]
-    xi_end, bell_peak, tf, tf2, heading_reduce = consts[0], consts[1], consts[2], consts[3], consts[4]
+    xi_end, bell_peak, tf, tf2 = consts[0], consts[1], consts[2], consts[3]
+    heading_reduce = consts[4]
     om = 1.0 - xi_end
     g0, g1, g2 = g[0], g[1], g[2]
     cg = math.cos(g2)

@@ -27,8 +27,15 @@ Two engines compute the same numbers (every floating-point operation in the same
 tests require them to agree to 1e-13 relative, and on one machine they agree to the bit):
 
 * the compiled kernel, :mod:`tbgcontrol.analysis._kernel` (extra ``fast``: numba), threads;
+  for :func:`simulate_batch` it also does the goal frame, the reduced start and the final
+  pose, in one pass per work item;
 * the numpy engine below, the fallback when numba is not installed, and the cheaper one in a
   fresh process for small calls (numba's own start-up is ~1 s, see :data:`AUTO_MIN_RUNS`).
+
+Both divide once per grid point: ``1/|cos psi|``, which ``tan psi = u (cs/|cos psi|)``,
+``v`` and the path length's density multiply (their last bits differ from dividing by
+``cos psi`` three times, as commit ca2fa18 did, by ~1e-16 relative; the tests hold the
+outputs to that commit's to 1e-12).
 """
 
 from __future__ import annotations
