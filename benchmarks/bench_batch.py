@@ -42,6 +42,17 @@ def best(fn: Callable[[], object], repeat: int = 3) -> float:
     return min(times)
 
 
+def best_cpu(fn: Callable[[], object], repeat: int = 3) -> float:
+    """Best CPU time (s, all threads of the process) of ``repeat`` calls: for a one-thread
+    figure on a loaded machine, where wall time also counts the other sessions' turns."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        times.append(time.process_time() - t0)
+    return min(times)
+
+
 def op_counts() -> tuple[int, int]:
     """``(sqrt, div)`` per run of the kernel, from its grid (``n`` points, ``n - 1`` steps)."""
     n = N_NEAR + N_FAR + 1
@@ -130,6 +141,7 @@ def kernel_rows(quick: bool) -> list[dict[str, object]]:
     tf, beta = 1.0, 0.75
     simulate_batch(starts[:10], (0, 0, 0), tf, beta, engine="kernel")  # load / compile
     t1 = best(lambda: simulate_batch(starts, (0, 0, 0), tf, beta, workers=1, engine="kernel"))
+    c1 = best_cpu(lambda: simulate_batch(starts, (0, 0, 0), tf, beta, workers=1, engine="kernel"))
     t2 = best(lambda: simulate_batch(starts, (0, 0, 0), tf, beta, workers=2, engine="kernel"))
     res = simulate_batch(starts, (0, 0, 0), tf, beta, workers=2, engine="kernel")
     err_p, err_h = _errors(starts, res.final_pose)
@@ -156,7 +168,8 @@ def kernel_rows(quick: bool) -> list[dict[str, object]]:
             "numpy engine (today's), 1 process",
             rate_np,
             ">= 600000 runs/s",
-            f"{rate1 * floor:.0%} of the per-core floor; {floor_note}; {acc}",
+            f"{rate1 * floor:.0%} of the per-core floor; {n / c1:,.0f} runs/s in CPU time; "
+            f"{floor_note}; {acc}",
         ),
         _row(
             "batch kernel, 2 threads",

@@ -270,7 +270,8 @@ def grid_table(beta: float) -> FloatArray:
 def _kernel_inputs(
     psi0: FloatArray, beta: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
-    """``(u0, cs, |cos psi0|, grid table, accel mode)`` for :func:`._kernel.integrate_many`."""
+    """``(u0, cs, |cos psi0|, grid table, accel mode)`` for :func:`._kernel.run_chunk` (what
+    :func:`._kernel.integrate_many` computes per work item with :func:`._kernel.branch`)."""
     cos0 = np.cos(psi0)
     cs = np.where(cos0 > B1_TIE_TOL, 1.0, -1.0)  # the documented tie: b1 = 0 drives forward
     return np.sin(psi0), cs, np.abs(cos0), grid_table(beta), _accel_mode(beta)
