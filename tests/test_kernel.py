@@ -79,6 +79,17 @@ def test_kernel_source_matches_numpy_engine(beta: float) -> None:
         assert np.all(got.peak_accel == math.inf)
 
 
+def test_kernel_source_counts_cusps_as_numpy_engine() -> None:
+    """Far outside the chart (alpha0 = 60) the runs reach |sin psi| = 1 again and again (cusps,
+    inf samples): the kernel's count (points with |cos psi| = 0) is the engine's (steps that
+    reached |u| >= 1), and every other output agrees too."""
+    psi = np.linspace(-3.0, 3.0, 12)
+    alpha = np.full(12, 60.0)
+    ref = integrate_reduced(psi, alpha, 0.75, engine="numpy")
+    assert np.all(ref.cusps > 10)
+    _assert_same(integrate_interpreted(psi, alpha, 0.75), ref)
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     psi=st.one_of(

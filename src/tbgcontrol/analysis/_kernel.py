@@ -198,7 +198,7 @@ W_INV = 5  # 1 / |cos psi| at the current grid point
 W_K1 = 6  # RK4 stages
 W_K23 = 7
 W_UT = 8
-W_TOUCH = 9  # steps that reached |u| = 1 (a float count)
+W_TOUCH = 9  # steps that reached |u| >= 1: points after the start with |cos psi| = 0
 W_F0 = 10  # Simpson: the w = 0 and w = 1 densities, the odd and even sums
 W_ODD = 11
 W_EVEN = 12
@@ -304,7 +304,10 @@ def run_chunk(
                     r = math.sqrt(max(1.0 - ui * ui, 0.0))
                     mb = wk[W_MINB, i] + 0.0  # (+ 0.0: a select, not a masked store)
                     wk[W_MINB, i] = r if r < mb else mb
-                    wk[W_INV, i] = 1.0 / r
+                    wk[W_INV, i] = r
+                    wk[W_INV, i] = 1.0 / wk[W_INV, i]  # (a float64 division: inf at r = 0)
+                    # u = +-1 exactly after the start iff the step before reached |u| >= 1
+                    wk[W_TOUCH, i] += 1.0 if r == 0.0 else 0.0
                     wk[W_K1, i] = r * (wk[W_COEF, i] * e0) + ui
                 for i in range(BLOCK):  # the samples
                     q = wk[W_INV, i]
@@ -374,7 +377,6 @@ def run_chunk(
                 ui = wk[W_U, i]
                 k4 = rate(e1, wk[W_UT, i], wk[W_COEF, i])
                 un = rk4_update(ui, h, wk[W_K1, i], wk[W_K23, i], k4)
-                wk[W_TOUCH, i] += 1.0 if abs(un) >= 1.0 else 0.0
                 wk[W_U, i] = min(max(un, -1.0), 1.0)
                 y = buf[k, 2, i]
                 b = wk[W_BA, i] + 0.0

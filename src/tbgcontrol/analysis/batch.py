@@ -118,8 +118,8 @@ def _peak(values: FloatArray) -> FloatArray:
     cols = np.arange(values.shape[1])
     km = np.clip(k, 1, n - 2)
     y0, y1, y2 = values[km - 1, cols], values[km, cols], values[km + 1, cols]
-    den = y0 - 2.0 * y1 + y2
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):  # inf samples (a cusp): kept as is
+        den = y0 - 2.0 * y1 + y2
         vertex = y1 - 0.125 * (y2 - y0) ** 2 / den
     refined = np.where((k == km) & (den < 0.0) & np.isfinite(vertex), vertex, values[k, cols])
     return np.asarray(np.maximum(refined, values[k, cols]), dtype=np.float64)
@@ -354,9 +354,10 @@ def integrate_interpreted(psi0: ArrayLike, alpha0: ArrayLike, beta: float) -> Re
     u0, cs, absc0, tab, mode = _kernel_inputs(psi, beta)
     out = np.empty((6, psi.size))
     cusps = np.zeros(psi.size, dtype=np.int64)
-    K.python_source(K.run_chunk, BLOCK=INTERPRETED_BLOCK)(
-        0, psi.size, u0, cs, absc0, a0, tab, N_NEAR, mode, SINGULAR_DENSITY, out, cusps
-    )
+    with np.errstate(all="ignore"):  # numpy scalars: 1/0 = inf as in the compiled code
+        K.python_source(K.run_chunk, BLOCK=INTERPRETED_BLOCK)(
+            0, psi.size, u0, cs, absc0, a0, tab, N_NEAR, mode, SINGULAR_DENSITY, out, cusps
+        )
     return _reduced_from_kernel(out, cusps, u0, cs)
 
 
