@@ -6,10 +6,11 @@ Run alone: ``python benchmarks/bench_batch.py [--quick]``; ``benchmarks/run.py``
 least disturbed); the floor is measured in the same run as the kernel.
 
 The per-core floor: the kernel's own count of square roots and divisions per run (from its
-grid: one ``sqrt`` per grid point and three per RK4 step, two divisions per point and one
-more for the path length) times the time numpy's vector ``sqrt`` and divide take per element
-on in-cache arrays on this core, now. The other ~7 000 flops per run are not counted, so the
-fraction is an upper bound of how far the kernel could still go.
+grid: one ``sqrt`` per grid point and three per RK4 step; one division per grid point after
+the start, ``1/|cos psi|``, shared by ``tan psi``, ``v`` and the path length, and one per
+parabola refinement of the three peaks) times the time numpy's vector ``sqrt`` and divide
+take per element on in-cache arrays on this core, now. The other ~7 000 flops per run are not
+counted, so the fraction is an upper bound of how far the kernel could still go.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -40,10 +42,21 @@ def best(fn: Callable[[], object], repeat: int = 3) -> float:
     return min(times)
 
 
+def best_cpu(fn: Callable[[], object], repeat: int = 3) -> float:
+    """Best CPU time (s, all threads of the process) of ``repeat`` calls: for a one-thread
+    figure on a loaded machine, where wall time also counts the other sessions' turns."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        times.append(time.process_time() - t0)
+    return min(times)
+
+
 def op_counts() -> tuple[int, int]:
-    """``(sqrt, div)`` per run of the kernel, from its grid."""
+    """``(sqrt, div)`` per run of the kernel, from its grid (``n`` points, ``n - 1`` steps)."""
     n = N_NEAR + N_FAR + 1
-    return n + 3 * (n - 1), 2 * (n - 1) + N_NEAR + N_FAR
+    return n + 3 * (n - 1), (n - 1) + 3
 
 
 def vector_op_times() -> tuple[float, float]:
@@ -128,6 +141,7 @@ def kernel_rows(quick: bool) -> list[dict[str, object]]:
     tf, beta = 1.0, 0.75
     simulate_batch(starts[:10], (0, 0, 0), tf, beta, engine="kernel")  # load / compile
     t1 = best(lambda: simulate_batch(starts, (0, 0, 0), tf, beta, workers=1, engine="kernel"))
+    c1 = best_cpu(lambda: simulate_batch(starts, (0, 0, 0), tf, beta, workers=1, engine="kernel"))
     t2 = best(lambda: simulate_batch(starts, (0, 0, 0), tf, beta, workers=2, engine="kernel"))
     res = simulate_batch(starts, (0, 0, 0), tf, beta, workers=2, engine="kernel")
     err_p, err_h = _errors(starts, res.final_pose)
@@ -154,7 +168,8 @@ def kernel_rows(quick: bool) -> list[dict[str, object]]:
             "numpy engine (today's), 1 process",
             rate_np,
             ">= 600000 runs/s",
-            f"{rate1 * floor:.0%} of the per-core floor; {floor_note}; {acc}",
+            f"{rate1 * floor:.0%} of the per-core floor; {n / c1:,.0f} runs/s in CPU time; "
+            f"{floor_note}; {acc}",
         ),
         _row(
             "batch kernel, 2 threads",
@@ -187,7 +202,7 @@ def linearity_rows(quick: bool) -> list[dict[str, object]]:
     per = {}
     for n in sizes:
         p, a = psi[:n], alpha[:n]
-        t = best(lambda p=p, a=a: integrate_reduced(p, a, 0.75, workers=2, engine="kernel"), 3)
+        t = best(partial(integrate_reduced, p, a, 0.75, workers=2, engine="kernel"), 3)
         per[n] = t / n
     big, mid = sizes[-1], sizes[-2]
     return [

@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from tbgcontrol.analysis import batch as engine_mod
 from tbgcontrol.analysis.atlas import compute_atlas
 from tbgcontrol.analysis.batch import (
+    Engine,
     ReducedRuns,
     choose_engine,
     integrate_interpreted,
@@ -76,6 +77,17 @@ def test_kernel_source_matches_numpy_engine(beta: float) -> None:
     assert np.all(np.isfinite(got.peak_v)) and np.all(got.cusps == 0)
     if beta < 0.5:
         assert np.all(got.peak_accel == math.inf)
+
+
+def test_kernel_source_counts_cusps_as_numpy_engine() -> None:
+    """Far outside the chart (alpha0 = 60) the runs reach |sin psi| = 1 again and again (cusps,
+    inf samples): the kernel's count (points with |cos psi| = 0) is the engine's (steps that
+    reached |u| >= 1), and every other output agrees too."""
+    psi = np.linspace(-3.0, 3.0, 12)
+    alpha = np.full(12, 60.0)
+    ref = integrate_reduced(psi, alpha, 0.75, engine="numpy")
+    assert np.all(ref.cusps > 10)
+    _assert_same(integrate_interpreted(psi, alpha, 0.75), ref)
 
 
 @settings(max_examples=25, deadline=None)
@@ -320,3 +332,92 @@ def test_cli_batch_kernel_path_same_file(tmp_path: Path, monkeypatch: pytest.Mon
     assert outs[0] == outs[1]
     rows = sum(1 for line in lines if line.strip())  # blank lines are not rows (issue #13)
     assert outs[0].count(b"\n") == 1 + rows
+
+
+# -- regression: today's outputs against those of commit ca2fa18 (issue #14) ------------------
+REFERENCE = Path(__file__).parent / "data" / "batch_atlas_ca2fa18.npz"
+
+
+def _check_against_reference(engine: Engine) -> None:
+    """simulate_batch and compute_atlas on the fixed inputs of ``make_reference_outputs.py``
+    give the outputs of commit ca2fa18 to 1e-12 relative (the kernel's rework changed how,
+    not what, it computes)."""
+    from . import make_reference_outputs as mk
+
+    ref = np.load(REFERENCE)
+    starts = ref["starts"]
+    np.testing.assert_array_equal(starts, mk.reference_starts())  # the same inputs
+    for beta, tf, n in mk.CASES:
+        got = simulate_batch(starts[:n], ref["goal"], tf, beta, engine=engine, workers=2)
+        for f in mk.BATCH_FIELDS:
+            np.testing.assert_allclose(
+                getattr(got, f), ref[f"batch_{beta}_{f}"], rtol=1e-12, atol=0.0,
+                equal_nan=True, err_msg=f"beta={beta} {f}",
+            )  # fmt: skip
+    atlas = compute_atlas(mk.ATLAS_BETA, mk.ATLAS_RES, engine=engine, workers=2)
+    for f in mk.ATLAS_FIELDS:
+        np.testing.assert_allclose(
+            getattr(atlas, f), ref[f"atlas_{f}"], rtol=1e-12, atol=0.0, err_msg=f"atlas {f}"
+        )
+
+
+def test_outputs_unchanged_from_ca2fa18_numpy() -> None:
+    _check_against_reference("numpy")
+
+
+@needs_numba
+@pytest.mark.slow
+def test_outputs_unchanged_from_ca2fa18_kernel() -> None:
+    _check_against_reference("kernel")
+
+
+# -- the compiled one-pass simulate_batch: its source, interpreted ---------------------------
+def test_kernel_wrap_is_geometry_wrap() -> None:
+    """The kernel's scalar wrap gives geometry.wrap_angle's bits (ties and huge angles too)."""
+    from tbgcontrol.analysis import _kernel as K
+    from tbgcontrol.geometry import PI_TIE_TOL, wrap_angle
+
+    rng = np.random.default_rng(11)
+    pi = math.pi
+    a = np.concatenate(
+        [
+            rng.uniform(-20, 20, 300),
+            rng.uniform(-1e9, 1e9, 50),
+            [0.0, -0.0, pi, -pi, pi - PI_TIE_TOL, pi - 2 * PI_TIE_TOL, 3 * pi, -3 * pi],
+            [2 * pi, -2 * pi, 1e6, -1e6, np.nextafter(1e6, 2e6), 1e17, -3e300],
+        ]
+    )
+    wrap = K.python_source(K.wrap)
+    got = np.array([wrap(float(x)) for x in a])
+    np.testing.assert_array_equal(got, wrap_angle(a))
+
+
+def test_kernel_simulate_source_matches_numpy_engine() -> None:
+    """simulate_batch's compiled pass (its source, interpreted) gives the numpy path's numbers:
+    at the goal, exactly singular, huge start and goal headings, three accel modes."""
+    from tbgcontrol.analysis import _kernel as K
+    from tbgcontrol.analysis.batch import _simulate_compiled
+
+    rng = np.random.default_rng(12)
+    p = np.column_stack([rng.uniform(-5, 5, 14), rng.uniform(-5, 5, 14), rng.uniform(-4, 4, 14)])
+    many = K.python_source(K.simulate_many, BLOCK=4)
+    for goal, beta in (((1.0, -2.0, 0.5), 0.75), ((0.0, 0.0, 0.0), 0.5), ((2.0, 1.0, 3e6), 0.3)):
+        q = p.copy()
+        q[0, :2] = goal[:2]  # at the goal position
+        d = q[1, :2] - np.asarray(goal[:2])
+        q[1, 2] = math.atan2(d[1], d[0]) + math.pi / 2  # exactly singular
+        q[2, 2] = 5e7  # a huge heading
+        ref = simulate_batch(q, goal, 1.7, beta, engine="numpy")
+        got = _simulate_compiled(q, np.asarray(goal), 1.7, beta, 1, many=many)
+        assert got is not None
+        for f in ("final_pose", "peak_v", "peak_omega", "peak_accel", "path_length",
+                  "min_abs_b1", "cusps"):  # fmt: skip
+            np.testing.assert_allclose(
+                getattr(got, f), getattr(ref, f), rtol=RTOL, atol=0.0, equal_nan=True, err_msg=f
+            )
+    huge = np.array([[1e308, -1e308, 0.0]])  # the goal frame overflows: left to numpy
+    with np.errstate(over="ignore", invalid="ignore"):  # (numpy scalars, interpreted)
+        far = np.array([-1e308, 1e308, 0.0])
+        assert _simulate_compiled(huge, far, 1.0, 0.7, 1, many=many) is None
+    with pytest.raises(TBGInputError, match="finite"), np.errstate(all="ignore"):
+        simulate_batch(huge, (-1e308, 1e308, 0.0), 1.0, 0.7, engine="numpy")

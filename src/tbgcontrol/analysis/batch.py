@@ -27,8 +27,15 @@ Two engines compute the same numbers (every floating-point operation in the same
 tests require them to agree to 1e-13 relative, and on one machine they agree to the bit):
 
 * the compiled kernel, :mod:`tbgcontrol.analysis._kernel` (extra ``fast``: numba), threads;
+  for :func:`simulate_batch` it also does the goal frame, the reduced start and the final
+  pose, in one pass per work item;
 * the numpy engine below, the fallback when numba is not installed, and the cheaper one in a
   fresh process for small calls (numba's own start-up is ~1 s, see :data:`AUTO_MIN_RUNS`).
+
+Both divide once per grid point: ``1/|cos psi|``, which ``tan psi = u (cs/|cos psi|)``,
+``v`` and the path length's density multiply (their last bits differ from dividing by
+``cos psi`` three times, as commit ca2fa18 did, by ~1e-16 relative; the tests hold the
+outputs to that commit's to 1e-12).
 """
 
 from __future__ import annotations
@@ -48,7 +55,7 @@ from .._progress import worker_initializer
 from .._validate import FloatArray, open_unit, poses, positive_float, single_pose
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, from_goal_frame, reduced_start, to_goal_frame
-from ..law import reduced_rate, reduced_rates
+from ..law import reduced_rate
 from ..timebase import beta_constant, profile
 
 #: Grid: ``N_NEAR`` RK4 steps on s in [-6, 0] (s = -6 w^2), ``N_FAR`` steps on [-40, -6].
@@ -56,6 +63,9 @@ N_NEAR = 120
 N_FAR = 20
 S_NEAR = -6.0
 S_END = -40.0
+#: Limit of the path-length density ``e^s / |cos psi| ds/dw`` at ``w = 0`` for a start with
+#: ``cos psi0 = 0`` (see :func:`_singular_density`).
+SINGULAR_DENSITY = math.sqrt(-2.0 * S_NEAR)
 
 
 def s_grid(n_near: int = N_NEAR, n_far: int = N_FAR) -> FloatArray:
@@ -108,8 +118,8 @@ def _peak(values: FloatArray) -> FloatArray:
     cols = np.arange(values.shape[1])
     km = np.clip(k, 1, n - 2)
     y0, y1, y2 = values[km - 1, cols], values[km, cols], values[km + 1, cols]
-    den = y0 - 2.0 * y1 + y2
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):  # inf samples (a cusp): kept as is
+        den = y0 - 2.0 * y1 + y2
         vertex = y1 - 0.125 * (y2 - y0) ** 2 / den
     refined = np.where((k == km) & (den < 0.0) & np.isfinite(vertex), vertex, values[k, cols])
     return np.asarray(np.maximum(refined, values[k, cols]), dtype=np.float64)
@@ -203,8 +213,7 @@ def integrate_reduced(
     for name, arr in (("psi0", psi0), ("alpha0", a0)):
         if not np.all(np.isfinite(arr)):
             raise TBGInputError(f"{name} must be finite, got {arr[~np.isfinite(arr)][0]!r}")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise TBGInputError(f"workers must be an integer >= 1, got {workers!r}")
+    workers = _workers(workers)
     if choose_engine(engine, psi0.size) == "kernel":
         return _integrate_compiled(psi0, a0, beta, workers, progress)
     bounds = [(i, min(i + CHUNK, psi0.size)) for i in range(0, psi0.size, CHUNK)] or [(0, 0)]
@@ -224,6 +233,12 @@ def integrate_reduced(
     return ReducedRuns(
         *(np.concatenate([getattr(p, f) for p in parts]) for f in ReducedRuns.__dataclass_fields__)
     )
+
+
+def _workers(workers: int) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise TBGInputError(f"workers must be an integer >= 1, got {workers!r}")
+    return workers
 
 
 def grid_table(beta: float) -> FloatArray:
@@ -255,11 +270,16 @@ def grid_table(beta: float) -> FloatArray:
 def _kernel_inputs(
     psi0: FloatArray, beta: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
-    """``(u0, cs, |cos psi0|, grid table, accel mode)`` for :func:`._kernel.integrate_many`."""
+    """``(u0, cs, |cos psi0|, grid table, accel mode)`` for :func:`._kernel.run_chunk` (what
+    :func:`._kernel.integrate_many` computes per work item with :func:`._kernel.branch`)."""
     cos0 = np.cos(psi0)
     cs = np.where(cos0 > B1_TIE_TOL, 1.0, -1.0)  # the documented tie: b1 = 0 drives forward
-    mode = 0 if beta < 0.5 else (2 if beta == 0.5 else 1)
-    return np.sin(psi0), cs, np.abs(cos0), grid_table(beta), mode
+    return np.sin(psi0), cs, np.abs(cos0), grid_table(beta), _accel_mode(beta)
+
+
+def _accel_mode(beta: float) -> int:
+    """The kernel's ``accel_mode``: 0 for ``beta < 1/2``, 2 at ``1/2``, 1 above."""
+    return 0 if beta < 0.5 else (2 if beta == 0.5 else 1)
 
 
 def _reduced_from_kernel(
@@ -290,7 +310,7 @@ def _integrate_compiled(
 ) -> ReducedRuns:
     from . import _kernel as K
 
-    u0, cs, absc0, tab, mode = _kernel_inputs(psi0, beta)
+    tab, mode = grid_table(beta), _accel_mode(beta)
     n = psi0.size
     out = np.empty((6, n))
     cusps = np.zeros(n, dtype=np.int64)
@@ -299,27 +319,32 @@ def _integrate_compiled(
         for i in range(0, n, step):
             j = min(i + step, n)
             K.integrate_many(
-                u0[i:j],
-                cs[i:j],
-                absc0[i:j],
-                a0[i:j],
-                tab,
-                N_NEAR,
-                mode,
-                math.sqrt(-2.0 * S_NEAR),
-                out[:, i:j],
-                cusps[i:j],
+                psi0[i:j], a0[i:j], tab, N_NEAR, mode, SINGULAR_DENSITY, out[:, i:j], cusps[i:j]
             )
             K.state["compiled_ran"] = K.HAVE_NUMBA
             if progress:
                 progress(j, n)
-    return _reduced_from_kernel(out, cusps, u0, cs)
+    return ReducedRuns(
+        dpsi=out[K.O_DPSI],
+        peak_v=out[K.O_V],
+        peak_omega=out[K.O_W],
+        peak_accel=out[K.O_A],
+        path_length=out[K.O_LEN],
+        min_abs_b1=out[K.O_B1],
+        cusps=cusps,
+    )
+
+
+#: Block width of :func:`integrate_interpreted` (the compiled kernel's is ``_kernel.BLOCK``;
+#: the width only groups the runs, every run's numbers are the same).
+INTERPRETED_BLOCK = 4
 
 
 def integrate_interpreted(psi0: ArrayLike, alpha0: ArrayLike, beta: float) -> ReducedRuns:
     """The kernel's own source run by the Python interpreter (no numba): for a few runs.
 
-    The same functions the compiler translates; the tests hold both against the numpy engine.
+    The same functions the compiler translates (blocks of :data:`INTERPRETED_BLOCK` runs);
+    the tests hold both against the numpy engine.
     """
     from . import _kernel as K
 
@@ -329,9 +354,10 @@ def integrate_interpreted(psi0: ArrayLike, alpha0: ArrayLike, beta: float) -> Re
     u0, cs, absc0, tab, mode = _kernel_inputs(psi, beta)
     out = np.empty((6, psi.size))
     cusps = np.zeros(psi.size, dtype=np.int64)
-    K.python_source(K.run_chunk)(
-        0, psi.size, u0, cs, absc0, a0, tab, N_NEAR, mode, math.sqrt(-2.0 * S_NEAR), out, cusps
-    )
+    with np.errstate(all="ignore"):  # numpy scalars: 1/0 = inf as in the compiled code
+        K.python_source(K.run_chunk, BLOCK=INTERPRETED_BLOCK)(
+            0, psi.size, u0, cs, absc0, a0, tab, N_NEAR, mode, SINGULAR_DENSITY, out, cusps
+        )
     return _reduced_from_kernel(out, cusps, u0, cs)
 
 
@@ -372,11 +398,11 @@ def _integrate_chunk(psi0: FloatArray, a0: FloatArray, beta: float) -> ReducedRu
             touched += over
             u = np.clip(u, -1.0, 1.0)
         us[k + 1] = u
-    e1 = np.exp(s)
-    es = e1[:, None]
-    c = cs * np.sqrt(np.maximum(1.0 - us * us, 0.0))
-    abs_c = np.abs(c)
-    vhat, what, ahat, _ = reduced_rates(s[:, None], us, c, a0, beta)
+    es = ex[:, None]
+    abs_c = np.sqrt(np.maximum(1.0 - us * us, 0.0))
+    with np.errstate(divide="ignore"):  # 1/0 only at a singular start (row 0, replaced)
+        inv = 1.0 / abs_c  # the one division per grid point, shared below
+    vhat, what, ahat = _observe(s, us, cs * inv, a0, beta)
     vhat[0] = 0.0  # xi' = 0 at t = 0: v(0) = 0 and omega(0) = 0, also for a singular start
     what[0] = 0.0
     # dv/dt at t = 0 is 0/0 on the grid: its limit is 0 for beta > 1/2, infinite for beta < 1/2
@@ -389,24 +415,46 @@ def _integrate_chunk(psi0: FloatArray, a0: FloatArray, beta: float) -> ReducedRu
     # path length int e^s / |cos psi| ds, Simpson in w on the near grid (smooth there even
     # for a singular start, whose integrand ~ 1/sqrt(-s)), trapezoid on the far grid
     w = np.linspace(0.0, 1.0, N_NEAR + 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dens = es[: N_NEAR + 1] / abs_c[: N_NEAR + 1] * (-2.0 * S_NEAR * w)[:, None]
+    with np.errstate(invalid="ignore"):
+        dens = es[: N_NEAR + 1] * inv[: N_NEAR + 1] * (-2.0 * S_NEAR * w)[:, None]
     dens[0] = np.where(abs_c[0] > 0.0, 0.0, _singular_density(a0))
     near = _simpson(dens, w[1] - w[0])
     # long steps: e^s integrated exactly over each, times the mean of 1/|cos psi|
-    inv = 1.0 / abs_c[N_NEAR:]
-    far = np.sum(np.diff(-es[N_NEAR:], axis=0) * 0.5 * (inv[1:] + inv[:-1]), axis=0)
+    far_inv = inv[N_NEAR:]
+    far = np.sum(np.diff(-es[N_NEAR:], axis=0) * 0.5 * (far_inv[1:] + far_inv[:-1]), axis=0)
     psi_end = np.where(cs > 0, np.arcsin(us[-1]), np.pi - np.arcsin(us[-1]))
     psi_start = np.where(cs > 0, np.arcsin(us[0]), np.pi - np.arcsin(us[0]))
     return ReducedRuns(
         dpsi=psi_end - psi_start,
-        peak_v=_peak(np.abs(vhat)),
-        peak_omega=_peak(np.abs(what)),
+        peak_v=_peak(vhat),
+        peak_omega=_peak(what),
         peak_accel=peak_accel,
         path_length=near + far,
         min_abs_b1=np.minimum(np.min(abs_c, axis=0), np.abs(np.cos(psi0))),
         cusps=touched,
     )
+
+
+def _observe(
+    s: FloatArray, us: FloatArray, ic: FloatArray, a0: FloatArray, beta: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``|v| tf/r0``, ``|omega| tf``, ``(dv/dt) tf^2/r0`` on the grid ``s`` (rows) for the runs
+    (columns) with ``u = sin psi`` = ``us`` and ``ic = 1/cos psi``.
+
+    :func:`tbgcontrol.law.reduced_rates` with its two divisions by ``cos psi`` replaced by
+    products with ``ic``, in the order of :func:`._kernel.observe` (the same bits). Row 0
+    (``s = 0``) is inf or NaN: the caller sets it.
+    """
+    bell, g, shape = profile(s, beta)
+    nb, g, shape = (-bell)[:, None], g[:, None], shape[:, None]
+    ems = np.exp(-s)[:, None]
+    with np.errstate(invalid="ignore", over="ignore"):
+        tan = us * ic
+        v = nb * ic
+        w = nb * (a0 + 2.0 * tan * ems)
+        turn = a0 * np.exp(s)[:, None] + tan  # d psi/ds
+        acc = g * v * (shape + tan * turn)
+    return np.abs(v), np.abs(w), acc
 
 
 def _singular_density(a0: FloatArray) -> FloatArray:
@@ -514,6 +562,10 @@ def simulate_batch(
     p = poses(starts, "starts").reshape(-1, 3)
     g = single_pose(goal, "goal")
     tf = positive_float(tf, "tf")
+    if choose_engine(engine, p.shape[0]) == "kernel":
+        compiled = _simulate_compiled(p, g, tf, open_unit(beta, "beta"), _workers(workers))
+        if compiled is not None:
+            return compiled
     q = _goal_frame_starts(p, g)
     r0, phi0, psi0, a0 = reduced_start(q)
     red = integrate_reduced(psi0, a0, beta, workers=workers, engine=engine)
@@ -527,13 +579,58 @@ def simulate_batch(
     final = from_goal_frame(qf, g)
     bell_peak = beta_constant(beta) * 4.0**-beta
     peak_omega = np.where(at_goal, np.abs(a0) * bell_peak / tf, red.peak_omega / tf)
+    with np.errstate(invalid="ignore"):  # inf (beta < 1/2) times r0 = 0 at the goal: set to 0
+        peak_accel = np.where(at_goal, 0.0, red.peak_accel * r0 / tf**2)
     return BatchResult(
         start=p,
         final_pose=final,
         peak_v=np.where(at_goal, 0.0, red.peak_v * r0 / tf),
         peak_omega=peak_omega,
-        peak_accel=np.where(at_goal, 0.0, red.peak_accel * r0 / tf**2),
+        peak_accel=peak_accel,
         path_length=red.path_length * r0,
         min_abs_b1=np.where(at_goal, np.nan, red.min_abs_b1),
         cusps=np.where(at_goal, 0, red.cusps),
+    )
+
+
+def _simulate_compiled(
+    p: FloatArray,
+    g: FloatArray,
+    tf: float,
+    beta: float,
+    workers: int,
+    many: Callable[..., int] | None = None,
+) -> BatchResult | None:
+    """:func:`simulate_batch` on the compiled kernel, start to final pose in one pass
+    (:func:`._kernel.simulate_many`, the operations of the numpy path above in its order);
+    ``None`` if a goal-frame pose overflows (the numpy path then reports it). ``many``
+    replaces ``simulate_many`` (the tests pass its interpreted source)."""
+    from . import _kernel as K
+
+    many = many or K.simulate_many
+
+    n = p.shape[0]
+    final = np.empty((n, 3))
+    res = np.empty((5, n))
+    cusps = np.empty(n, dtype=np.int64)
+    consts = np.array(
+        [math.exp(S_END), beta_constant(beta) * 4.0**-beta, tf, tf**2, HEADING_REDUCE]
+    )
+    with K.threads(workers):
+        bad = many(
+            np.ascontiguousarray(p), g, grid_table(beta), N_NEAR, _accel_mode(beta),
+            SINGULAR_DENSITY, consts, final, res, cusps,
+        )  # fmt: skip
+    K.state["compiled_ran"] = K.HAVE_NUMBA
+    if bad:
+        return None
+    return BatchResult(
+        start=p,
+        final_pose=final,
+        peak_v=res[0],
+        peak_omega=res[1],
+        peak_accel=res[2],
+        path_length=res[3],
+        min_abs_b1=res[4],
+        cusps=cusps,
     )
