@@ -43,7 +43,9 @@ def wrap_angle(angle: ArrayLike) -> FloatArray:
     w = np.fmod(a, TWO_PI)
     # beyond 1e6 rad the float 2 pi is too far from 2 pi: reduce as a direction (libm's sin and
     # cos reduce exactly)
-    w = np.where(np.abs(a) > _BIG_ANGLE, np.arctan2(np.sin(a), np.cos(a)), w)
+    big = np.abs(a) > _BIG_ANGLE
+    if big.any():  # (only there: the trig of every angle costs 0.1 s per 1e6)
+        w = np.where(big, np.arctan2(np.sin(a), np.cos(a)), w)
     w = np.where(w < -np.pi, w + TWO_PI, w)
     return np.where(w >= np.pi - PI_TIE_TOL, w - TWO_PI, w)
 
