@@ -372,7 +372,9 @@ def _interrupt(argv: list[str], cwd: Path, after: float) -> tuple[int, str]:
         preexec_fn=limit_child,
     )
     time.sleep(after)
-    assert p.poll() is None, "finished before it could be interrupted"
+    if p.poll() is not None:
+        p.communicate()  # (closes the pipes)
+        pytest.fail(f"finished before it could be interrupted (after {after} s)")
     os.killpg(p.pid, signal.SIGINT)  # Ctrl-C: the whole foreground group, workers too
     try:
         _, err = p.communicate(timeout=20)
@@ -404,7 +406,10 @@ def test_ctrl_c_every_command(tmp_path: Path, cmd: str) -> None:
     }[cmd]  # fmt: skip
     if cmd == "batch":
         _starts_csv(tmp_path / "s.csv", 1_500_000)
-    rc, err = _interrupt(argv, tmp_path, after=4.0)
+    # mid-work: atlas --res 1024 and reproduce take about 4 s on a quiet machine, the
+    # interpreter and the CLI start in well under a second
+    after = 1.5 if cmd in ("atlas", "reproduce") else 4.0
+    rc, err = _interrupt(argv, tmp_path, after=after)
     assert rc == INTERRUPTED, err
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "Traceback" not in err, err
