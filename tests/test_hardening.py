@@ -406,9 +406,9 @@ def test_ctrl_c_every_command(tmp_path: Path, cmd: str) -> None:
     }[cmd]  # fmt: skip
     if cmd == "batch":
         _starts_csv(tmp_path / "s.csv", 1_500_000)
-    # mid-work: atlas --res 1024 and reproduce take about 4 s on a quiet machine, the
-    # interpreter and the CLI start in well under a second
-    after = 1.5 if cmd in ("atlas", "reproduce") else 4.0
+    # mid-work: batch of 1.5e6 rows, atlas --res 1024 and reproduce take 4-5 s on a quiet
+    # machine, the interpreter and the CLI start in well under a second
+    after = 1.5 if cmd in ("batch", "atlas", "reproduce") else 4.0
     rc, err = _interrupt(argv, tmp_path, after=after)
     assert rc == INTERRUPTED, err
     lines = [ln for ln in err.splitlines() if ln.strip()]
