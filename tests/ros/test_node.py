@@ -110,6 +110,7 @@ def test_a_stamp_in_the_past_or_too_early_is_stretched_and_reported(
     earliest = plan(start, goal, 0.75, v_max=0.5, a_max=1.0).tf  # about 3.0 s
     assert arrival > stamp
     assert sent + earliest * 1e9 <= arrival <= sent + earliest * 1e9 + 100_000_000
+    probe.wait(lambda: len(probe.plan) > 0, 2.0, "the plan")  # (may come after the status)
     assert to_s(probe.plan[-1].msg.poses[-1].header.stamp) == arrival
     probe.wait(lambda: "stretched" in node.text(), 2.0, "the warning")
     warn = [ln for ln in node.text().splitlines() if "stretched" in ln]
