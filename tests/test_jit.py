@@ -1,10 +1,11 @@
 """The robot loop's compiled sampled-data solve is the interpreted one, compiled.
 
-:func:`tbgcontrol.robot.sampled_law.fast_solvers` compiles ``law_step`` and ``final_arc``
-from their own source with numba (extra ``fast``). These tests check, on random and on edge
-inputs, that the compiled functions give what the Python source gives (the same IEEE
-operations: equal to a few ulps, the same status), that ``math.fmod`` taught to numba is C's
-``fmod``, and that without numba the Python functions are used unchanged.
+The robot loop's tick (:mod:`tbgcontrol.robot._tick`) compiles ``law_step`` and
+``final_arc`` from their own source with numba (extra ``fast``), with the rest of the tick.
+These tests check, on random and on edge inputs, that the compiled functions give what the
+Python source gives (the same IEEE operations: equal to a few ulps, the same status), that
+``math.fmod`` taught to numba is C's ``fmod``, and that without numba the Python functions
+are used unchanged.
 """
 
 from __future__ import annotations
@@ -19,11 +20,13 @@ from hypothesis import strategies as st
 
 from tbgcontrol import _jit
 from tbgcontrol.geometry import wrap
+from tbgcontrol.robot import _tick
 from tbgcontrol.robot import sampled_law as sl
 
 numba = pytest.importorskip("numba", reason="the compiled path needs numba (extra fast)")
 
-STEP, FINAL = sl.fast_solvers()
+FAMILY = _jit.compile_family(_tick.FAMILY)
+STEP, FINAL = FAMILY["law_step"], FAMILY["final_arc"]
 
 
 def _close(a: float, b: float) -> bool:
@@ -36,7 +39,7 @@ def test_compiled_functions_are_compiled() -> None:
     assert hasattr(STEP, "py_func") and hasattr(FINAL, "py_func")
     assert STEP.py_func.__code__ is sl.law_step.__code__  # the same source, not a copy
     assert FINAL.py_func.__code__ is sl.final_arc.__code__
-    assert sl.fast_solvers() == (STEP, FINAL)  # compiled once per process
+    assert _jit.compile_family(_tick.FAMILY) is FAMILY  # compiled once per process
 
 
 coord = st.floats(-20.0, 20.0, allow_nan=False)
@@ -98,9 +101,10 @@ def test_without_numba_the_python_functions_are_used() -> None:
     code = (
         "import os; os.environ['TBGCONTROL_NO_JIT'] = '1'\n"
         "import sys\n"
-        "from tbgcontrol.robot import sampled_law as sl\n"
-        "step, final = sl.fast_solvers()\n"
-        "assert step is sl.law_step and final is sl.final_arc\n"
+        "from tbgcontrol._jit import compile_family\n"
+        "from tbgcontrol.robot import _tick, sampled_law as sl\n"
+        "fam = compile_family(_tick.FAMILY)\n"
+        "assert fam['law_step'] is sl.law_step and fam['tick'] is _tick.tick\n"
         "assert 'numba' not in sys.modules, 'numba imported'\n"
         "from tbgcontrol import TBGRobotController\n"
         "c = TBGRobotController(2.0, 0.75); c.start(0.0, (1.0, 1.0, 0.0))\n"

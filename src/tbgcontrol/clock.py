@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
@@ -74,6 +75,9 @@ class FastClock:
         self._inv_a = 1.0 / a
         self._h, self._table = _table(self.beta)  # depends on beta only: built once per beta
         self._coef = np.array(self._table)  # (intervals, degree + 1), for pair_array
+        self._flat = tuple(c for row in self._table for c in row)  # for table_w
+        #: the flat table as an array (the compiled tick's argument)
+        self.coef = np.array(self._flat)
 
     def pair_array(self, t: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """:meth:`pair` for an array of times (s): the same table, evaluated with numpy."""
@@ -109,37 +113,77 @@ class FastClock:
 
     def _w(self, u: float) -> float:
         """``W(u) = 1 - xi(u tf)`` for ``u`` in ``[0, 1/2]``."""
-        if u <= 0.0:
-            return 0.0
-        z = (self._ab * u) ** self._inv_a
-        i = int(z / self._h)
-        if i >= _INTERVALS:
-            i = _INTERVALS - 1
-        x = 2.0 * (z - self._h * i) / self._h - 1.0
-        c0, c1, c2, c3, c4, c5, c6, c7, c8 = self._table[i]  # degree 8, Horner unrolled
-        rho = (((((((c8 * x + c7) * x + c6) * x + c5) * x + c4) * x + c3) * x + c2) * x + c1) * x
-        return float(z * (rho + c0))
+        return table_w(u, self._ab, self._inv_a, self._h, self._flat)
 
     def pair(self, t: float) -> tuple[float, float]:
         """``(xi(t), 1 - xi(t))`` at time ``t`` (s), each to full relative precision."""
-        u = t / self.tf
-        if u <= 0.0:
-            return 1.0, 0.0
-        if u >= 1.0:
-            return 0.0, 1.0
-        if u <= 0.5:
-            w = self._w(u)
-            return 1.0 - w, w
-        w = self._w((self.tf - t) / self.tf)
-        return w, 1.0 - w
+        return table_pair(t, self.tf, self._ab, self._inv_a, self._h, self._flat)
 
     def gain(self, t: float) -> float:
         """``xi'/xi`` (1/s) at time ``t`` (s): 0 for ``t <= 0``, ``-inf`` for ``t >= tf``."""
-        if t <= 0.0:
-            return 0.0
-        if t >= self.tf:
-            return -math.inf
-        xi, om = self.pair(t)
-        if xi < XI_ASYMPTOTIC:  # timebase.asymptotic_gain, in floats
-            return -1.0 / (self._a * (self.tf - t))
-        return float(-self.gamma * xi ** (self.beta - 1.0) * om**self.beta)
+        return table_gain(
+            t, self.tf, self._a, self.gamma, self.beta, self._ab, self._inv_a, self._h, self._flat
+        )
+
+
+# -- the clock in plain floats: also compiled into the robot loop's tick (robot/_tick.py) ----
+def table_w(u: float, ab: float, inv_a: float, hz: float, coef: Sequence[float]) -> float:
+    """``W(u) = 1 - xi(u tf)`` for ``u`` in ``[0, 1/2]`` from the flat table ``coef``.
+
+    ``coef`` holds the degree-8 coefficients of interval ``i`` at ``9 i .. 9 i + 8``;
+    ``ab = a B``, ``inv_a = 1 / a`` (``a = 1 - beta``), ``hz`` the interval width in ``z``.
+    """
+    if u <= 0.0:
+        return 0.0
+    z = (ab * u) ** inv_a
+    i = int(z / hz)
+    if i >= _INTERVALS:
+        i = _INTERVALS - 1
+    x = 2.0 * (z - hz * i) / hz - 1.0
+    k = (_DEGREE + 1) * i  # degree 8, Horner unrolled
+    rho = coef[k + 8] * x + coef[k + 7]
+    rho = rho * x + coef[k + 6]
+    rho = rho * x + coef[k + 5]
+    rho = rho * x + coef[k + 4]
+    rho = rho * x + coef[k + 3]
+    rho = rho * x + coef[k + 2]
+    rho = (rho * x + coef[k + 1]) * x
+    return float(z * (rho + coef[k]))
+
+
+def table_pair(
+    t: float, tf: float, ab: float, inv_a: float, hz: float, coef: Sequence[float]
+) -> tuple[float, float]:
+    """``(xi(t), 1 - xi(t))`` at ``t`` (s) of a run of ``tf`` s (see :func:`table_w`)."""
+    u = t / tf
+    if u <= 0.0:
+        return 1.0, 0.0
+    if u >= 1.0:
+        return 0.0, 1.0
+    if u <= 0.5:
+        w = table_w(u, ab, inv_a, hz, coef)
+        return 1.0 - w, w
+    w = table_w((tf - t) / tf, ab, inv_a, hz, coef)
+    return w, 1.0 - w
+
+
+def table_gain(
+    t: float,
+    tf: float,
+    a: float,
+    gamma: float,
+    beta: float,
+    ab: float,
+    inv_a: float,
+    hz: float,
+    coef: Sequence[float],
+) -> float:
+    """``xi'/xi`` (1/s) at ``t`` (s): 0 for ``t <= 0``, ``-inf`` for ``t >= tf``."""
+    if t <= 0.0:
+        return 0.0
+    if t >= tf:
+        return -math.inf
+    xi, om = table_pair(t, tf, ab, inv_a, hz, coef)
+    if xi < XI_ASYMPTOTIC:  # timebase.asymptotic_gain, in floats
+        return -1.0 / (a * (tf - t))
+    return float(-gamma * xi ** (beta - 1.0) * om**beta)

@@ -16,6 +16,7 @@ inside them whatever the feedback asks (noise, slip, a push, the last arcs):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -26,7 +27,7 @@ from ..errors import TBGInputError
 from ..plant import DifferentialDrive
 from .planning import plan
 
-__all__ = ["Clamp", "LimitWarning", "Limits", "clamp"]
+__all__ = ["Clamp", "LimitWarning", "Limits", "clamp", "clamp_apply", "clamp_scale"]
 
 
 class LimitWarning(UserWarning):
@@ -93,10 +94,21 @@ class Limits:
         return plan(start, goal, beta, **kw).tf
 
 
-class Clamp:
-    """:func:`clamp` compiled for one robot: limits as floats (``inf`` for none)."""
+#: layout of a clamp's parameters (:meth:`Clamp.params`): offsets from its first slot
+(C_V, C_W, C_A, C_AL, C_WS, C_LAT, C_WA, C_R, C_HALF, C_TRACK, C_RATES) = range(11)
+#: number of parameters of a clamp
+C_SIZE = 11
 
-    __slots__ = ("a", "al", "half", "lat", "r", "rates", "track", "v", "w", "wa", "ws")
+
+class Clamp:
+    """:func:`clamp` for one robot: the limits as floats (``inf`` for none).
+
+    Its parameters (:attr:`params`, laid out as ``C_V .. C_RATES``) are what the plain-float
+    functions :func:`clamp_apply` and :func:`clamp_scale` read; the robot loop's compiled
+    tick holds a copy of them.
+    """
+
+    __slots__ = ("params",)
 
     def __init__(self, lim: Limits, radius: float, track: float) -> None:
         inf = math.inf
@@ -104,66 +116,89 @@ class Clamp:
         def f(x: float | None) -> float:
             return inf if x is None else float(x)
 
-        self.v, self.w, self.a, self.al = (
+        rates = lim.a_max is not None or lim.alpha_max is not None
+        rates = rates or lim.wheel_accel_max is not None
+        self.params = (
             f(lim.v_max),
             f(lim.omega_max),
             f(lim.a_max),
             f(lim.alpha_max),
-        )
-        self.ws, self.lat, self.wa = (
             f(lim.wheel_speed_max),
             f(lim.lateral_accel_max),
             f(lim.wheel_accel_max),
-        )
-        self.r, self.half, self.track = radius, 0.5 * track, track
-        self.rates = (
-            lim.a_max is not None or lim.alpha_max is not None or (lim.wheel_accel_max is not None)
+            float(radius),
+            0.5 * float(track),
+            float(track),
+            1.0 if rates else 0.0,
         )
 
     def __call__(
         self, v: float, w: float, h: float, vp: float, wp: float, kv: float, kw: float
     ) -> tuple[float, float, int]:
         """See :func:`clamp`."""
-        v1, w1 = self._scale(v, w, kv, kw)
-        v2, w2 = v1, w1
-        if self.rates:
-            if self.wa < math.inf:
-                dmax = self.wa * h
-                r, half = self.r, self.half
-                rr, ll = (v2 + half * w2) / r, (v2 - half * w2) / r
-                rp, lp = (vp + half * wp) / r, (vp - half * wp) / r
-                rc = rp - dmax if rr < rp - dmax else rp + dmax if rr > rp + dmax else rr
-                lc = lp - dmax if ll < lp - dmax else lp + dmax if ll > lp + dmax else ll
-                if rc != rr or lc != ll:  # only a real clip moves the command
-                    v2, w2 = 0.5 * r * (rc + lc), r * (rc - lc) / self.track
-            d = self.a * h
-            v2 = vp - d if v2 < vp - d else vp + d if v2 > vp + d else v2
-            d = self.al * h
-            w2 = wp - d if w2 < wp - d else wp + d if w2 > wp + d else w2
-            v3, w3 = self._scale(v2, w2, kv, kw)
-        else:
-            v3, w3 = v2, w2
-        if v3 == v and w3 == w:
-            return v, w, 0
-        return v3, w3, 2 if (v3 != v2 or w3 != w2) else 1
+        return clamp_apply(self.params, 0, v, w, h, vp, wp, kv, kw)
 
     def _scale(self, v: float, w: float, kv: float, kw: float) -> tuple[float, float]:
-        av = v if v >= 0.0 else -v
-        aw = w if w >= 0.0 else -w
-        scale = 1.0
-        if av > self.v:
-            scale = self.v / av
-        if aw * scale > self.w:
-            scale = self.w / aw
-        peak = (av + self.half * aw) / self.r
-        if peak * scale > self.ws:
-            scale = self.ws / peak
-        lat = av * aw * kv * kw
-        if lat * scale * scale > self.lat:
-            scale = math.sqrt(self.lat / lat)
-        if scale == 1.0:
-            return v, w
-        return v * scale, w * scale
+        return clamp_scale(self.params, 0, v, w, kv, kw)
+
+
+def clamp_apply(
+    c: Sequence[float],
+    o: int,
+    v: float,
+    w: float,
+    h: float,
+    vp: float,
+    wp: float,
+    kv: float,
+    kw: float,
+) -> tuple[float, float, int]:
+    """:func:`clamp` in plain floats: the clamp's parameters are ``c[o + C_V ..]``."""
+    v1, w1 = clamp_scale(c, o, v, w, kv, kw)
+    v2, w2 = v1, w1
+    if c[o + C_RATES] != 0.0:
+        wa = c[o + C_WA]
+        if wa < math.inf:
+            dmax = wa * h
+            r, half = c[o + C_R], c[o + C_HALF]
+            rr, ll = (v2 + half * w2) / r, (v2 - half * w2) / r
+            rp, lp = (vp + half * wp) / r, (vp - half * wp) / r
+            rc = rp - dmax if rr < rp - dmax else rp + dmax if rr > rp + dmax else rr
+            lc = lp - dmax if ll < lp - dmax else lp + dmax if ll > lp + dmax else ll
+            if rc != rr or lc != ll:  # only a real clip moves the command
+                v2, w2 = 0.5 * r * (rc + lc), r * (rc - lc) / c[o + C_TRACK]
+        d = c[o + C_A] * h
+        v2 = vp - d if v2 < vp - d else vp + d if v2 > vp + d else v2
+        d = c[o + C_AL] * h
+        w2 = wp - d if w2 < wp - d else wp + d if w2 > wp + d else w2
+        v3, w3 = clamp_scale(c, o, v2, w2, kv, kw)
+    else:
+        v3, w3 = v2, w2
+    if v3 == v and w3 == w:
+        return v, w, 0
+    return v3, w3, 2 if (v3 != v2 or w3 != w2) else 1
+
+
+def clamp_scale(
+    c: Sequence[float], o: int, v: float, w: float, kv: float, kw: float
+) -> tuple[float, float]:
+    """``(v, omega)`` scaled into the magnitude limits ``c[o + C_V ..]`` (curvature kept)."""
+    av = v if v >= 0.0 else -v
+    aw = w if w >= 0.0 else -w
+    scale = 1.0
+    if av > c[o + C_V]:
+        scale = c[o + C_V] / av
+    if aw * scale > c[o + C_W]:
+        scale = c[o + C_W] / aw
+    peak = (av + c[o + C_HALF] * aw) / c[o + C_R]
+    if peak * scale > c[o + C_WS]:
+        scale = c[o + C_WS] / peak
+    lat = av * aw * kv * kw
+    if lat * scale * scale > c[o + C_LAT]:
+        scale = math.sqrt(c[o + C_LAT] / lat)
+    if scale == 1.0:
+        return v, w
+    return v * scale, w * scale
 
 
 def clamp(

@@ -38,6 +38,7 @@ import math
 import warnings
 from typing import Any
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validate import FloatArray, finite_float, nonnegative_float, positive_float
@@ -48,18 +49,19 @@ from ..geometry import B1_TIE_TOL, wrap
 from ..law import B1_FLOOR, law19, law19_scalar, load_tables
 from ..plant import DifferentialDrive, arc
 from ..timebase import TimeBaseGenerator
-from .estimator import Estimator
-from .limits import Clamp, Limits, LimitWarning
+from . import _slots as S
+from . import estimator
+from ._tick import FEEDBACK_PERIODS, compiled_tick
+from .limits import C_SIZE, Clamp, Limits, LimitWarning
 from .planning import unit_peaks
-from .sampled_law import FAILED, PI, SCANNED, fast_solvers
+from .sampled_law import PI
 
-__all__ = ["LimitWarning", "TBGRobotController", "arc"]  # arc: re-exported for simulation
+#: arc: re-exported for simulation
+__all__ = ["FEEDBACK_PERIODS", "LimitWarning", "TBGRobotController", "arc"]
 
 _EPS = B1_TIE_TOL
 #: no command exceeds this many times the designed run's peak speeds (``stats["bounded"]``)
 SANITY = 3.0
-#: the terminal feedback's time constant is at least this many periods
-FEEDBACK_PERIODS = 2.5
 
 
 @register
@@ -158,7 +160,7 @@ class TBGRobotController(Controller):
     ) -> None:
         self.clock = FastClock(tf, beta)
         load_tables()  # integrate_path's table: not inside the first tick's start()
-        self._law_step, self._final_arc = fast_solvers()  # compiled once per process
+        self._tick, self._jit = compiled_tick()  # compiled once per process
         self.tf = self.tf_nominal = self.clock.tf
         self.beta = self.clock.beta
         if limits is not None and not isinstance(limits, Limits):
@@ -208,9 +210,41 @@ class TBGRobotController(Controller):
         self.t0: float | None = None
         self.r0 = math.nan
         self.alpha0 = math.nan
-        self.stats: dict[str, int] = {}
-        self._est: Estimator | None = None
         self._period = math.nan
+        # the whole state of the loop: one float vector (slots in _slots), the command
+        # history and the measurement ring (see _tick); numpy arrays for the compiled tick
+        st: Any = np.zeros(S.SIZE) if self._jit else [0.0] * S.SIZE
+        self._st = st
+        self._hist: Any = None
+        self._ring: Any = None
+        self._coef: Any = None
+        st[S.LAT] = self.latency
+        st[S.TRACK] = 1.0 if self.track else 0.0
+        st[S.NOISY] = 1.0 if noise is not None else 0.0
+        st[S.SXY], st[S.STH] = noise if noise is not None else (0.0, 0.0)
+        r_term = self.terminal_distance
+        if noise is not None and self.terminal_factor * noise[0] > r_term:
+            r_term = self.terminal_factor * noise[0]
+        st[S.RTERM] = r_term
+        st[S.FBT] = self.feedback_time
+        st[S.ALIGNT] = self.align_time
+        st[S.LEARNREF] = 1.0 if self._learn_ref else 0.0
+        st[S.B1F] = self.b1_floor
+        st[S.GX], st[S.GY], st[S.GTH] = self._goal
+        st[S.GC], st[S.GS] = self._c, self._s
+        if self._clamp is not None:
+            st[S.HASCL] = 1.0
+            st[S.CL : S.CL + C_SIZE] = self._clamp.params
+        self._est_ready = False  # the estimator is set up at the first tick (its period)
+        self._set_clock()
+
+    def _set_clock(self) -> None:
+        """The clock's constants of the current ``tf`` into the state vector."""
+        c, st = self.clock, self._st
+        st[S.TF] = self.tf
+        st[S.CA], st[S.CGAM], st[S.CBETA] = c._a, c.gamma, c.beta
+        st[S.CAB], st[S.CINV], st[S.CH] = c._ab, c._inv_a, c._h
+        self._coef = c.coef if self._jit else c._flat
 
     # -- frames ----------------------------------------------------------------------
     def _local(self, pose: Any) -> tuple[float, float, float]:
@@ -241,11 +275,19 @@ class TBGRobotController(Controller):
 
     @property
     def kv(self) -> float:
-        return self._est.kv if self._est is not None else 1.0
+        return float(self._st[S.KV]) if self._est_ready else 1.0
 
     @property
     def kw(self) -> float:
-        return self._est.kw if self._est is not None else 1.0
+        return float(self._st[S.KW]) if self._est_ready else 1.0
+
+    @property
+    def stats(self) -> dict[str, int]:
+        """Counters since :meth:`start` (see the class's Attributes); empty before it."""
+        if self.t0 is None:
+            return {}
+        st = self._st
+        return {name: int(st[slot]) for name, slot in S.COUNTERS}
 
     # -- a run ----------------------------------------------------------------------------
     def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None:
@@ -270,47 +312,45 @@ class TBGRobotController(Controller):
                 )
                 self.delay = feasible - want
                 want = feasible
-        self.stats = {
-            "calls": 0,
-            "fallback": 0,
-            "scanned": 0,
-            "bounded": 0,
-            "saturated": 0,
-            "rate_yield": 0,
-            "terminal": 0,
-            "align": 0,
-        }
-        self._est = None
+        st = self._st
+        for _, slot in S.COUNTERS:
+            st[slot] = 0.0
+        self._est_ready = False
         self._begin(t0, x, y, th, want)
 
     def _begin(self, t0: float, x: float, y: float, th: float, tf: float) -> None:
         if tf != self.tf:
             self.clock = FastClock(tf, self.beta)
             self.tf = tf
+            self._set_clock()
+        st = self._st
         self.t0 = t0
+        st[S.T0] = t0
         r = math.hypot(x, y)
         self.r0 = r
         phi = math.atan2(y, x)
         self.alpha0 = wrap(th - 2.0 * phi) if r > 0.0 else wrap(th)
-        self._want = -self._branch(x, y, th) if r > 0.0 else 1.0
+        st[S.R0], st[S.A0] = r, self.alpha0
+        st[S.WANT] = -self._branch(x, y, th) if r > 0.0 else 1.0
         # the design's own scale: no command beyond SANITY times its peaks (a pose far off
         # the design late in the run would otherwise ask for hundreds of rad/s)
         pk = unit_peaks((x, y, th), (0.0, 0.0, 0.0), self.beta)
         pv, pw = pk.v / tf, pk.omega / tf
-        self._cap_v = SANITY * max(pv, r / tf) if math.isfinite(pv) else math.inf
-        self._cap_w = (
+        st[S.CAPV] = SANITY * max(pv, r / tf) if math.isfinite(pv) else math.inf
+        st[S.CAPW] = (
             SANITY * max(pw, abs(self.alpha0) / tf, 1.0 / tf) if math.isfinite(pw) else math.inf
         )
-        self._ref: tuple[float, float, float] | None = None
-        self._ref_tau = 0.0  # the time of the run the reference pose is at, s
-        self._ref_cmd = (0.0, 0.0)  # the reference's command since then
-        self._k_h = self._k = math.nan  # the feedback gain of the period _k_h
-        self._holding = False  # aligned (or out of time): hold until a push re-triggers
-        self._prev = (0.0, 0.0)
-        self._cache = self._cache2 = (-1.0, 1.0, 0.0)  # (tau, xi, 1 - xi)
-        self._tie = 1e-12 * tf  # sample times this close are one time
-        if self._est is not None:
-            self._est.reset()
+        st[S.HASREF] = 0.0  # no reference yet (it starts at the first tick when tracking)
+        st[S.RTAU] = 0.0  # the time of the run the reference pose is at, s
+        st[S.RVC] = st[S.RWC] = 0.0  # the reference's command since then
+        st[S.KH] = st[S.K] = math.nan  # the feedback gain of the period KH
+        st[S.HOLD] = 0.0  # aligned (or out of time): hold until a push re-triggers
+        st[S.VP] = st[S.WP] = 0.0  # the previous command
+        st[S.C1T], st[S.C1X], st[S.C1O] = -1.0, 1.0, 0.0  # the xi cache: (tau, xi, 1 - xi)
+        st[S.C2T], st[S.C2X], st[S.C2O] = -1.0, 1.0, 0.0
+        st[S.TIE] = 1e-12 * tf  # sample times this close are one time
+        if self._est_ready:
+            estimator.reset(st)
         self.runs += 1
 
     @staticmethod
@@ -418,87 +458,76 @@ class TBGRobotController(Controller):
             Always finite and inside ``limits``.
         """
         h = period
-        if type(h) is not float or not 0.0 < h < math.inf:  # (ints: the compiled law's type)
+        if type(h) is not float or not 0.0 < h < math.inf:  # (ints: the compiled tick's type)
             h = positive_float(period, "period")
         if self.t0 is None:
             raise TBGInputError("call start(t0, pose0) before using the controller")
+        p: Any = pose
+        try:
+            px, py, pth = p
+            x, y, th = float(px), float(py), float(pth)
+        except (TypeError, ValueError):
+            raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None
         t = float(t)
-        st = self.stats
-        st["calls"] += 1
-        m = self._local(pose)
-        est = self._est
-        if est is None:
-            self._period = h
-            est = self._est = Estimator(
-                self.latency, self.noise, self.filter_gain, self.learn_slip, h
-            )
-        odo = None
-        if wheels is not None or yaw_rate is not None:
-            odo = self._odometry(wheels, yaw_rate)
-        tau = t - self.t0 + self.latency  # when this command starts acting
-        tf = self.tf
-        after = tau >= tf - 1e-9 * tf
-        if after and self.retrigger is not None and self._pushed(m):
-            self._restart(t, m, h)
-            tau = self.latency
-            after = False
-        terminal = self._ref is not None
-        e = est.update(t, m, not terminal or (self._learn_ref and not after), after, odo)
-        if self.latency > 0.0:
-            e = est.propagate(e, t, t + self.latency)
-        if after:
-            if self._holding:
-                v = w = 0.0
-            else:
-                st["align"] += 1
-                v, w = self._align(e, h, tau - tf)
-        else:
-            if not terminal and (
-                self.track
-                or self.noise is not None
-                or tau + 2.0 * h >= tf * (1.0 - 1e-12)
-                or self.r0 * self._xi(tau)[0] < self._r_term()
-            ):
-                self._ref = e
-                self._ref_tau = tau
-                self._ref_cmd = (0.0, 0.0)
-                st["terminal"] = st["calls"]
-                terminal = True
-            if terminal:
-                v, w = self._terminal(e, tau, h)
-            else:
-                v, w = self._law(tau, e, h)
-        # safety: finite, within the design's scale, in the robot's units, inside the limits
-        if not (-math.inf < v < math.inf and -math.inf < w < math.inf):
-            st["fallback"] += 1
-            v = w = 0.0
-        av, aw = abs(v), abs(w)
-        if av > self._cap_v or aw > self._cap_w:
-            st["bounded"] += 1
-            sc = min(self._cap_v / av if av > 0.0 else 1.0, self._cap_w / aw if aw > 0.0 else 1.0)
-            v *= sc
-            w *= sc
-        kv, kw = est.kv, est.kw
-        v /= kv
-        w /= kw
-        cl = self._clamp
-        if cl is not None:
-            vp, wp = self._prev
-            v, w, flag = cl(v, w, h, vp, wp, kv, kw)
-            if flag:
-                st["saturated"] += 1
-                if flag == 2:
-                    st["rate_yield"] += 1
-        self._prev = (v, w)
-        est.record(t, v, w)
+        st = self._st
+        if not self._est_ready:
+            self._setup_estimator(h)
+        has_odo = wheels is not None or yaw_rate is not None
+        ov = ow = 0.0
+        if has_odo:
+            ov, ow = self._odometry(wheels, yaw_rate)
+        restarted = False
+        if self.retrigger is not None:
+            tf = self.tf
+            if t - self.t0 + self.latency >= tf - 1e-9 * tf:
+                m = self._local((x, y, th))
+                if self._pushed(m):
+                    self._restart(t, m, h)
+                    restarted = True
+        v, w, code = self._tick(
+            st, self._hist, self._ring, self._coef, t, x, y, th, h, restarted, has_odo, ov, ow
+        )
+        if code:
+            raise TBGInputError(f"pose must be finite, got {(x, y, th)!r}")
+        if st[S.NH] + 2.0 >= st[S.HCAP]:
+            self._grow_history()
         return v, w
+
+    def _setup_estimator(self, h: float) -> None:
+        """The estimator for period ``h`` (s): its parameters, history and ring."""
+        self._period = h
+        st = self._st
+        win = estimator.setup(st, self.noise, self.filter_gain, self.learn_slip, h)
+        cap = 2 * (S.H_KEEP + 2) + win
+        st[S.HCAP] = float(cap)
+        if self._jit:
+            self._hist = np.zeros(cap * S.H_ROW)
+            self._ring = np.zeros((win + 1) * S.R_ROW)
+        else:
+            self._hist = [0.0] * (cap * S.H_ROW)
+            self._ring = [0.0] * ((win + 1) * S.R_ROW)
+        estimator.reset(st)
+        self._est_ready = True
+
+    def _grow_history(self) -> None:
+        """Twice the room for the command history (its live rows moved to the front)."""
+        st = self._st
+        h0, n = int(st[S.H0]), int(st[S.NH])
+        cap = 2 * int(st[S.HCAP])
+        live = self._hist[h0 * S.H_ROW : (h0 + n) * S.H_ROW]
+        if self._jit:
+            grown: Any = np.zeros(cap * S.H_ROW)
+            grown[: n * S.H_ROW] = live
+        else:
+            grown = list(live) + [0.0] * ((cap - n) * S.H_ROW)
+        self._hist = grown
+        st[S.H0], st[S.HCAP] = 0.0, float(cap)
 
     def _odometry(
         self, wheels: tuple[float, float] | None, yaw_rate: float | None
     ) -> tuple[float, float]:
         """Measured ``(v, omega)`` from wheel speeds and/or a yaw rate."""
-        est = self._est
-        assert est is not None
+        st = self._st
         if wheels is not None:
             if self.robot is None:
                 raise TBGInputError("wheels= needs robot=DifferentialDrive(...)")
@@ -509,135 +538,15 @@ class TBGRobotController(Controller):
                     f"wheels must be (right, left) in rad/s, got {wheels!r}"
                 ) from None
             v = 0.5 * self._radius * (right + left)
-            w = self._radius * (right - left) / self._track * est.kw
+            w = self._radius * (right - left) / self._track * float(st[S.KW])
         else:
-            v = est.kv * self._prev[0]
+            v = float(st[S.KV]) * float(st[S.VP])
             w = 0.0
         if yaw_rate is not None:
             w = finite_float(yaw_rate, "yaw_rate")
         if not (math.isfinite(v) and math.isfinite(w)):
             raise TBGInputError(f"odometry must be finite, got wheels={wheels!r}")
         return v, w
-
-    def _xi(self, tau: float) -> tuple[float, float]:
-        """``(xi, 1 - xi)`` at ``tau``, cached for the one time asked twice per tick."""
-        c = self._cache
-        if -self._tie < c[0] - tau < self._tie:
-            return c[1], c[2]
-        c = self._cache2
-        if -self._tie < c[0] - tau < self._tie:
-            return c[1], c[2]
-        xi, om = self.clock.pair(tau)
-        self._cache2 = self._cache
-        self._cache = (tau, xi, om)
-        return xi, om
-
-    def _r_term(self) -> float:
-        r = self.terminal_distance
-        if self.noise is not None and self.terminal_factor * self.noise[0] > r:
-            r = self.terminal_factor * self.noise[0]
-        return r
-
-    def _gain(self, h: float) -> float:
-        fb = FEEDBACK_PERIODS * h
-        return 1.0 / (self.feedback_time if self.feedback_time > fb else fb)
-
-    # -- the three phases -----------------------------------------------------------------
-    def _law(self, tau: float, p: tuple[float, float, float], h: float) -> tuple[float, float]:
-        """The exact sampled-data law from goal-frame pose ``p`` at ``tau`` s into the run."""
-        x, y, th = p
-        tf = self.tf
-        if tau < 0.0:
-            tau = 0.0
-        t_next = tau + h
-        if t_next >= tf * (1.0 - 1e-12):
-            return self._final_arc(x, y, th, tf - tau)  # type: ignore[no-any-return]
-        xi_now, om_now = self._xi(tau)
-        xi_next, om_next = self._xi(t_next)
-        v, w, status = self._law_step(
-            x,
-            y,
-            th,
-            self.alpha0 * xi_now,
-            xi_next / xi_now,
-            (om_now - om_next) / xi_now,
-            t_next + h >= tf * (1.0 - 1e-12),
-            h,
-            self._want,
-        )
-        if status == SCANNED:
-            self.stats["scanned"] += 1
-        elif status == FAILED:
-            return self._law19_safe(tau, x, y, th)
-        return v, w
-
-    def _law19_safe(self, tau: float, x: float, y: float, th: float) -> tuple[float, float]:
-        """Fallback when no arc exists: law (19) itself (limits then bound it)."""
-        self.stats["fallback"] += 1
-        return self._law19(tau, x, y, th)
-
-    def _terminal(self, e: tuple[float, float, float], tau: float, h: float) -> tuple[float, float]:
-        """Reference along the sampled-data law's own arcs, plus bounded feedback."""
-        ref = self._ref
-        assert ref is not None
-        rx, ry, rth = ref
-        # the reference moves on by the time that really passed (a late tick holds the last
-        # command longer, on the robot as on the reference), never beyond tf: the exact arc
-        # of its last command (plant.arc, inlined: the hot path)
-        tf = self.tf
-        end = tau if tau < tf else tf
-        dt = end - self._ref_tau
-        if dt > 0.0:
-            vr, wr = self._ref_cmd
-            half = 0.5 * wr * dt
-            sinc = 1.0 - half * half / 6.0 if -1e-4 < half < 1e-4 else math.sin(half) / half
-            d = vr * dt * sinc
-            rx += d * math.cos(rth + half)
-            ry += d * math.sin(rth + half)
-            rth += 2.0 * half
-            ref = self._ref = (rx, ry, rth)
-            self._ref_tau = end
-        vr, wr = self._law(tau, ref, h)
-        dx, dy = e[0] - rx, e[1] - ry
-        c, s = math.cos(rth), math.sin(rth)
-        ex = c * dx + s * dy  # ahead of the reference
-        ey = -s * dx + c * dy  # left of it
-        eth = e[2] - rth
-        if not -PI <= eth < PI:
-            eth = wrap(eth)
-        if h != self._k_h:
-            self._k_h, self._k = h, self._gain(h)
-        k = self._k
-        vv = vr * vr
-        v = vr - k * ex
-        w = wr - k * eth - 0.25 * k * k * ey * vr / (vv if vv > 0.0025 else 0.0025)
-        self._ref_cmd = (vr, wr)
-        return v, w
-
-    def _align(self, e: tuple[float, float, float], h: float, late: float) -> tuple[float, float]:
-        """After ``tf``: turn to the goal heading and close the error along the heading.
-
-        A proportional step of gain :meth:`_gain` on each error outside its dead band (0.1
-        mm and 0.2 mrad; twice the averaged noise under declared noise). Once both are
-        inside, or ``align_time`` s after ``tf``, the robot holds (latched: a later push
-        is for ``retrigger``).
-        """
-        x, y, th = e
-        ex = math.cos(th) * x + math.sin(th) * y  # the goal lies -ex ahead
-        eth = wrap(th)
-        db_x, db_t = 1e-4, 2e-4
-        if self.noise is not None:
-            est = self._est
-            assert est is not None
-            n = math.sqrt(est.n_average + 1.0)
-            db_x = max(db_x, 2.0 * self.noise[0] / n)
-            db_t = max(db_t, 2.0 * self.noise[1] / n)
-        move_x, move_t = abs(ex) > db_x, abs(eth) > db_t
-        if not (move_x or move_t) or late >= self.align_time:
-            self._holding = True
-            return 0.0, 0.0
-        k = self._gain(h)
-        return (-k * ex if move_x else 0.0), (-k * eth if move_t else 0.0)
 
     # -- after tf: re-trigger on a push ---------------------------------------------------
     def _pushed(self, m: tuple[float, float, float]) -> bool:
@@ -657,8 +566,7 @@ class TBGRobotController(Controller):
         self.delay = 0.0
         kv, kw = self.kv, self.kw
         self._begin(t, *m, n * h)
-        if self._est is not None:
-            self._est.kv, self._est.kw = kv, kw  # the robot is the same one
+        self._st[S.KV], self._st[S.KW] = kv, kw  # the robot is the same one
 
     def _world(self, m: tuple[float, float, float]) -> tuple[float, float, float]:
         x, y, th = m

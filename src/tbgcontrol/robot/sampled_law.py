@@ -23,18 +23,16 @@ bracketing scan of the whole circle picks the root in the latched direction with
 turn. For ``rho < 1`` the start lies outside the target circle and ``f`` winds twice, so a
 root always exists.
 
-With numba installed (extra ``fast``), :func:`fast_solvers` gives :func:`solve_arc` and
-:func:`final_arc` compiled from this same source (:func:`tbgcontrol._jit.compile_family`);
-the tests check the compiled and the interpreted functions against each other.
+With numba installed (extra ``fast``), the robot loop's tick (:mod:`._tick`) compiles
+:func:`law_step` and :func:`final_arc` from this same source with everything else a tick
+does (:func:`tbgcontrol._jit.compile_family`); the tests check the compiled and the
+interpreted functions against each other.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import Any
 
-from .._jit import compile_family
 from ..geometry import wrap
 from ..plant import arc
 
@@ -43,7 +41,6 @@ __all__ = [
     "OK",
     "SCANNED",
     "arc",
-    "fast_solvers",
     "final_arc",
     "law_step",
     "solve_arc",
@@ -279,19 +276,3 @@ def law_step(
     alpha = ad + wrap(th - 2.0 * math.atan2(y, x) - ad)  # relative to the design
     a_t = 0.0 if last_but_one else alpha * rho
     return solve_arc(x, y, th, rho1, a_t, h, math.log(rho), want)
-
-
-def fast_solvers() -> tuple[Callable[..., Any], Callable[..., Any]]:
-    """``(law_step, final_arc)``: compiled from this module's source if numba is installed.
-
-    Without numba (or with ``TBGCONTROL_NO_JIT`` set) the Python functions themselves. The
-    compile (or numba's cache load) happens here, at the first call in a process, with one
-    call of each on the argument types the robot loop passes (floats, and a bool), so that
-    no control tick ever waits for it.
-    """
-    fam = compile_family([wrap, _half, _residual, _newton, _scan, solve_arc, law_step, final_arc])
-    step, final = fam["law_step"], fam["final_arc"]
-    if step is not law_step and not getattr(step, "signatures", None):
-        step(-1.0, 0.5, 0.3, 0.2, 0.99, -0.01, False, 0.02, 1.0)
-        final(-1.0, 0.5, 0.3, 0.02)
-    return step, final
