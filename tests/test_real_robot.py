@@ -177,13 +177,14 @@ def test_velocity_disturbance_is_rejected_by_feedback() -> None:
         assert e_pos <= 1.1 * abs(dv) / k + 4.0 * abs(dw) * v_peak / k**2 + 1e-9
         assert e_head <= 0.1
         # The re-planning law until the terminal distance (track=False): the terminal phase
-        # leaves |dv| / k and a small lateral offset. (Law (19)'s unbounded gain left only
+        # leaves |dv| / k and a small lateral offset (tens of um here: the slip learning reads
+        # part of the turn disturbance as a gain). (Law (19)'s unbounded gain left only
         # |dv| h, and blew up on a physical robot: issue 10.)
         res = simulate_loop(
             TBGRobotController(5.0, 0.75, track=False), start, RATE, disturbance=(dv, dw)
         )
         e_pos, e_head = final_errors(res)
-        assert e_pos <= 1.1 * abs(dv) / k + 1e-3 * abs(dw) + 1e-9
+        assert e_pos <= 1.1 * abs(dv) / k + 2e-3 * abs(dw) + 1e-9
         assert e_head <= 0.1
     rng = np.random.default_rng(0)
     res = simulate_loop(

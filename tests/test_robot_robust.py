@@ -166,13 +166,49 @@ def test_slip_gains_are_learned() -> None:
     start = (-2.0, 1.0, 0.0)
     ctl = TBGRobotController(6.0, 0.75)
     poses, _cmds, t = run_plant(ctl, start, gains=(0.9, 0.4))
-    assert ctl.kw == pytest.approx(0.4, rel=0.02)
-    assert ctl.kv == pytest.approx(0.9, rel=0.02)
+    # to within the band an actuator lag of up to 0.1 s could explain (the bell-shaped run
+    # is rarely steady: its commands change by up to ~80%/s, an allowance of up to 8%)
+    assert ctl.kw == pytest.approx(0.4, rel=0.08)
+    assert ctl.kv == pytest.approx(0.9, rel=0.08)
     e1, h1 = errors_at(poses, t, ctl.tf + 2 * H)
     assert e1 <= 5e-3 and h1 <= math.radians(0.5)
     naive = TBGRobotController(6.0, 0.75, learn_slip=False)
     pn, _, _ = run_plant(naive, start, gains=(0.9, 0.4))
     assert errors_at(pn, t, ctl.tf + 2 * H)[0] > 3 * e1
+
+
+def run_lagging_plant(
+    ctl: TBGRobotController, start: tuple[float, float, float], lag: float, sub: int = 20
+) -> tuple[np.ndarray, list[tuple[float, float]]]:
+    """A unicycle whose speeds follow the commands through a first-order lag of ``lag`` s
+    (integrated exactly over ``sub`` sub-steps a tick); no slip. Final pose, gains."""
+    ctl.start(0.0, start)
+    x, y, th = start
+    va = wa = 0.0
+    gains = []
+    dt = H / sub
+    decay = math.exp(-dt / lag)
+    for k in range(round((ctl.tf + 1.0) / H) + 1):
+        v, w = ctl.sample_command(k * H, (x, y, th), H)
+        gains.append((ctl.kv, ctl.kw))
+        for _ in range(sub):
+            va = v + (va - v) * decay
+            wa = w + (wa - w) * decay
+            x, y, th = arc(x, y, th, va, wa, dt)
+    return np.array((x, y, th)), gains
+
+
+@pytest.mark.parametrize("start", [(-2.0, 1.0, 0.0), (1.5, -1.0, 2.0), (-0.3, 0.0, math.pi)])
+def test_an_actuator_lag_is_not_learned_as_slip(start) -> None:  # type: ignore[no-untyped-def]
+    # motors that follow a changing command 40 ms late move less than commanded while the
+    # run speeds up (issue 10's bench: weak, heavy and narrow robots). Read as slip, that
+    # lag had the turn gain drop to 0.7 and the loop, dividing by it, saturate its motors
+    # and end 6-19 cm off. The robot does not slip: the gains must stay near 1.
+    ctl = TBGRobotController(5.0, 0.75)
+    end, gains = run_lagging_plant(ctl, start, lag=0.04)
+    g = np.array(gains)
+    assert np.abs(g - 1.0).max() <= 0.05, np.abs(g - 1.0).max(axis=0)
+    assert math.hypot(end[0], end[1]) <= 5e-3 and abs(wrap(end[2])) <= math.radians(0.5)
 
 
 def test_odometry_feeds_the_estimator() -> None:

@@ -26,7 +26,9 @@ from .limits import C_SIZE
     # the estimator: parameters
     E_FG, E_LEARN, E_WIN, E_LAM, E_THRW, E_THRV,
     # the estimator: estimate, odometry, gains, least-squares sums
-    E_HAS, EX, EY, ETH, E_T, O_HAS, O_T, O_V, O_W, KV, KW, SV, SVV, SW, SWW, NAVG,
+    E_HAS, EX, EY, ETH, E_T, O_HAS, O_T, O_V, O_W, KV, KW, NAVG,
+    # the estimator: least-squares sums of the speed (V..) and turn (W..) gains
+    V11, VB1, W11, WB1,
     # the command history H (rows of H_ROW) and the measurement ring R (rows of R_ROW)
     H0, NH, HCAP, RS, RN, RCAP,
     # the clamp (HASCL, then C_SIZE parameters from CL, laid out as limits.C_V ..)
@@ -39,8 +41,9 @@ SIZE = CL + C_SIZE
 #: floats per row of the command history: acts from (s), v_eff, w_eff, v_sent, w_sent,
 #: integral of v_sent up to then (m), integral of w_sent (rad)
 H_ROW = 7
-#: floats per row of the measurement ring: t, x, y, theta, integrals of v_sent and w_sent
-R_ROW = 6
+#: floats per row of the measurement ring: t, x, y, theta, integrals of v_sent and w_sent,
+#: and the sent v and w acting just before t
+R_ROW = 8
 #: the history is trimmed when it holds more rows than this
 H_KEEP = 64
 

@@ -89,7 +89,17 @@ from ._slots import (
     WP,
     K,
 )
-from .estimator import _learn, _ring_append, _trim, index, propagate, record, update
+from .estimator import (
+    _learn,
+    _nearest,
+    _ring_append,
+    _travel,
+    _trim,
+    index,
+    propagate,
+    record,
+    update,
+)
 from .limits import clamp_apply, clamp_scale
 from .sampled_law import (
     FAILED,
@@ -333,6 +343,8 @@ FAMILY: list[Callable[..., Any]] = [
     index,
     propagate,
     _ring_append,
+    _travel,
+    _nearest,
     _learn,
     update,
     _trim,
@@ -369,5 +381,5 @@ def compiled_tick() -> tuple[Callable[..., tuple[float, float, int]], bool]:
         s[sl.HCAP] = s[sl.RCAP] = s[sl.E_WIN] = 2.0
         s[sl.CH] = s[sl.CAB] = s[sl.CINV] = 1.0
         z = np.zeros
-        fn(s, z(14), z(12), z(288), 0.0, 0.0, 0.0, 0.0, 0.02, False, False, 0.0, 0.0)
+        fn(s, z(14), z(40), z(288), 0.0, 0.0, 0.0, 0.0, 0.02, False, False, 0.0, 0.0)
     return fn, True

@@ -53,10 +53,10 @@ from ._slots import (
     RCAP,
     RN,
     RS,
-    SV,
-    SVV,
-    SW,
-    SWW,
+    V11,
+    VB1,
+    W11,
+    WB1,
 )
 
 Floats = MutableSequence[float]
@@ -64,6 +64,8 @@ Floats = MutableSequence[float]
 #: bounds of the learned gains
 KV_RANGE = (0.5, 1.5)
 KW_RANGE = (0.15, 1.5)
+#: the largest actuator lag the slip learning allows for, s (see :func:`_learn`)
+LAG_MAX = 0.1
 #: the speed gain is learned only on commands whose turning radius exceeds this, m (a skid
 #: steer turning on the spot moves its reference point without driving, and the speed gain
 #: fell to its bound 0.5 on the bench's Husky)
@@ -105,7 +107,7 @@ def setup(
     s[E_LAM] = 0.95
     s[E_THRW] = max(1e-3, 4.0 * sth)  # rad of commanded turn over the window
     s[E_THRV] = max(1e-3, 4.0 * sxy)  # m of commanded travel over the window
-    s[RCAP] = float(win + 1)
+    s[RCAP] = float(2 * win + 1)  # two windows: the motion over the last one and the one before
     return win
 
 
@@ -117,10 +119,10 @@ def reset(s: Floats) -> None:
     s[E_T] = 0.0
     s[O_HAS] = 0.0
     s[KV] = s[KW] = 1.0
-    # least-squares sums, started at the prior (gain 1, weight 1e-4, 1e-3 under noise); the
+    # least-squares sums, started at the prior (gain 1, weight 1e-5, 1e-4 under noise); the
     # prior is forgotten like any other data as measurements come in
-    prior = 1e-3 if s[NOISY] != 0.0 else 1e-4
-    s[SV] = s[SVV] = s[SW] = s[SWW] = prior
+    prior = 1e-4 if s[NOISY] != 0.0 else 1e-5
+    s[V11] = s[VB1] = s[W11] = s[WB1] = prior
     s[NAVG] = 0.0
 
 
@@ -226,36 +228,47 @@ def update(
     the filter into a running mean of the measurements. With ``has_odo``, ``(odo_v [m/s],
     odo_w [rad/s])`` is measured odometry at ``t``.
     """
-    iv = iw = 0.0
-    if s[E_LEARN] != 0.0:  # the sent commands' integrals up to t
+    iv = iw = cv = cw = 0.0
+    if s[E_LEARN] != 0.0:  # the sent commands' integrals up to t, and those acting then
         j = index(s, hist, t)
         if j >= 0:
             q = (int(s[H0]) + j) * H_ROW
             dt = t - hist[q]
             iv, iw = hist[q + 5] + hist[q + 3] * dt, hist[q + 6] + hist[q + 4] * dt
+            if dt <= 0.0 and j > 0:  # one that starts acting at t: the one before it
+                q -= H_ROW
+            cv, cw = hist[q + 3], hist[q + 4]
     win = int(s[E_WIN])
     if s[E_HAS] == 0.0:
         s[E_HAS] = 1.0
         s[EX], s[EY], s[ETH] = mx, my, mth
         s[E_T] = t
-        _ring_append(s, ring, t, mx, my, mth, iv, iw)
+        _ring_append(s, ring, t, mx, my, mth, iv, iw, cv, cw)
         if has_odo:
             s[O_HAS], s[O_T], s[O_V], s[O_W] = 1.0, t, odo_v, odo_w
         return
-    if learn_now and s[E_LEARN] != 0.0 and int(s[RN]) >= win:
-        q = ((int(s[RS]) + int(s[RN]) - win) % int(s[RCAP])) * R_ROW
+    if learn_now and s[E_LEARN] != 0.0 and int(s[RN]) >= 2 * win:
+        cap = int(s[RCAP])
+        q = ((int(s[RS]) + int(s[RN]) - win) % cap) * R_ROW
+        p = ((int(s[RS]) + int(s[RN]) - 2 * win) % cap) * R_ROW
         _learn(
             s,
+            t - ring[q],
             mx,
             my,
             mth,
             ring[q + 1],
             ring[q + 2],
             ring[q + 3],
+            ring[p + 1],
+            ring[p + 2],
+            ring[p + 3],
             iv - ring[q + 4],
             iw - ring[q + 5],
+            cv - ring[q + 6],
+            cw - ring[q + 7],
         )
-    _ring_append(s, ring, t, mx, my, mth, iv, iw)
+    _ring_append(s, ring, t, mx, my, mth, iv, iw, cv, cw)
     k = s[E_FG]
     if average and s[NOISY] != 0.0:
         s[NAVG] += 1.0
@@ -281,7 +294,16 @@ def update(
 
 
 def _ring_append(
-    s: Floats, ring: Floats, t: float, x: float, y: float, th: float, iv: float, iw: float
+    s: Floats,
+    ring: Floats,
+    t: float,
+    x: float,
+    y: float,
+    th: float,
+    iv: float,
+    iw: float,
+    cv: float,
+    cw: float,
 ) -> None:
     """Append a measurement to the ring (the oldest one goes when it is full)."""
     cap = int(s[RCAP])
@@ -299,45 +321,98 @@ def _ring_append(
     ring[q + 3] = th
     ring[q + 4] = iv
     ring[q + 5] = iw
+    ring[q + 6] = cv
+    ring[q + 7] = cw
 
 
 def _learn(
     s: Floats,
+    span: float,
     mx: float,
     my: float,
     mth: float,
     xa: float,
     ya: float,
     tha: float,
+    xp: float,
+    yp: float,
+    thp: float,
     ivb: float,
     iwb: float,
+    dvb: float,
+    dwb: float,
 ) -> None:
-    """One least-squares step: the measured motion from ``(xa, ya, tha)`` to ``m`` against
-    the sent commands' integrals over the same window (``ivb`` m, ``iwb`` rad)."""
+    """One least-squares step: the measured motion over the last window (``span`` s, from
+    ``(xa, ya, tha)`` to ``m``) against the sent commands' integrals over it (``ivb`` m,
+    ``iwb`` rad), with the part an actuator lag can explain taken out.
+
+    A robot that follows a changing command ``T`` s late moves less than commanded while it
+    speeds up and more while it slows down, by about ``T`` times the command's relative
+    rate of change; read as slip, that lag made the loop (dividing by the gain) ask ever
+    more of motors already at their torque limit. So each window's ratio of motion to
+    command stands for a band ``ratio +- LAG_MAX rate k``, ``rate`` the relative rate of
+    change of the command across the window (``dvb`` m/s, ``dwb`` rad/s) plus that of the
+    measured motion from the window before (from ``(xp, yp, thp)``): the point of the band
+    nearest to the current gain is what the window says (a robot with no slip learns
+    nothing from its lag; a skid steer turning at 0.3 of the command learns it at once, to
+    within the band, and exactly in a steady state).
+    """
     lam = s[E_LAM]
     dth = mth - tha
     if not -3.0 < dth < 3.0:  # wrap is the identity there
         dth = wrap(dth)
+    dth0 = tha - thp
+    if not -3.0 < dth0 < 3.0:
+        dth0 = wrap(dth0)
     thr = s[E_THRW]
-    if iwb > thr or iwb < -thr:
-        s[SW] = lam * s[SW] + iwb * dth
-        s[SWW] = lam * s[SWW] + iwb * iwb
-        kw = s[SW] / s[SWW]
-        s[KW] = KW_RANGE[0] if kw < KW_RANGE[0] else KW_RANGE[1] if kw > KW_RANGE[1] else kw
     aiv = ivb if ivb >= 0.0 else -ivb
     aiw = iwb if iwb >= 0.0 else -iwb
-    if aiv > s[E_THRV] and -0.05 < dth < 0.05 and aiw * CURVE_RADIUS < aiv:
+    if aiw > thr:
+        ratio = dth / iwb
+        adth = dth if dth >= 0.0 else -dth
+        rate = (dwb if dwb >= 0.0 else -dwb) / aiw
+        if adth > 0.0:
+            rate += (dth - dth0 if dth >= dth0 else dth0 - dth) / (adth * span)
+        kw = _nearest(s[KW], ratio, LAG_MAX * rate)
+        s[W11] = lam * s[W11] + iwb * iwb
+        s[WB1] = lam * s[WB1] + iwb * iwb * kw
+        kw = s[WB1] / s[W11]
+        s[KW] = KW_RANGE[0] if kw < KW_RANGE[0] else KW_RANGE[1] if kw > KW_RANGE[1] else kw
+    if aiv > s[E_THRV] and -0.05 < dth < 0.05 and -0.05 < dth0 < 0.05 and aiw * CURVE_RADIUS < aiv:
         # travel along the arc: its chord projected on the start heading, / sinc(dth)
         # (not while turning fast: a point off the turning centre then moves without
         # driving, and would pass for speed)
-        proj = (mx - xa) * math.cos(tha) + (my - ya) * math.sin(tha)
-        if -1e-4 < dth < 1e-4:
-            dist = proj * (1.0 + dth * dth / 6.0)
-        elif -3.0 < dth < 3.0:
-            dist = proj * dth / math.sin(dth)
-        else:
-            return
-        s[SV] = lam * s[SV] + ivb * dist
-        s[SVV] = lam * s[SVV] + ivb * ivb
-        kv = s[SV] / s[SVV]
+        dist = _travel(mx - xa, my - ya, tha, dth)
+        dist0 = _travel(xa - xp, ya - yp, thp, dth0)
+        ratio = dist / ivb
+        adist = dist if dist >= 0.0 else -dist
+        rate = (dvb if dvb >= 0.0 else -dvb) / aiv
+        if adist > 0.0:
+            rate += (dist - dist0 if dist >= dist0 else dist0 - dist) / (adist * span)
+        kv = _nearest(s[KV], ratio, LAG_MAX * rate)
+        s[V11] = lam * s[V11] + ivb * ivb
+        s[VB1] = lam * s[VB1] + ivb * ivb * kv
+        kv = s[VB1] / s[V11]
         s[KV] = KV_RANGE[0] if kv < KV_RANGE[0] else KV_RANGE[1] if kv > KV_RANGE[1] else kv
+
+
+def _nearest(k: float, ratio: float, rel: float) -> float:
+    """The point of the band ``ratio +- rel max(|ratio|, |k|)`` nearest to ``k`` (the lag's
+    share is relative to the true gain, which is ``k`` or ``ratio`` or between)."""
+    a = ratio if ratio >= 0.0 else -ratio
+    b = k if k >= 0.0 else -k
+    half = rel * (a if a > b else b)
+    if k < ratio - half:
+        return ratio - half
+    if k > ratio + half:
+        return ratio + half
+    return k
+
+
+def _travel(dx: float, dy: float, th: float, dth: float) -> float:
+    """Length (m) of the arc whose chord is ``(dx, dy)`` from heading ``th``, turning
+    ``dth`` (``|dth| < 0.05`` rad): the chord on the start heading, / sinc(dth)."""
+    proj = dx * math.cos(th) + dy * math.sin(th)
+    if -1e-4 < dth < 1e-4:
+        return proj * (1.0 + dth * dth / 6.0)
+    return proj * dth / math.sin(dth)

@@ -502,10 +502,10 @@ class TBGRobotController(Controller):
         st[S.HCAP] = float(cap)
         if self._jit:
             self._hist = np.zeros(cap * S.H_ROW)
-            self._ring = np.zeros((win + 1) * S.R_ROW)
+            self._ring = np.zeros(int(st[S.RCAP]) * S.R_ROW)
         else:
             self._hist = [0.0] * (cap * S.H_ROW)
-            self._ring = [0.0] * ((win + 1) * S.R_ROW)
+            self._ring = [0.0] * (int(st[S.RCAP]) * S.R_ROW)
         estimator.reset(st)
         self._est_ready = True
 
