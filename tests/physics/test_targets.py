@@ -91,6 +91,25 @@ def test_robots_not_tuned_on(name, start, latency) -> None:  # type: ignore[no-u
     assert res.extra["stats"]["fallback"] == 0
 
 
+#: robots whose motors lag a changing command (torque-limited): a one-gain slip learner read
+#: that lag as a turn gain of 0.7 and they ended 6-19 cm off from (1.5, -1, 2) at 20 Hz
+LAGGING = {
+    "heavy": OTHER["heavy"],
+    "narrow": OTHER["narrow"],
+    "mid": dict(mass=12.0, wheel_radius=0.06, track=0.35, max_torque=2.0, wheel_speed_max=25.0),
+}
+
+
+@pytest.mark.parametrize("latency", [0, 1, 2])
+@pytest.mark.parametrize("name", list(LAGGING))
+def test_torque_limited_robots_at_20_hz(name, latency) -> None:  # type: ignore[no-untyped-def]
+    spec = diffbot(name=name, **LAGGING[name])
+    with Bench(spec) as bench:
+        res = run_case(Case(name, "(1.5, -1, 2)", 4.0, 20.0, latency, "tbg"), spec, bench)
+    check_targets(res.summary(), spec)
+    assert res.extra["stats"]["fallback"] == 0
+
+
 def _perturbed(seed: int) -> tuple[str, tuple[float, float, float], float, float, int]:
     """A run the table does not hold: a start of the table moved by a few cm and degrees,
     tf drawn in [4, 10] s, 50 or 20 Hz (the variants at 50 Hz), 0-2 ticks of latency."""
