@@ -130,8 +130,9 @@ def _reach_goal(every: int) -> None:
 
 
 def test_laws_reach_the_goal_from_part_of_the_standard_set() -> None:
-    """Every 7th standard start, goal at the origin: each asymptotic law gets close in 20 s."""
-    _reach_goal(7)
+    """Every 13th standard start, goal at the origin: each asymptotic law gets close in 20 s
+    (all of them: the slow test below)."""
+    _reach_goal(13)
 
 
 @pytest.mark.slow

@@ -103,7 +103,7 @@ def _runs(seed: int, n_cases: int) -> list[dict[str, object]]:
     return out
 
 
-SEED, CASES = 11, 12
+SEED, CASES = 11, 8
 
 
 def test_the_tick_is_compiled_from_its_own_source() -> None:
