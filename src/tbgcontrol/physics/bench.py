@@ -178,6 +178,8 @@ class Bench:
         self.physics_hz = positive_float(physics_hz, "physics_hz")
         self.lateral_friction = positive_float(lateral_friction, "lateral_friction")
         self.cid = p.connect(p.DIRECT)
+        self._target = (0.0, 0.0)  # the wheel speeds of the last drive(), rad/s
+        self._yaw_i = 0.0  # the yaw servo's integral, rad
         self._data = pybullet_data.getDataPath()
         self.body = -1
 
@@ -224,6 +226,8 @@ class Bench:
             raise TBGInputError(f"robot {s.name!r} has no wheel joint {exc.args[0]!r}") from None
         info = p.getDynamicsInfo(b, -1, physicsClientId=c)
         self._inv_inertial = p.invertTransform(info[3], info[4])
+        self._target = (0.0, 0.0)
+        self._yaw_i = 0.0
         self._drive(0.0, 0.0)
         self.step(int(0.3 * self.physics_hz))  # settle on the ground
 
@@ -242,8 +246,49 @@ class Bench:
         top = self.spec.wheel_speed_max  # the motor driver's own limit, for every law
         right = -top if right < -top else top if right > top else right
         left = -top if left < -top else top if left > top else left
+        self._target = (right, left)
         self._drive(right, left)
         return right, left
+
+    def advance(self, n: int = 1) -> None:
+        """Advance the physics by ``n`` steps with the motor driver running.
+
+        Without a yaw servo (:attr:`RobotSpec.yaw_servo`) the motors hold the last wheel
+        speeds of :meth:`drive`. With one, every ``1 / rate`` s the driver reads the base's
+        yaw rate (a gyro) and adds to the commanded wheel-speed difference a PI term on
+        ``omega_c - omega_gyro``, ``omega_c = r (w_R - w_L) / track`` the geometric turn of
+        the command: turning first (the difference is held within ``wheel_speed_max``,
+        the mean speed yields), the integral frozen while saturated (anti-windup).
+        """
+        servo = self.spec.yaw_servo
+        if servo is None:
+            self.step(n)
+            return
+        p, c, b = self.p, self.cid, self.body
+        kp, ki, hz = servo
+        m = max(1, round(self.physics_hz / hz))
+        dt = m / self.physics_hz
+        r, track, top = self.spec.wheel_radius, self.spec.track, self.spec.wheel_speed_max
+        right, left = self._target
+        mean = 0.5 * (right + left)  # rad/s
+        w_c = r * (right - left) / track  # rad/s of geometric turn
+        done = 0
+        while done < n:
+            wz = float(p.getBaseVelocity(b, physicsClientId=c)[1][2])
+            e = w_c - wz
+            u = w_c + kp * e + ki * self._yaw_i
+            half = 0.5 * track * u / r
+            sat = abs(half) > top
+            if sat:
+                half = math.copysign(top, half)
+            else:
+                self._yaw_i += e * dt
+            room = top - abs(half)
+            vw = max(-room, min(room, mean))
+            self._drive(vw + half, vw - half)
+            k = min(m, n - done)
+            self.step(k)
+            done += k
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` steps of ``1 / physics_hz`` s."""
@@ -381,7 +426,7 @@ class Bench:
             rec["wm"].append(wheels)
             rec["r"].append(roll)
             rec["pi"].append(pitch)
-            self.step(sub)
+            self.advance(sub)
         res = RunResult(
             t=np.array(rec["t"]),
             pose=np.array(rec["p"]),

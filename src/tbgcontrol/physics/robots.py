@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 
-from .._validate import positive_float
+from .._validate import nonnegative_float, positive_float
 from ..errors import TBGInputError
 
 #: defaults of the shipped diffbot (robots/diffbot.urdf is diffbot_urdf() of these)
@@ -55,6 +56,11 @@ class RobotSpec:
         Total mass as the engine sees it, kg (for :attr:`wheel_accel_max`).
     frictionless : tuple of str
         Links given zero friction (a ball caster).
+    yaw_servo : (float, float, float), optional
+        The motor driver's own yaw-rate loop ``(kp, ki [1/s], rate [Hz])``: a gyro on the
+        base and a PI loop at ``rate`` that adds to the commanded wheel-speed difference
+        until the base turns at the commanded geometric rate ``r (w_R - w_L) / track``
+        (what a skid steer's low-level driver does; None: wheel speeds as commanded).
     """
 
     name: str
@@ -68,6 +74,7 @@ class RobotSpec:
     spawn_z: float
     mass: float
     frictionless: tuple[str, ...] = field(default=())
+    yaw_servo: tuple[float, float, float] | None = None
 
     @property
     def wheel_accel_max(self) -> float:
@@ -215,9 +222,37 @@ def diffbot(
     )
 
 
-def husky(max_torque: float = 40.0, wheel_speed_max: float = 6.0) -> RobotSpec:
-    """Clearpath's Husky from ``pybullet_data``, as shipped (needs pybullet)."""
+#: the yaw-rate loop of :func:`husky` with ``yaw_servo=True``: (kp, ki [1/s], rate [Hz])
+HUSKY_YAW_SERVO = (20.0, 100.0, 1000.0)
+
+
+def husky(
+    max_torque: float = 40.0,
+    wheel_speed_max: float = 6.0,
+    yaw_servo: bool | tuple[float, float, float] = False,
+) -> RobotSpec:
+    """Clearpath's Husky from ``pybullet_data``, as shipped (needs pybullet).
+
+    ``yaw_servo``: give its motor driver a gyro yaw-rate loop (True: :data:`HUSKY_YAW_SERVO`,
+    or ``(kp, ki, rate)``; see :class:`RobotSpec`).
+    """
     import pybullet_data  # type: ignore[import-untyped,unused-ignore]
+
+    servo: tuple[float, float, float] | None = None
+    if yaw_servo is True:
+        servo = HUSKY_YAW_SERVO
+    elif yaw_servo is not False:
+        try:
+            kp, ki, hz = (float(c) for c in yaw_servo)
+        except (TypeError, ValueError):
+            raise TBGInputError(
+                f"yaw_servo must be a bool or (kp, ki, rate), got {yaw_servo!r}"
+            ) from None
+        servo = (
+            positive_float(kp, "yaw_servo kp"),
+            nonnegative_float(ki, "yaw_servo ki"),
+            positive_float(hz, "yaw_servo rate"),
+        )
 
     return RobotSpec(
         name="husky",
@@ -230,11 +265,12 @@ def husky(max_torque: float = 40.0, wheel_speed_max: float = 6.0) -> RobotSpec:
         wheel_speed_max=positive_float(wheel_speed_max, "wheel_speed_max"),
         spawn_z=0.02,
         mass=50.0,  # 33.5 kg chassis, 4 x 2.6 kg wheels, 6 links without inertia (1 kg each)
+        yaw_servo=servo,
     )
 
 
 #: the bench's robots by name (CLI ``--robot``)
-ROBOTS = {"diffbot": diffbot, "husky": husky}
+ROBOTS: dict[str, Callable[[], RobotSpec]] = {"diffbot": diffbot, "husky": husky}
 
 
 def robot_spec(name: str) -> RobotSpec:
