@@ -71,7 +71,7 @@ class RunResult:
         Tip angles, degrees.
     goal : tuple
     tf : float
-        Arrival time of the run (the controller's, after any stretch), s.
+        Arrival time of the run (the controller's, after any stretch or re-plan), s.
     rate : float
         Control rate, Hz.
     """
@@ -180,6 +180,8 @@ class Bench:
         self.cid = p.connect(p.DIRECT)
         self._target = (0.0, 0.0)  # the wheel speeds of the last drive(), rad/s
         self._yaw_i = 0.0  # the yaw servo's integral, rad
+        #: a skid steer's calibrated (offset, turn_gain) on this bench (table.skid_model)
+        self.skid_model: tuple[float, float] | None = None
         self._data = pybullet_data.getDataPath()
         self.body = -1
 
@@ -365,7 +367,8 @@ class Bench:
             Give a TBG controller the measured wheel speeds (``wheels=``).
         t_end : float, optional
             Length of the run before ``t_after`` for laws without ``tf`` (their time
-            budget), s; a TBG controller's own ``tf`` takes precedence.
+            budget), s; a TBG controller's own ``tf`` takes precedence (read again every
+            tick: a controller that re-plans to a later arrival is run until then).
         """
         s0 = single_pose(start, "start")
         g = single_pose(goal, "goal")
@@ -402,7 +405,9 @@ class Bench:
         fifo: list[tuple[float, float]] = [(0.0, 0.0)] * latency
         rec: dict[str, list[Any]] = {k: [] for k in ("t", "p", "m", "u", "wc", "wm", "r", "pi")}
         meas = m0
-        for k in range(n):
+        k = -1
+        while k + 1 < n:
+            k += 1
             t = k * h
             pose, roll, pitch, wheels = self.state()
             if k > 0:
@@ -427,6 +432,11 @@ class Bench:
             rec["r"].append(roll)
             rec["pi"].append(pitch)
             self.advance(sub)
+            if tbg:  # a controller that re-plans may arrive later: run until then
+                tf_now = float(controller.tf)
+                if tf_now > tf:
+                    tf = tf_now
+                    n = math.floor((tf + t_after) * rate + 1e-9) + 1
         res = RunResult(
             t=np.array(rec["t"]),
             pose=np.array(rec["p"]),

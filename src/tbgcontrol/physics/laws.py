@@ -20,6 +20,7 @@ from ..controllers import CONTROLLERS, Controller, make_controller
 from ..errors import TBGInputError
 from ..plant import DifferentialDrive
 from ..robot import Limits, TBGRobotController
+from ..robot.skid import SkidSteerController
 from ..simulation import simulate
 from .robots import RobotSpec
 
@@ -76,8 +77,9 @@ def bench_controller(
     rate: float,
     latency: int = 0,
     noise: tuple[float, float] | None = None,
+    skid: tuple[float, float] | None = None,
     **tbg: Any,
-) -> Controller:
+) -> Controller | SkidSteerController:
     """The controller of one bench run.
 
     ``law`` ``"tbg"`` is :class:`TBGRobotController` told the robot's geometric radius and
@@ -86,7 +88,29 @@ def bench_controller(
     ``latency`` (ticks) as seconds and the declared ``noise``; ``**tbg`` are further
     keywords of it. Any other name of :data:`~tbgcontrol.CONTROLLERS` is that baseline
     with the same time budget: the TBG run's ``tf`` (stretched as the TBG's would be).
+    ``"tbg-skid"`` is :class:`~tbgcontrol.robot.skid.SkidSteerController` (the same limits,
+    headroom, latency and noise) with ``skid = (offset, turn_gain)`` (from
+    :func:`~tbgcontrol.physics.calibrate.calibrate_skid`), told whether the robot's driver
+    servoes its yaw rate.
     """
+    if law == "tbg-skid":
+        if skid is None:
+            raise TBGInputError("law 'tbg-skid' needs skid=(offset, turn_gain)")
+        return SkidSteerController(
+            tf,
+            beta,
+            goal=goal,
+            robot=DifferentialDrive(spec.wheel_radius, spec.track),
+            limits=Limits(
+                wheel_speed_max=spec.wheel_speed_max, wheel_accel_max=spec.wheel_accel_max
+            ),
+            offset=skid[0],
+            turn_gain=skid[1],
+            yaw_servo=spec.yaw_servo is not None,
+            latency=latency / positive_float(rate, "rate"),
+            noise=noise,
+            **{"headroom": HEADROOM, **tbg},
+        )
     if law in ("tbg", "tbg-robot"):
         return TBGRobotController(
             tf,
@@ -101,7 +125,9 @@ def bench_controller(
             **{"headroom": HEADROOM, **tbg},
         )
     if law not in CONTROLLERS:
-        known = ", ".join(["tbg", *sorted(k for k in CONTROLLERS if k not in ("tbg", "tbg-robot"))])
+        known = ", ".join(
+            ["tbg", "tbg-skid", *sorted(k for k in CONTROLLERS if k not in ("tbg", "tbg-robot"))]
+        )
         raise TBGInputError(f"--controller {law!r} is unknown; choose one of: {known}")
     return budgeted(law, start, goal, time_budget(spec, start, goal, tf, beta))
 

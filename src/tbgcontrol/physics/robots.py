@@ -255,7 +255,7 @@ def husky(
         )
 
     return RobotSpec(
-        name="husky",
+        name="husky" if servo is None else "husky-servo",
         urdf=os.path.join(pybullet_data.getDataPath(), "husky", "husky.urdf"),
         right=("front_right_wheel", "rear_right_wheel"),
         left=("front_left_wheel", "rear_left_wheel"),

@@ -20,6 +20,7 @@ import numpy as np
 from ..io import write_text
 from ..robot import LimitWarning
 from .bench import Bench, RunResult
+from .calibrate import calibrate_skid
 from .figure import run_figure
 from .laws import HEADROOM, bench_controller, time_budget
 from .robots import RobotSpec, diffbot, husky
@@ -63,9 +64,18 @@ def meets(s: dict[str, float], wheel_max: float) -> bool:
     )
 
 
+def skid_model(bench: Bench) -> tuple[float, float]:
+    """``(offset, turn_gain)`` of the bench's robot on its floor: calibrated once
+    (:func:`~tbgcontrol.physics.calibrate.calibrate_skid`) and kept on the bench."""
+    if bench.skid_model is None:
+        bench.skid_model = calibrate_skid(bench)
+    return bench.skid_model
+
+
 def run_case(case: Case, spec: RobotSpec, bench: Bench) -> RunResult:
     """Run one case (``LimitWarning`` of a stretched ``tf`` is expected and silenced)."""
     start = STARTS[case.start]
+    skid = skid_model(bench) if case.law == "tbg-skid" else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LimitWarning)
         ctl = bench_controller(
@@ -78,6 +88,7 @@ def run_case(case: Case, spec: RobotSpec, bench: Bench) -> RunResult:
             rate=case.rate,
             latency=case.latency,
             noise=case.noise,
+            skid=skid,
         )
         return bench.run(
             ctl,

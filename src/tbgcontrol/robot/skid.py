@@ -32,7 +32,16 @@ from ..plant import DifferentialDrive
 from .limits import Limits
 from .loop import TBGRobotController
 
-__all__ = ["SkidSteerController"]
+__all__ = ["FEEDBACK_TIME", "SkidSteerController", "fit_skid_steer"]
+
+#: the inner loop's default ``feedback_time``, s: a skid steer answers a turn command in
+#: 0.2-0.5 s (wheel scrub), and the default 0.1 s made the Husky's last metres overshoot
+#: and swerve on the physics bench (36 mm off from (-2, 1, 0) against 4 mm at 0.4 s)
+FEEDBACK_TIME = 0.4
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class SkidSteerController:
@@ -74,6 +83,9 @@ class SkidSteerController:
         offset: float = 0.0,
         turn_gain: float = 1.0,
         yaw_servo: bool = False,
+        replan: tuple[float, float] | None = (0.05, 0.35),
+        replan_min_time: float = 3.0,
+        max_replans: int = 3,
         **kwargs: Any,
     ) -> None:
         if not isinstance(robot, DifferentialDrive):
@@ -85,11 +97,28 @@ class SkidSteerController:
         gx, gy, gth = self._pose(goal, "goal")
         self.goal_axle = (gx, gy, gth)
         self.yaw_servo = bool(yaw_servo)
+        if replan is not None:
+            replan = (
+                positive_float(replan[0], "replan distance"),
+                positive_float(replan[1], "replan angle"),
+            )
+        self.replan = replan
+        self.replan_min_time = positive_float(replan_min_time, "replan_min_time")
+        if isinstance(max_replans, bool) or not isinstance(max_replans, int) or max_replans < 0:
+            raise TBGInputError(f"max_replans must be a whole number >= 0, got {max_replans!r}")
+        self.max_replans = max_replans
+        self.replans = 0
+        self._t_first: float | None = None
+        self._arrival = math.nan  # absolute arrival time of the current run, s
+        self._design = (math.nan, math.nan, math.nan)  # (t0, r0, alpha0) of the current run
         self.robot = robot
         eff = DifferentialDrive(robot.wheel_radius, robot.track / self.turn_gain)
+        kwargs.setdefault("feedback_time", FEEDBACK_TIME)
         self.inner = TBGRobotController(
             tf, beta, goal=self._point((gx, gy, gth)), robot=eff, limits=limits, **kwargs
         )
+        g = self.inner.goal
+        self._goal_p = (float(g[0]), float(g[1]), float(g[2]))
 
     # -- the no-slip point ----------------------------------------------------------------
     @staticmethod
@@ -113,8 +142,10 @@ class SkidSteerController:
     # -- the controller's public face -----------------------------------------------------
     @property
     def tf(self) -> float:
-        """Arrival time of the current run, s since its start (after any stretch)."""
-        return self.inner.tf
+        """Arrival time, s since the first :meth:`start` (after any stretch or re-plan)."""
+        if self._t_first is None:
+            return self.inner.tf
+        return self._arrival - self._t_first
 
     @property
     def beta(self) -> float:
@@ -143,10 +174,42 @@ class SkidSteerController:
 
     def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None:
         """Start a run at ``t0`` (s) from the axle-centre pose ``pose0``."""
-        self.inner.start(t0, self._point(pose0), tf)
+        self._begin(finite_float(t0, "t0"), self._point(pose0), tf)
+        self._t_first = float(t0)
+        self.replans = 0
+
+    def _begin(self, t0: float, p: tuple[float, float, float], tf: float | None) -> None:
+        self.inner.start(t0, p, tf)
+        x, y, th = self._local(p)
+        r = math.hypot(x, y)
+        self._design = (t0, r, _wrap(th - 2.0 * math.atan2(y, x)) if r > 0.0 else 0.0)
+        self._arrival = t0 + self.inner.tf
+
+    def _local(self, p: tuple[float, float, float]) -> tuple[float, float, float]:
+        gx, gy, gth = self._goal_p
+        c, s = math.cos(gth), math.sin(gth)
+        dx, dy = p[0] - gx, p[1] - gy
+        return c * dx + s * dy, -s * dx + c * dy, p[2] - gth
+
+    def _off_design(self, t: float, p: tuple[float, float, float]) -> bool:
+        """Whether the no-slip point left the designed run: its distance to the goal
+        differs from the design's ``r0 xi(t)`` by more than ``replan[0]``, or (farther
+        than that from the goal) its ``alpha`` differs from ``alpha0 xi(t)`` by more
+        than ``replan[1]``."""
+        assert self.replan is not None
+        t0, r0, a0 = self._design
+        xi = float(self.inner.timebase.xi(t - t0))
+        x, y, th = self._local(p)
+        r = math.hypot(x, y)
+        if abs(r - r0 * xi) > self.replan[0]:
+            return True
+        if r <= self.replan[0]:
+            return False
+        alpha = th - 2.0 * math.atan2(y, x)
+        return abs(_wrap(alpha - a0 * xi)) > self.replan[1]
 
     def finished(self, t: float) -> bool:
-        return self.inner.finished(t)
+        return float(t) >= self._arrival
 
     def sample_command(
         self,
@@ -163,14 +226,94 @@ class SkidSteerController:
         to send (what :meth:`DifferentialDrive.wheel_speeds` of ``robot`` turns into them);
         the robot turns at about ``turn_gain`` times it.
         """
-        if wheels is not None:  # the inner loop reads wheel speeds through its own track
-            wheels = (float(wheels[0]), float(wheels[1]))
-        v, w = self.inner.sample_command(
-            t, self._point(pose), period, wheels=wheels, yaw_rate=yaw_rate
-        )
+        p = self._point(pose)
+        left = self._arrival - float(t)
+        if (
+            self.replan is not None
+            and self.replans < self.max_replans
+            and left >= self.replan_min_time
+            and self._off_design(float(t), p)
+        ):
+            # a new run from where the point is, arriving when the run would have
+            self.replans += 1
+            self._begin(float(t), p, left)
+        v, w = self.inner.sample_command(t, p, period, wheels=wheels, yaw_rate=yaw_rate)
         return v, (w if self.yaw_servo else w / self.turn_gain)
 
     def wheel_speeds(self, v: float, omega: float) -> tuple[float, float]:
         """``(right, left)`` wheel speeds (rad/s) of a command of :meth:`sample_command`."""
         r, half = self.robot.wheel_radius, 0.5 * self.robot.track
         return (v + half * omega) / r, (v - half * omega) / r
+
+
+def fit_skid_steer(
+    t: ArrayLike,
+    pose: ArrayLike,
+    wheels: ArrayLike,
+    wheel_radius: float,
+    track: float,
+    min_turn: float = 0.05,
+    quantile: float = 0.1,
+) -> tuple[float, float]:
+    """A skid steer's ``(offset, turn_gain)`` from a recorded drive.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times, s (increasing).
+    pose : array_like, shape (n, 3)
+        Measured world poses of the axle centre (m, m, rad).
+    wheels : array_like, shape (n, 2)
+        Measured ``(right, left)`` wheel speeds, rad/s.
+    wheel_radius, track : float
+        Geometric wheel radius and track, m.
+    min_turn : float
+        Intervals turning slower than this (rad/s) are left out.
+    quantile : float
+        The turn gain is this quantile of the per-interval ratios of the real turn to the
+        geometric turn of the wheels (a low one: the plan needs what the robot turns at
+        least, not on average).
+
+    Returns
+    -------
+    (float, float)
+        ``offset``: the no-slip point's distance behind the axle centre, m (least squares
+        of the sideways velocity against the yaw rate, ``v_y = offset * omega``);
+        ``turn_gain``: real over geometric turn, in (0, 1].
+    """
+    import numpy as np
+
+    ts = np.asarray(t, dtype=float)
+    p = np.asarray(pose, dtype=float)
+    wh = np.asarray(wheels, dtype=float)
+    n = ts.size
+    if n < 3 or p.shape != (n, 3) or wh.shape != (n, 2):
+        raise TBGInputError(
+            f"t, pose, wheels must be (n,), (n, 3), (n, 2) with n >= 3, got "
+            f"{ts.shape}, {p.shape}, {wh.shape}"
+        )
+    if not (np.all(np.isfinite(ts)) and np.all(np.isfinite(p)) and np.all(np.isfinite(wh))):
+        raise TBGInputError("t, pose and wheels must be finite")
+    dt = np.diff(ts)
+    if np.any(dt <= 0.0):
+        raise TBGInputError("t must be increasing")
+    r = positive_float(wheel_radius, "wheel_radius")
+    b = positive_float(track, "track")
+    th = np.unwrap(p[:, 2])
+    dth = np.diff(th)
+    mid = th[:-1] + 0.5 * dth
+    dx, dy = np.diff(p[:, 0]), np.diff(p[:, 1])
+    vy = (-np.sin(mid) * dx + np.cos(mid) * dy) / dt
+    w = dth / dt
+    geo = r * (wh[:-1, 0] - wh[:-1, 1]) / b  # the turn of the wheels held over the interval
+    turning = np.abs(w) > positive_float(min_turn, "min_turn")
+    if np.count_nonzero(turning) < 2:
+        raise TBGInputError("the drive turns too little to fit a skid steer")
+    offset = float(np.sum(vy[turning] * w[turning]) / np.sum(w[turning] ** 2))
+    ok = turning & (np.abs(geo) > positive_float(min_turn, "min_turn"))
+    ratio = w[ok] / geo[ok]
+    ratio = ratio[ratio > 0.0]
+    if ratio.size == 0:
+        raise TBGInputError("the drive's turns do not follow its wheels")
+    gain = float(np.quantile(ratio, quantile))
+    return offset, min(1.0, max(gain, 1e-3))

@@ -1,0 +1,163 @@
+"""SkidSteerController and fit_skid_steer on a kinematic skid-steer model (no engine).
+
+The model: a rigid body whose no-slip point, ``d`` m behind the axle centre, moves as a
+unicycle at the commanded speed and ``g`` times the commanded (geometric) turn rate; the
+axle centre is that point plus ``d`` along the heading. Its exact motion under a held
+command is an arc of the no-slip point.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tbgcontrol import DifferentialDrive, Limits, TBGInputError, TBGRobotController
+from tbgcontrol.robot.skid import SkidSteerController, fit_skid_steer
+
+R, TRACK = 0.17775, 0.5708
+
+
+def _arc(p: tuple[float, float, float], v: float, w: float, dt: float) -> tuple[float, ...]:
+    half = 0.5 * w * dt
+    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-6 else math.sin(half) / half
+    d = v * dt * sinc
+    return p[0] + d * math.cos(p[2] + half), p[1] + d * math.sin(p[2] + half), p[2] + 2 * half
+
+
+def drive(
+    ctl: object,
+    start: tuple[float, float, float],
+    d: float,
+    g: float,
+    rate: float = 50.0,
+    t_after: float = 0.5,
+    push: tuple[float, tuple[float, float]] | None = None,
+) -> tuple[np.ndarray, list[tuple[float, float]], float]:
+    """Closed loop on the kinematic skid steer; returns the axle-centre poses, the
+    commands and the arrival time the controller reported at the end."""
+    h = 1.0 / rate
+    x, y, th = start
+    p = (x - d * math.cos(th), y - d * math.sin(th), th)  # the no-slip point
+    ctl.start(0.0, start)  # type: ignore[attr-defined]
+    poses, cmds = [], []
+    k = 0
+    while k * h <= ctl.tf + t_after:  # type: ignore[attr-defined]
+        t = k * h
+        if push is not None and abs(t - push[0]) < 0.5 * h:
+            p = (p[0] + push[1][0], p[1] + push[1][1], p[2])
+        axle = (p[0] + d * math.cos(p[2]), p[1] + d * math.sin(p[2]), p[2])
+        poses.append(axle)
+        v, w = ctl.sample_command(t, axle, h)  # type: ignore[attr-defined]
+        cmds.append((v, w))
+        p = _arc(p, v, g * w, h)
+        k += 1
+    return np.array(poses), cmds, float(ctl.tf)  # type: ignore[attr-defined]
+
+
+def _err(pose: np.ndarray, goal: tuple[float, float, float]) -> tuple[float, float]:
+    dth = (pose[2] - goal[2] + math.pi) % (2 * math.pi) - math.pi
+    return float(math.hypot(pose[0] - goal[0], pose[1] - goal[1])), abs(float(dth))
+
+
+@pytest.mark.parametrize("start", [(-2.0, 1.0, 0.0), (1.5, -1.0, 2.0), (0.0, 2.0, 0.0)])
+def test_arrives_on_a_skid_steer_that_the_axle_centre_law_misses(start) -> None:  # type: ignore[no-untyped-def]
+    d, g, goal = 0.17, 0.35, (0.3, -0.2, 0.5)
+    robot = DifferentialDrive(R, TRACK)
+    skid = SkidSteerController(
+        8.0, 0.75, goal=goal, robot=robot, offset=d, turn_gain=g, replan=None
+    )
+    poses, _, tf = drive(skid, start, d, g)
+    assert tf == pytest.approx(8.0)
+    e, h = _err(poses[-1], goal)
+    assert e < 1e-3 and h < math.radians(0.1), (e, h)
+    # the same loop on the axle centre, told nothing about the skid, ends off by about
+    # the offset times the heading it turns late
+    plain = TBGRobotController(8.0, 0.75, goal=goal, robot=robot)
+    poses2, _, _ = drive(plain, start, d, g)
+    assert _err(poses2[-1], goal)[0] > 10 * e
+
+
+def test_commands_are_geometric_and_the_plan_uses_the_effective_track() -> None:
+    d, g = 0.15, 0.3
+    top = 6.0
+    robot = DifferentialDrive(R, TRACK)
+    lim = Limits(wheel_speed_max=top)
+    skid = SkidSteerController(
+        6.0, 0.75, robot=robot, limits=lim, offset=d, turn_gain=g, replan=None
+    )
+    start = (1.5, -1.0, 2.0)
+    with pytest.warns(UserWarning, match="stretched"):
+        poses, cmds, tf = drive(skid, start, d, g)
+    # the stretch is the plan of the no-slip point's run with the effective track
+    eff = DifferentialDrive(R, TRACK / g)
+    want = lim.shortest_tf(skid._point(start), skid.inner.goal, 0.75, eff)
+    assert tf == pytest.approx(want, rel=1e-9)
+    # the real wheel speeds of the real turn stay inside the limit: the command's
+    # geometric turn is the real one over g
+    for v, w in cmds:
+        assert max(abs(wr) for wr in skid.wheel_speeds(v, w)) > 0.0 or v == w == 0.0
+        real = (abs(v) + 0.5 * (TRACK / g) * abs(g * w)) / R
+        assert real <= top * (1 + 1e-9)
+    assert _err(poses[-1], (0.0, 0.0, 0.0))[0] < 2e-3
+
+
+def test_a_push_mid_run_is_replanned_to_the_same_arrival() -> None:
+    d, g = 0.16, 0.4
+    robot = DifferentialDrive(R, TRACK)
+    skid = SkidSteerController(8.0, 0.75, robot=robot, offset=d, turn_gain=g, replan=(0.05, 0.35))
+    poses, _, tf = drive(skid, (-2.0, 1.0, 0.0), d, g, push=(3.0, (0.0, 0.15)))
+    assert skid.replans == 1
+    assert tf == pytest.approx(8.0)  # the new run arrives when the first would have
+    e, h = _err(poses[-1], (0.0, 0.0, 0.0))
+    assert e < 2e-3 and h < math.radians(0.2)
+    # a push below the bound is left to the tracking loop
+    skid2 = SkidSteerController(8.0, 0.75, robot=robot, offset=d, turn_gain=g)
+    drive(skid2, (-2.0, 1.0, 0.0), d, g, push=(3.0, (0.0, 0.02)))
+    assert skid2.replans == 0
+
+
+def test_fit_recovers_offset_and_turn_gain_of_a_known_body() -> None:
+    d, g, h = 0.14, 0.3, 0.02
+    rng = np.random.default_rng(1)
+    p = (0.0, 0.0, 0.0)  # no-slip point
+    t, poses, wheels = [], [], []
+    right = left = 0.0
+    for k in range(400):
+        if k % 50 == 0:
+            right, left = rng.uniform(-5, 5, 2)
+        axle = (p[0] + d * math.cos(p[2]), p[1] + d * math.sin(p[2]), p[2])
+        t.append(k * h)
+        poses.append(axle)
+        wheels.append((right, left))
+        v = 0.5 * R * (right + left)
+        w = g * R * (right - left) / TRACK
+        p = _arc(p, v, w, h)
+    offset, gain = fit_skid_steer(t, poses, wheels, R, TRACK, quantile=0.5)
+    assert offset == pytest.approx(d, rel=1e-2)
+    assert gain == pytest.approx(g, rel=1e-2)
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"turn_gain": 1.5}, "turn_gain"),
+        ({"turn_gain": 0.0}, "turn_gain"),
+        ({"offset": math.nan}, "offset"),
+        ({"replan": (0.0, 0.3)}, "replan distance"),
+        ({"max_replans": -1}, "max_replans"),
+        ({"goal": (0.0, 0.0)}, "goal"),
+    ],
+)
+def test_bad_input_names_the_value(kw, match) -> None:  # type: ignore[no-untyped-def]
+    args = {"robot": DifferentialDrive(R, TRACK), **kw}
+    with pytest.raises(TBGInputError, match=match):
+        SkidSteerController(5.0, 0.75, **args)
+
+
+def test_fit_rejects_a_drive_that_does_not_turn() -> None:
+    t = np.arange(10) * 0.02
+    poses = np.c_[0.1 * t, np.zeros(10), np.zeros(10)]
+    with pytest.raises(TBGInputError, match="turns too little"):
+        fit_skid_steer(t, poses, np.ones((10, 2)), R, TRACK)
