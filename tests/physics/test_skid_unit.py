@@ -145,7 +145,7 @@ def test_fit_recovers_offset_and_turn_gain_of_a_known_body() -> None:
         ({"turn_gain": 1.5}, "turn_gain"),
         ({"turn_gain": 0.0}, "turn_gain"),
         ({"offset": math.nan}, "offset"),
-        ({"replan": (0.0, 0.3)}, "replan distance"),
+        ({"replan": 0.0}, "replan distance"),
         ({"max_replans": -1}, "max_replans"),
         ({"goal": (0.0, 0.0)}, "goal"),
     ],

@@ -451,6 +451,9 @@ class Bench:
             rate=rate,
         )
         res.extra.update(robot=self.spec.name, latency=latency, noise=noise, seed=seed)
+        replans = getattr(controller, "replans", None)
+        if isinstance(replans, int):
+            res.extra["replans"] = replans
         stats = getattr(controller, "stats", None)
         if isinstance(stats, dict):
             res.extra["stats"] = dict(stats)

@@ -38,6 +38,14 @@ __all__ = ["FEEDBACK_TIME", "SkidSteerController", "fit_skid_steer"]
 #: 0.2-0.5 s (wheel scrub), and the default 0.1 s made the Husky's last metres overshoot
 #: and swerve on the physics bench (36 mm off from (-2, 1, 0) against 4 mm at 0.4 s)
 FEEDBACK_TIME = 0.4
+#: a re-plan needs the distance to differ from the design's by this fraction of it too:
+#: a new run starts from rest, so re-planning a robot that merely lags along its path
+#: (5 cm at 0.3 m/s is 0.17 s) brakes it for nothing
+REPLAN_FRACTION = 0.25
+#: re-plans only in this first fraction of a run: later the design turns hard onto the
+#: goal and a robot a little behind it catches up, while a new run (from rest) would not
+#: (re-planned late, the Husky ended 2-8 cm off where the tracking alone ended 1-4 cm off)
+REPLAN_BEFORE = 0.5
 
 
 def _wrap(a: float) -> float:
@@ -83,7 +91,7 @@ class SkidSteerController:
         offset: float = 0.0,
         turn_gain: float = 1.0,
         yaw_servo: bool = False,
-        replan: tuple[float, float] | None = (0.05, 0.35),
+        replan: float | None = 0.05,
         replan_min_time: float = 3.0,
         max_replans: int = 3,
         **kwargs: Any,
@@ -97,12 +105,7 @@ class SkidSteerController:
         gx, gy, gth = self._pose(goal, "goal")
         self.goal_axle = (gx, gy, gth)
         self.yaw_servo = bool(yaw_servo)
-        if replan is not None:
-            replan = (
-                positive_float(replan[0], "replan distance"),
-                positive_float(replan[1], "replan angle"),
-            )
-        self.replan = replan
+        self.replan = None if replan is None else positive_float(replan, "replan distance")
         self.replan_min_time = positive_float(replan_min_time, "replan_min_time")
         if isinstance(max_replans, bool) or not isinstance(max_replans, int) or max_replans < 0:
             raise TBGInputError(f"max_replans must be a whole number >= 0, got {max_replans!r}")
@@ -193,20 +196,16 @@ class SkidSteerController:
 
     def _off_design(self, t: float, p: tuple[float, float, float]) -> bool:
         """Whether the no-slip point left the designed run: its distance to the goal
-        differs from the design's ``r0 xi(t)`` by more than ``replan[0]``, or (farther
-        than that from the goal) its ``alpha`` differs from ``alpha0 xi(t)`` by more
-        than ``replan[1]``."""
+        differs from the design's ``r0 xi(t)`` by more than ``replan`` m and than
+        ``REPLAN_FRACTION`` of the design's distance, in the first ``REPLAN_BEFORE`` of
+        the run."""
         assert self.replan is not None
-        t0, r0, a0 = self._design
-        xi = float(self.inner.timebase.xi(t - t0))
-        x, y, th = self._local(p)
-        r = math.hypot(x, y)
-        if abs(r - r0 * xi) > self.replan[0]:
-            return True
-        if r <= self.replan[0]:
+        t0, r0, _ = self._design
+        if t - t0 > REPLAN_BEFORE * self.inner.tf:
             return False
-        alpha = th - 2.0 * math.atan2(y, x)
-        return abs(_wrap(alpha - a0 * xi)) > self.replan[1]
+        xi = float(self.inner.timebase.xi(t - t0))
+        x, y, _ = self._local(p)
+        return abs(math.hypot(x, y) - r0 * xi) > max(self.replan, REPLAN_FRACTION * r0 * xi)
 
     def finished(self, t: float) -> bool:
         return float(t) >= self._arrival
