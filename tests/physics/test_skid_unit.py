@@ -106,16 +106,17 @@ def test_commands_are_geometric_and_the_plan_uses_the_effective_track() -> None:
 def test_a_push_mid_run_is_replanned_to_the_same_arrival() -> None:
     d, g = 0.16, 0.4
     robot = DifferentialDrive(R, TRACK)
-    skid = SkidSteerController(8.0, 0.75, robot=robot, offset=d, turn_gain=g, replan=(0.05, 0.35))
-    poses, _, tf = drive(skid, (-2.0, 1.0, 0.0), d, g, push=(3.0, (0.0, 0.15)))
+    skid = SkidSteerController(8.0, 0.75, robot=robot, offset=d, turn_gain=g, replan=0.05)
+    poses, _, tf = drive(skid, (-2.0, 1.0, 0.0), d, g, push=(1.0, (-0.8, 0.0)))
     assert skid.replans == 1
     assert tf == pytest.approx(8.0)  # the new run arrives when the first would have
     e, h = _err(poses[-1], (0.0, 0.0, 0.0))
     assert e < 2e-3 and h < math.radians(0.2)
     # a push below the bound is left to the tracking loop
     skid2 = SkidSteerController(8.0, 0.75, robot=robot, offset=d, turn_gain=g)
-    drive(skid2, (-2.0, 1.0, 0.0), d, g, push=(3.0, (0.0, 0.02)))
-    assert skid2.replans == 0
+    poses2, _, tf2 = drive(skid2, (-2.0, 1.0, 0.0), d, g, push=(1.0, (-0.1, 0.0)))
+    assert skid2.replans == 0 and tf2 == pytest.approx(8.0)
+    assert _err(poses2[-1], (0.0, 0.0, 0.0))[0] < 2e-3
 
 
 def test_fit_recovers_offset_and_turn_gain_of_a_known_body() -> None:
