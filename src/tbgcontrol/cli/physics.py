@@ -17,7 +17,11 @@ HELP = "one closed-loop run on the physics bench (PyBullet): CSV, figure, summar
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robot", required=True, help="diffbot (two wheels + caster) or husky")
+    p.add_argument(
+        "--robot",
+        required=True,
+        help="diffbot (two wheels + caster), husky, or husky-servo (a yaw-rate loop in its driver)",
+    )
     pose_arg(p, "--start", True, "start pose of the axle centre: x [m], y [m], theta [rad]")
     pose_arg(p, "--goal", False, "goal pose (default 0 0 0)")
     p.add_argument("--tf", type=float, required=True, help="arrival time [s]")
@@ -35,7 +39,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--controller",
         default="tbg",
-        help="tbg (default), or a baseline (aicardi, polar, ...) with the same time budget",
+        help="tbg (default), tbg-skid (a skid steer's no-slip point and turn, calibrated on the "
+        "bench first), or a baseline (aicardi, polar, ...) with the same time budget",
     )
     p.add_argument("--odometry", action="store_true", help="give tbg the measured wheel speeds")
     p.add_argument("--out", required=True, help="output folder: run.csv, run.png, summary.json")
@@ -81,18 +86,27 @@ def run(args: argparse.Namespace) -> int:
         raise TBGInputError("tbg physics needs PyBullet: pip install 'tbgcontrol[physics]'")
 
     from ..physics.bench import Bench
+    from ..physics.calibrate import calibrate_skid
     from ..physics.figure import run_figure
     from ..physics.laws import bench_controller, time_budget
     from ..robot import LimitWarning
 
     spec = ROBOTS[args.robot]()
-    ctl = bench_controller(
-        args.controller, spec, start, goal, tf, beta, rate=rate, latency=args.latency, noise=noise
-    )
+    skid = args.controller == "tbg-skid"
+    if not skid:
+        ctl = bench_controller(
+            args.controller, spec, start, goal, tf, beta, rate=rate, latency=args.latency,
+            noise=noise,
+        )  # fmt: skip
     out.mkdir(exist_ok=True)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", LimitWarning)
         with Bench(spec) as bench:
+            if skid:  # the robot's no-slip point and turn on this floor, then the run
+                ctl = bench_controller(
+                    args.controller, spec, start, goal, tf, beta, rate=rate,
+                    latency=args.latency, noise=noise, skid=calibrate_skid(bench),
+                )  # fmt: skip
             res = bench.run(
                 ctl,
                 start,

@@ -7,6 +7,7 @@ built, so importing this package never needs it.
 """
 
 from .bench import COLUMNS, Bench, RunResult, require_pybullet
+from .calibrate import calibrate_skid
 from .robots import DIFFBOT, ROBOTS, RobotSpec, diffbot, diffbot_urdf, husky, robot_spec
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "Bench",
     "RobotSpec",
     "RunResult",
+    "calibrate_skid",
     "diffbot",
     "diffbot_urdf",
     "husky",

@@ -270,7 +270,11 @@ def husky(
 
 
 #: the bench's robots by name (CLI ``--robot``)
-ROBOTS: dict[str, Callable[[], RobotSpec]] = {"diffbot": diffbot, "husky": husky}
+ROBOTS: dict[str, Callable[[], RobotSpec]] = {
+    "diffbot": diffbot,
+    "husky": husky,
+    "husky-servo": lambda: husky(yaw_servo=True),
+}
 
 
 def robot_spec(name: str) -> RobotSpec:

@@ -17,6 +17,23 @@ speeds) is not a unicycle at its axle centre, and its turn is not the geometric 
   the wheel limits (with the geometric track the plan asked for 2-5 times more turn than
   the robot makes, and the heading fell 40-60 deg behind), its wheel-speed clamp holds the
   real wheel speeds, and its on-line gain ``kw`` learns only what is left.
+
+Both are properties of the robot on its floor: :func:`fit_skid_steer` fits them to a
+recorded drive (poses and measured wheel speeds; the physics bench's
+:func:`~tbgcontrol.physics.calibrate.calibrate_skid` drives a short pattern for it), and
+they are kept across runs.
+
+The robot's commands: ``(v, omega)`` with ``omega`` the geometric turn rate
+``r (w_R - w_L) / track`` of the wheel speeds to send. A robot whose driver servoes its
+yaw rate on a gyro (``yaw_servo=True``; real skid steers' drivers do) turns at the
+commanded ``omega``, and the command is the real turn the law wants; without, the command
+is that turn over ``turn_gain``.
+
+**Re-planning.** When the no-slip point's distance to its goal leaves the design's
+``r0 xi(t)`` by more than ``replan`` m and ``REPLAN_FRACTION`` of it, in the first
+``REPLAN_BEFORE`` of a run and with ``replan_min_time`` s left, a new run starts from
+where the point is, arriving when the old one would have (later only if the limits
+stretch it): :attr:`tf` is then the arrival time since the first :meth:`start`.
 """
 
 from __future__ import annotations
@@ -148,7 +165,12 @@ class SkidSteerController:
         """Arrival time, s since the first :meth:`start` (after any stretch or re-plan)."""
         if self._t_first is None:
             return self.inner.tf
-        return self._arrival - self._t_first
+        return self._end() - self._t_first
+
+    def _end(self) -> float:
+        """Absolute arrival time of the inner loop's current run (it may re-trigger)."""
+        t0 = self.inner.t0
+        return self._arrival if t0 is None else t0 + self.inner.tf
 
     @property
     def beta(self) -> float:
@@ -208,7 +230,7 @@ class SkidSteerController:
         return abs(math.hypot(x, y) - r0 * xi) > max(self.replan, REPLAN_FRACTION * r0 * xi)
 
     def finished(self, t: float) -> bool:
-        return float(t) >= self._arrival
+        return float(t) >= self._end()
 
     def sample_command(
         self,
