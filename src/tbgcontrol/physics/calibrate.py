@@ -29,13 +29,20 @@ PATTERN = (
 )
 #: seconds of each segment left out of the fit (the turn building up)
 SETTLE = 1.0
+#: the turn gain planned with is this fraction of the fitted one: where a design ends in
+#: a hard turn at low speed (the turn on the spot that brings the heading home), the
+#: Husky creeps sideways and along while turning near its limit; with the fitted gain
+#: itself it ended 18.5 cm off from (1.5, -1, 2) on friction 0.6 (50 Hz), with 3/4 of it
+#: 4 mm (the other starts: 1-21 mm either way)
+TURN_MARGIN = 0.75
 
 
 def calibrate_skid(bench: Bench, rate: float = 50.0) -> tuple[float, float]:
     """``(offset [m], turn_gain)`` of the bench's robot, from :data:`PATTERN`.
 
     The turn gain is fitted on the on-the-spot turns at the wheel limit (what the robot
-    turns at least when its wheels are at their limit), the offset on the curves.
+    turns at least when its wheels are at their limit), times :data:`TURN_MARGIN`; the
+    offset on the curves.
     """
     h = 1.0 / positive_float(rate, "rate")
     sub = max(1, round(bench.physics_hz * h))
@@ -62,4 +69,4 @@ def calibrate_skid(bench: Bench, rate: float = 50.0) -> tuple[float, float]:
     r, b = spec.wheel_radius, spec.track
     gains = [fit_skid_steer(s["t"], s["p"], s["w"], r, b)[1] for s in segs[:2]]
     offsets = [fit_skid_steer(s["t"], s["p"], s["w"], r, b)[0] for s in segs[2:]]
-    return float(np.mean(offsets)), float(min(gains))
+    return float(np.mean(offsets)), TURN_MARGIN * float(min(gains))
