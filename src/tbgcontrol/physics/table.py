@@ -28,6 +28,7 @@ from .robots import RobotSpec, diffbot, husky
 PI = math.pi
 #: the issue's targets (section 3)
 POS_TOL_MM, HEAD_TOL_DEG = 5.0, 0.5
+SKID_POS_TOL_MM, SKID_HEAD_TOL_DEG = 20.0, 2.0
 STARTS = {
     "generic (-2, 1, 0)": (-2.0, 1.0, 0.0),
     "b1 = 0, alpha0 = -pi (0, 2, 0)": (0.0, 2.0, 0.0),
@@ -50,8 +51,17 @@ class Case:
     seed: int | None = None
 
 
-def meets(s: dict[str, float], wheel_max: float) -> bool:
-    """Whether one noise-free run meets the issue's targets."""
+def meets(s: dict[str, float], wheel_max: float, skid: bool = False) -> bool:
+    """Whether one noise-free run meets the issue's targets (``skid``: the skid steer's,
+    2 cm and 2 deg at tf + 2 periods and at tf + 1 s, safe)."""
+    if skid:
+        return (
+            max(s["pos_tf2"], s["pos_end"]) <= SKID_POS_TOL_MM
+            and max(s["head_tf2"], s["head_end"]) <= SKID_HEAD_TOL_DEG
+            and s["finite"] == 1.0
+            and s["peak_wheel"] <= wheel_max + 1e-9
+            and s["tip"] < 10.0
+        )
     return (
         s["pos_tf2"] <= POS_TOL_MM
         and s["head_tf2"] <= HEAD_TOL_DEG
@@ -115,6 +125,7 @@ def _robots(quick: bool) -> dict[str, RobotSpec]:
                 ),
                 "diffbot weak motors (0.6 N m)": diffbot(name="weak", max_torque=0.6),
                 "husky": husky(),
+                "husky-servo": husky(yaw_servo=True),
             }
         )
     return robots
@@ -150,6 +161,9 @@ def cases(quick: bool) -> list[Case]:
         for law in ("tbg", "aicardi", "polar")
         for s in (next(iter(STARTS)), list(STARTS)[3])
     ]
+    # the skid steer with a yaw-rate loop in its driver, SkidSteerController calibrated on
+    # the same floor (calibrate_skid): every start
+    out += [Case("husky-servo", s, 8.0, 50.0, 0, "tbg-skid") for s in STARTS]
     return out
 
 
@@ -195,7 +209,7 @@ def build(md: Path, img: Path, quick: bool = False) -> dict[str, Any]:
             res = run_case(case, spec, benches[case.robot])
             s = res.summary()
             s["tf_run"] = res.tf
-            rows.append((case, s, meets(s, spec.wheel_speed_max)))
+            rows.append((case, s, meets(s, spec.wheel_speed_max, case.law == "tbg-skid")))
             key = (case.robot, case.start, case.tf, case.rate, case.latency, case.law)
             if key in FIGURES:
                 fig = run_figure(res, spec.track, f"{case.law} on {spec.name}: {case.start}")
@@ -235,7 +249,7 @@ def _markdown(
             f"| {_fmt(s['pos_end'], 3)} | {_fmt(s['head_end'], 3)} | {_fmt(s['arrival'])} "
             f"| {_fmt(s['peak_wheel'], 1)} | {_fmt(s['tip'])} | {'yes' if ok else 'no'} |\n"
         )
-    tbg = [(c, ok) for c, _, ok in rows if c.law == "tbg"]
+    tbg = [(c, ok) for c, _, ok in rows if c.law in ("tbg", "tbg-skid")]
     by_robot: dict[str, list[bool]] = {}
     for c, ok in tbg:
         by_robot.setdefault(c.robot, []).append(ok)
@@ -270,7 +284,11 @@ axle centre's true pose read at the control rate. The TBG controller
 and track, `Limits(wheel_speed_max=..., wheel_accel_max=...)` of the robot (the latter half
 of what its motor torque gives: `RobotSpec.wheel_accel_max`) with `headroom={HEADROOM}`, the
 latency in seconds and, in the noise rows, the noise. A `tf` too short for these limits is
-stretched by `plan` ("tf (run)"). The motor driver clips wheel speeds at the limit for
+stretched by `plan` ("tf (run)"). `tbg-skid` rows: `SkidSteerController` on the
+Husky with a gyro yaw-rate loop in its motor driver (`husky(yaw_servo=True)`), given the
+no-slip point and turn gain of a calibration drive on the same floor (`calibrate_skid`);
+its plan stretches `tf` to the turn the robot makes, and its target is 2 cm / 2 deg. The
+motor driver clips wheel speeds at the limit for
 every law; "peak wheel" is what the law commanded. Baselines (Aicardi et al., the polar
 law) get the same time budget: their gains are scaled so that on the ideal unicycle they
 reach 1% of r0 at the TBG run's tf; they are held over each period. "targets": at tf + 2
@@ -278,7 +296,7 @@ periods and at tf + 1 s within 5 mm and 0.5 deg, within 1 cm / 1 deg no later th
 s and staying, every command finite and within the wheel limit, roll and pitch below 10 deg
 (issue 10, section 3).
 
-TBG runs meeting every target: {met}.
+TBG runs meeting every target (tbg-skid: the skid steer's): {met}.
 
 ## Noise-free runs
 
