@@ -94,12 +94,11 @@ def test_commands_are_geometric_and_the_plan_uses_the_effective_track() -> None:
     eff = DifferentialDrive(R, TRACK / g)
     want = lim.shortest_tf(skid._point(start), skid.inner.goal, 0.75, eff)
     assert tf == pytest.approx(want, rel=1e-9)
-    # the real wheel speeds of the real turn stay inside the limit: the command's
-    # geometric turn is the real one over g
-    for v, w in cmds:
-        assert max(abs(wr) for wr in skid.wheel_speeds(v, w)) > 0.0 or v == w == 0.0
-        real = (abs(v) + 0.5 * (TRACK / g) * abs(g * w)) / R
-        assert real <= top * (1 + 1e-9)
+    # the wheel speeds sent (the geometric command's) stay inside the limit, though the
+    # robot turns only g times the geometric turn; and the limit is used: the plan is
+    # not stretched further than the real turn needs
+    peak = max(max(abs(a) for a in skid.wheel_speeds(v, w)) for v, w in cmds)
+    assert 0.8 * top < peak <= top * (1 + 1e-9)
     assert _err(poses[-1], (0.0, 0.0, 0.0))[0] < 2e-3
 
 

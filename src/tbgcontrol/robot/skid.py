@@ -244,8 +244,10 @@ class SkidSteerController:
         """``(v [m/s], omega [rad/s])`` to hold for ``period`` s, in geometric terms.
 
         ``omega`` is the geometric turn rate ``r (w_R - w_L) / track`` of the wheel speeds
-        to send (what :meth:`DifferentialDrive.wheel_speeds` of ``robot`` turns into them);
-        the robot turns at about ``turn_gain`` times it.
+        to send (:meth:`wheel_speeds`): the real turn the law wants with ``yaw_servo``
+        (the driver servoes to it), that turn over ``turn_gain`` without. ``pose`` is the
+        axle centre's; ``wheels`` (odometry) are read through the effective track (a
+        skid steer's wheel odometry misreads its turn: prefer ``yaw_rate``, a gyro).
         """
         p = self._point(pose)
         left = self._arrival - float(t)
