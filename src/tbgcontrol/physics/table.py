@@ -161,9 +161,9 @@ def cases(quick: bool) -> list[Case]:
         for law in ("tbg", "aicardi", "polar")
         for s in (next(iter(STARTS)), list(STARTS)[3])
     ]
-    # the skid steer with a yaw-rate loop in its driver, SkidSteerController calibrated on
-    # the same floor (calibrate_skid): every start
-    out += [Case("husky-servo", s, 8.0, 50.0, 0, "tbg-skid") for s in STARTS]
+    # the skid steer as shipped and with a yaw-rate loop in its driver, SkidSteerController
+    # calibrated on the same floor (calibrate_skid): every start
+    out += [Case(r, s, 8.0, 50.0, 0, "tbg-skid") for r in ("husky", "husky-servo") for s in STARTS]
     return out
 
 
@@ -285,8 +285,8 @@ and track, `Limits(wheel_speed_max=..., wheel_accel_max=...)` of the robot (the 
 of what its motor torque gives: `RobotSpec.wheel_accel_max`) with `headroom={HEADROOM}`, the
 latency in seconds and, in the noise rows, the noise. A `tf` too short for these limits is
 stretched by `plan` ("tf (run)"). `tbg-skid` rows: `SkidSteerController` on the
-Husky with a gyro yaw-rate loop in its motor driver (`husky(yaw_servo=True)`), given the
-no-slip point and turn gain of a calibration drive on the same floor (`calibrate_skid`);
+Husky (as shipped, and with a gyro yaw-rate loop in its motor driver: husky-servo), given
+the no-slip point and turn gain of a calibration drive on the same floor (`calibrate_skid`);
 its plan stretches `tf` to the turn the robot makes, and its target is 2 cm / 2 deg. The
 motor driver clips wheel speeds at the limit for
 every law; "peak wheel" is what the law commanded. Baselines (Aicardi et al., the polar
