@@ -139,21 +139,13 @@ HUSKIES = {"husky": {}, "husky-weak": dict(max_torque=25.0, wheel_speed_max=4.0)
 @pytest.mark.parametrize("start", list(STARTS))
 @pytest.mark.parametrize("name", list(HUSKIES))
 def test_husky_is_driven_safely(name, start, tf, rate, friction) -> None:  # type: ignore[no-untyped-def]
-    # Husky (pybullet_data, as shipped) told its geometric track. The accuracy
-    # target (2 cm, 2 deg) is NOT met (docs/physics.md; /work/scratch/husky/grid.py):
-    # at tf + 1 s the heading is home (<= 0.1 deg) on the table's starts (-2, 1, 0) and
-    # (1.5, -1, 2), but the position is 2-17 cm off (55-66 mm from (-2, 1, 0) at tf 6-10 s,
-    # 22-171 mm from (1.5, -1, 2)), and the starts that need a full turn are far off:
-    # (0, 2, 0) 0.4-2 m and up to 94 deg, (-0.3, 0, pi) 2-59 cm and up to 12 deg (up to
-    # 73 deg on friction 0.6). Two measured causes: (1) the base frame is not the point
-    # a skid steer turns about: it slides sideways at 0.13-0.18 m times the yaw rate
-    # (no-slip point that far behind it), so the heading that lags its reference by 15 deg
-    # late in the run, turned out near the goal, moves the base 5 cm sideways (declaring
-    # that point, 0.18 m, brings (-2, 1, 0) to 0.4 mm but (1.5, -1, 2) to 7 cm);
-    # (2) the design's turn rates exceed what the robot can turn: at the wheel limit
-    # (3.7 rad/s of geometric turn) it turns 0.2-1.1 rad/s and falls 40-60 deg behind
-    # the reference on the starts that loop. What must hold is safety: finite commands
-    # inside the wheel speed and wheel acceleration limits, no tip-over, no failed solve.
+    # Husky (pybullet_data, as shipped) with the plain TBGRobotController told its
+    # geometric track: the accuracy target (2 cm, 2 deg) is not met this way (2-17 cm on
+    # (-2, 1, 0) and (1.5, -1, 2), 0.4-2.5 m on the starts that loop: the base frame is
+    # not the point a skid steer turns about, and the design asks more turn than it
+    # makes). SkidSteerController meets it on most cases: tests/physics/test_skid.py.
+    # What must hold here is safety: finite commands inside the wheel speed and wheel
+    # acceleration limits, no tip-over, no failed solve.
     from tbgcontrol.physics import husky
 
     spec = husky(**HUSKIES[name])
