@@ -6,9 +6,11 @@ of a calibration drive on the same floor (:func:`~tbgcontrol.physics.calibrate.c
 Target: at tf + 2 periods and at tf + 1 s within 2 cm and 2 deg of the goal (the engine's
 true pose), every command finite and inside the wheel speed and wheel acceleration
 limits, no tip-over. ``tf`` is the run's arrival time: the plan stretches the requested
-one until the turn the run needs fits what the robot turns (10-75 s here). The same with a
-gyro yaw-rate loop in the Husky's motor driver (``husky(yaw_servo=True)``) on the starts
-it holds on.
+one until the turn the run needs fits what the robot turns (10-75 s here), and the target
+is checked at that planned arrival; a run still off target then is corrected (the inner
+loop's ``retrigger``: new runs from where it is) and must end on target at the corrected
+arrival. The same with a gyro yaw-rate loop in the Husky's motor driver
+(``husky(yaw_servo=True)``) on two starts.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ pytest.importorskip(
     "pybullet", reason="the physics extra is not installed (pip install 'tbgcontrol[physics]')"
 )
 
-from tbgcontrol.physics import Bench, husky
+from tbgcontrol.physics import Bench, RunResult, husky
 from tbgcontrol.physics.table import STARTS, Case, run_case, skid_model
 
 pytestmark = pytest.mark.slow
@@ -59,6 +61,7 @@ def _close() -> object:
     for b in _benches.values():
         b.close()
     _benches.clear()
+    _runs.clear()
 
 
 def _safe(res, spec) -> None:  # type: ignore[no-untyped-def]
@@ -73,35 +76,57 @@ def _safe(res, spec) -> None:  # type: ignore[no-untyped-def]
     assert res.extra["stats"]["fallback"] == 0
 
 
-def _cases() -> list[object]:
+def _cases(on_time: bool) -> list[object]:
     out: list[object] = []
     for name in HUSKIES:
         for start in ALL:
             for tf, rate in ((6.0, 50.0), (10.0, 20.0)):
                 for friction in (1.0, 0.6):
-                    why = MISSES.get((name, start, rate, friction))
+                    why = MISSES.get((name, start, rate, friction)) if on_time else None
                     marks = [pytest.mark.xfail(strict=True, reason=why)] if why else []
                     out.append(pytest.param(name, start, tf, rate, friction, marks=marks))
     return out
 
 
-def _arrived(res, tol_m: float = 0.02, tol_deg: float = 2.0) -> None:  # type: ignore[no-untyped-def]
+def _arrived(res, at: float, tol_m: float = 0.02, tol_deg: float = 2.0) -> None:  # type: ignore[no-untyped-def]
+    """Within the target at ``at`` + 2 periods and at ``at`` + 1 s (true engine poses)."""
     h = 1.0 / res.rate
-    for at in (res.tf + 2 * h, res.tf + 1.0):
-        k = int(np.searchsorted(res.t, at + 1e-9, side="right")) - 1
+    for when in (at + 2 * h, at + 1.0):
+        k = int(np.searchsorted(res.t, when + 1e-9, side="right")) - 1
         x, y, th = res.pose[k]  # the true pose of the axle centre, from the engine
-        assert math.hypot(x, y) <= tol_m, (at, res.pose[k])
-        assert abs((th + math.pi) % (2 * math.pi) - math.pi) <= math.radians(tol_deg), (at, th)
+        assert math.hypot(x, y) <= tol_m, (when, res.pose[k])
+        assert abs((th + math.pi) % (2 * math.pi) - math.pi) <= math.radians(tol_deg), (when, th)
 
 
-@pytest.mark.parametrize(("name", "start", "tf", "rate", "friction"), _cases())
-def test_husky_arrives(name, start, tf, rate, friction) -> None:  # type: ignore[no-untyped-def]
-    bench = _bench(name, friction)
-    spec = bench.spec
-    res = run_case(Case(name, start, tf, rate, 0, "tbg-skid"), spec, bench)
-    _safe(res, spec)
-    assert res.tf >= tf  # never earlier than asked (a stretch is reported, not hidden)
-    _arrived(res)
+_runs: dict[tuple[str, str, float, float, float], RunResult] = {}
+
+
+def _run(name: str, start: str, tf: float, rate: float, friction: float) -> RunResult:
+    key = (name, start, tf, rate, friction)
+    if key not in _runs:
+        bench = _bench(name, friction)
+        _runs[key] = run_case(Case(name, start, tf, rate, 0, "tbg-skid"), bench.spec, bench)
+    return _runs[key]
+
+
+@pytest.mark.parametrize(("name", "start", "tf", "rate", "friction"), _cases(on_time=True))
+def test_husky_arrives_at_the_planned_time(name, start, tf, rate, friction) -> None:  # type: ignore[no-untyped-def]
+    res = _run(name, start, tf, rate, friction)
+    _safe(res, _bench(name, friction).spec)
+    planned = res.extra["tf_planned"]
+    assert planned >= tf  # never earlier than asked (a stretch is reported, not hidden)
+    _arrived(res, planned)
+    assert res.tf == planned  # on target: no corrective run
+
+
+@pytest.mark.parametrize(("name", "start", "tf", "rate", "friction"), _cases(on_time=False))
+def test_husky_arrives_in_the_end(name, start, tf, rate, friction) -> None:  # type: ignore[no-untyped-def]
+    # a run that ends off target is corrected (retrigger: new runs from where it is);
+    # the record's tf is the corrected arrival
+    res = _run(name, start, tf, rate, friction)
+    _safe(res, _bench(name, friction).spec)
+    assert res.tf >= res.extra["tf_planned"]
+    _arrived(res, res.tf)
 
 
 @pytest.mark.parametrize("start", ALL[:1] + ALL[3:])
@@ -109,7 +134,7 @@ def test_husky_with_a_yaw_servo_arrives(start) -> None:  # type: ignore[no-untyp
     bench = _bench("husky", 1.0, servo=True)
     res = run_case(Case("husky-servo", start, 6.0, 50.0, 0, "tbg-skid"), bench.spec, bench)
     _safe(res, bench.spec)
-    _arrived(res)
+    _arrived(res, res.extra["tf_planned"])
 
 
 def test_calibration_is_of_the_robot_not_of_the_floor_alone() -> None:

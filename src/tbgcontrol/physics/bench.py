@@ -451,6 +451,9 @@ class Bench:
             rate=rate,
         )
         res.extra.update(robot=self.spec.name, latency=latency, noise=noise, seed=seed)
+        planned = getattr(controller, "planned_tf", None)
+        if planned is not None:
+            res.extra["tf_planned"] = float(planned)
         replans = getattr(controller, "replans", None)
         if isinstance(replans, int):
             res.extra["replans"] = replans

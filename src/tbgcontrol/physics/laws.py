@@ -29,6 +29,10 @@ BUDGET_FRACTION = 0.01
 #: the bench's TBG controller plans with this fraction of the wheel limit (the rest is the
 #: feedback's headroom)
 HEADROOM = 0.9
+#: tbg-skid: a robot still farther than the skid target (2 cm, 2 deg) from the goal after
+#: the run starts a corrective run (the inner loop's ``retrigger``); the record's ``tf`` is
+#: then the corrected arrival and ``extra["tf_planned"]`` the planned one
+SKID_RETRIGGER = (0.02, math.radians(2.0))
 
 
 def time_to_fraction(ctl: Controller, start: ArrayLike, fraction: float = BUDGET_FRACTION) -> float:
@@ -91,7 +95,8 @@ def bench_controller(
     ``"tbg-skid"`` is :class:`~tbgcontrol.robot.skid.SkidSteerController` (the same limits,
     headroom, latency and noise) with ``skid = (offset, turn_gain)`` (from
     :func:`~tbgcontrol.physics.calibrate.calibrate_skid`), told whether the robot's driver
-    servoes its yaw rate.
+    servoes its yaw rate, and ``retrigger=SKID_RETRIGGER`` (a corrective run after ``tf``
+    when the robot is still off by more than the skid target).
     """
     if law == "tbg-skid":
         if skid is None:
@@ -122,7 +127,7 @@ def bench_controller(
             ),
             latency=latency / positive_float(rate, "rate"),
             noise=noise,
-            **{"headroom": HEADROOM, **tbg},
+            **{"headroom": HEADROOM, "retrigger": SKID_RETRIGGER, **tbg},
         )
     if law not in CONTROLLERS:
         known = ", ".join(

@@ -167,6 +167,15 @@ class SkidSteerController:
             return self.inner.tf
         return self._end() - self._t_first
 
+    @property
+    def planned_tf(self) -> float:
+        """The arrival the runs were planned for, s since the first :meth:`start` (a
+        re-plan keeps it unless the limits stretch it; a run the inner loop re-triggers
+        after it, with ``retrigger=``, is a correction and does not count)."""
+        if self._t_first is None:
+            return self.inner.tf
+        return self._arrival - self._t_first
+
     def _end(self) -> float:
         """Absolute arrival time of the inner loop's current run (it may re-trigger)."""
         t0 = self.inner.t0
