@@ -19,7 +19,9 @@ from tbgcontrol.robot.skid import SkidSteerController, fit_skid_steer
 R, TRACK = 0.17775, 0.5708
 
 
-def _arc(p: tuple[float, float, float], v: float, w: float, dt: float) -> tuple[float, ...]:
+def _arc(
+    p: tuple[float, float, float], v: float, w: float, dt: float
+) -> tuple[float, float, float]:
     half = 0.5 * w * dt
     sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-6 else math.sin(half) / half
     d = v * dt * sinc

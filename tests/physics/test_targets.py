@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -131,7 +132,10 @@ def test_baselines_on_the_same_bench(two_wheel, start) -> None:  # type: ignore[
 
 
 #: skid steers of the safety test: the Husky as shipped and one with weaker, slower motors
-HUSKIES = {"husky": {}, "husky-weak": dict(max_torque=25.0, wheel_speed_max=4.0)}
+HUSKIES: dict[str, dict[str, Any]] = {
+    "husky": {},
+    "husky-weak": {"max_torque": 25.0, "wheel_speed_max": 4.0},
+}
 
 
 @pytest.mark.parametrize("friction", [1.0, 0.6])
