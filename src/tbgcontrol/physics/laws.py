@@ -114,7 +114,7 @@ def bench_controller(
             yaw_servo=spec.yaw_servo is not None,
             latency=latency / positive_float(rate, "rate"),
             noise=noise,
-            **{"headroom": HEADROOM, **tbg},
+            **{"headroom": HEADROOM, "retrigger": SKID_RETRIGGER, **tbg},
         )
     if law in ("tbg", "tbg-robot"):
         return TBGRobotController(
@@ -127,7 +127,7 @@ def bench_controller(
             ),
             latency=latency / positive_float(rate, "rate"),
             noise=noise,
-            **{"headroom": HEADROOM, "retrigger": SKID_RETRIGGER, **tbg},
+            **{"headroom": HEADROOM, **tbg},
         )
     if law not in CONTROLLERS:
         known = ", ".join(
