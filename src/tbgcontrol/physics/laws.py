@@ -20,6 +20,7 @@ from ..controllers import CONTROLLERS, Controller, make_controller
 from ..errors import TBGInputError
 from ..plant import DifferentialDrive
 from ..robot import Limits, TBGRobotController
+from ..robot.skid import SkidSteerController
 from ..simulation import simulate
 from .robots import RobotSpec
 
@@ -28,6 +29,10 @@ BUDGET_FRACTION = 0.01
 #: the bench's TBG controller plans with this fraction of the wheel limit (the rest is the
 #: feedback's headroom)
 HEADROOM = 0.9
+#: tbg-skid: a robot still farther than the skid target (2 cm, 2 deg) from the goal after
+#: the run starts a corrective run (the inner loop's ``retrigger``); the record's ``tf`` is
+#: then the corrected arrival and ``extra["tf_planned"]`` the planned one
+SKID_RETRIGGER = (0.02, math.radians(2.0))
 
 
 def time_to_fraction(ctl: Controller, start: ArrayLike, fraction: float = BUDGET_FRACTION) -> float:
@@ -76,8 +81,9 @@ def bench_controller(
     rate: float,
     latency: int = 0,
     noise: tuple[float, float] | None = None,
+    skid: tuple[float, float] | None = None,
     **tbg: Any,
-) -> Controller:
+) -> Controller | SkidSteerController:
     """The controller of one bench run.
 
     ``law`` ``"tbg"`` is :class:`TBGRobotController` told the robot's geometric radius and
@@ -86,7 +92,30 @@ def bench_controller(
     ``latency`` (ticks) as seconds and the declared ``noise``; ``**tbg`` are further
     keywords of it. Any other name of :data:`~tbgcontrol.CONTROLLERS` is that baseline
     with the same time budget: the TBG run's ``tf`` (stretched as the TBG's would be).
+    ``"tbg-skid"`` is :class:`~tbgcontrol.robot.skid.SkidSteerController` (the same limits,
+    headroom, latency and noise) with ``skid = (offset, turn_gain)`` (from
+    :func:`~tbgcontrol.physics.calibrate.calibrate_skid`), told whether the robot's driver
+    servoes its yaw rate, and ``retrigger=SKID_RETRIGGER`` (a corrective run after ``tf``
+    when the robot is still off by more than the skid target).
     """
+    if law == "tbg-skid":
+        if skid is None:
+            raise TBGInputError("law 'tbg-skid' needs skid=(offset, turn_gain)")
+        return SkidSteerController(
+            tf,
+            beta,
+            goal=goal,
+            robot=DifferentialDrive(spec.wheel_radius, spec.track),
+            limits=Limits(
+                wheel_speed_max=spec.wheel_speed_max, wheel_accel_max=spec.wheel_accel_max
+            ),
+            offset=skid[0],
+            turn_gain=skid[1],
+            yaw_servo=spec.yaw_servo is not None,
+            latency=latency / positive_float(rate, "rate"),
+            noise=noise,
+            **{"headroom": HEADROOM, "retrigger": SKID_RETRIGGER, **tbg},
+        )
     if law in ("tbg", "tbg-robot"):
         return TBGRobotController(
             tf,
@@ -101,7 +130,9 @@ def bench_controller(
             **{"headroom": HEADROOM, **tbg},
         )
     if law not in CONTROLLERS:
-        known = ", ".join(["tbg", *sorted(k for k in CONTROLLERS if k not in ("tbg", "tbg-robot"))])
+        known = ", ".join(
+            ["tbg", "tbg-skid", *sorted(k for k in CONTROLLERS if k not in ("tbg", "tbg-robot"))]
+        )
         raise TBGInputError(f"--controller {law!r} is unknown; choose one of: {known}")
     return budgeted(law, start, goal, time_budget(spec, start, goal, tf, beta))
 

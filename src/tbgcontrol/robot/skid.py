@@ -1,0 +1,351 @@
+"""The TBG robot loop for a skid-steer robot: its no-slip point, and the turn it can make.
+
+A skid steer (four or six wheels, no steering, turned by driving the sides at different
+speeds) is not a unicycle at its axle centre, and its turn is not the geometric one:
+
+* it turns about a **no-slip point** on its centre line, ``offset`` m behind the axle
+  centre (where the lateral friction of its front and rear wheels balances): the axle
+  centre slides sideways at ``offset * omega``. That point *is* a unicycle: its velocity
+  lies along the heading. :class:`SkidSteerController` gives the law the pose of that
+  point and the goal moved the same way (the longitudinal speed ``v`` and the turn rate
+  are the same for every point of the centre line, so the commands need no change), and
+  the axle centre arrives where the point does, with the goal heading;
+* its wheels scrub sideways, so a wheel-speed difference turns it by only a fraction
+  ``turn_gain`` of the geometric turn ``r (w_R - w_L) / track``: an **effective track**
+  ``track / turn_gain``. The inner :class:`~tbgcontrol.robot.TBGRobotController` is given
+  that track, so its plan stretches ``tf`` until the *real* turn the run needs fits inside
+  the wheel limits (with the geometric track the plan asked for 2-5 times more turn than
+  the robot makes, and the heading fell 40-60 deg behind), its wheel-speed clamp holds the
+  real wheel speeds, and its on-line gain ``kw`` learns only what is left.
+
+Both are properties of the robot on its floor: :func:`fit_skid_steer` fits them to a
+recorded drive (poses and measured wheel speeds; the physics bench's
+:func:`~tbgcontrol.physics.calibrate.calibrate_skid` drives a short pattern for it), and
+they are kept across runs.
+
+The robot's commands: ``(v, omega)`` with ``omega`` the geometric turn rate
+``r (w_R - w_L) / track`` of the wheel speeds to send. A robot whose driver servoes its
+yaw rate on a gyro (``yaw_servo=True``; real skid steers' drivers do) turns at the
+commanded ``omega``, and the command is the real turn the law wants; without, the command
+is that turn over ``turn_gain``.
+
+**Re-planning.** When the no-slip point's distance to its goal leaves the design's
+``r0 xi(t)`` by more than ``replan`` m and ``REPLAN_FRACTION`` of it, in the first
+``REPLAN_BEFORE`` of a run and with ``replan_min_time`` s left, a new run starts from
+where the point is, arriving when the old one would have (later only if the limits
+stretch it): :attr:`tf` is then the arrival time since the first :meth:`start`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from numpy.typing import ArrayLike
+
+from .._validate import finite_float, positive_float
+from ..errors import TBGInputError
+from ..plant import DifferentialDrive
+from .limits import Limits
+from .loop import TBGRobotController
+
+__all__ = ["FEEDBACK_TIME", "SkidSteerController", "fit_skid_steer"]
+
+#: the inner loop's default ``feedback_time``, s: a skid steer answers a turn command in
+#: 0.2-0.5 s (wheel scrub), and the default 0.1 s made the Husky's last metres overshoot
+#: and swerve on the physics bench (36 mm off from (-2, 1, 0) against 4 mm at 0.4 s)
+FEEDBACK_TIME = 0.4
+#: a re-plan needs the distance to differ from the design's by this fraction of it too:
+#: a new run starts from rest, so re-planning a robot that merely lags along its path
+#: (5 cm at 0.3 m/s is 0.17 s) brakes it for nothing
+REPLAN_FRACTION = 0.25
+#: re-plans only in this first fraction of a run: later the design turns hard onto the
+#: goal and a robot a little behind it catches up, while a new run (from rest) would not
+#: (re-planned late, the Husky ended 2-8 cm off where the tracking alone ended 1-4 cm off)
+REPLAN_BEFORE = 0.5
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class SkidSteerController:
+    """:class:`~tbgcontrol.robot.TBGRobotController` on a skid steer's no-slip point.
+
+    Parameters
+    ----------
+    tf, beta : float
+        As for :class:`~tbgcontrol.robot.TBGRobotController` (``tf`` s).
+    goal : array_like, shape (3,)
+        Goal pose of the axle centre (m, m, rad), world frame.
+    robot : DifferentialDrive
+        The geometric wheel radius and track (m): what the commands are expressed in.
+    limits : Limits, optional
+        The robot's limits (wheel limits are held on the real wheel speeds).
+    offset : float
+        Distance of the no-slip point behind the axle centre, m (negative: ahead).
+    turn_gain : float
+        Real turn over geometric turn, in (0, 1]: the plan and the wheel clamp use the
+        effective track ``robot.track / turn_gain``.
+    yaw_servo : bool
+        Whether the robot's driver servoes its yaw rate to the commanded geometric turn
+        rate (a gyro loop): then the command's ``omega`` is the real turn rate; without,
+        it is ``omega / turn_gain``.
+    **kwargs
+        Further keywords of :class:`~tbgcontrol.robot.TBGRobotController`.
+    """
+
+    name = "tbg-skid"
+
+    def __init__(
+        self,
+        tf: float,
+        beta: float,
+        goal: ArrayLike = (0.0, 0.0, 0.0),
+        *,
+        robot: DifferentialDrive,
+        limits: Limits | None = None,
+        offset: float = 0.0,
+        turn_gain: float = 1.0,
+        yaw_servo: bool = False,
+        replan: float | None = 0.05,
+        replan_min_time: float = 3.0,
+        max_replans: int = 3,
+        **kwargs: Any,
+    ) -> None:
+        if not isinstance(robot, DifferentialDrive):
+            raise TBGInputError(f"robot must be a DifferentialDrive, got {robot!r}")
+        self.offset = finite_float(offset, "offset")
+        self.turn_gain = positive_float(turn_gain, "turn_gain")
+        if self.turn_gain > 1.0:
+            raise TBGInputError(f"turn_gain must lie in (0, 1], got {turn_gain!r}")
+        gx, gy, gth = self._pose(goal, "goal")
+        self.goal_axle = (gx, gy, gth)
+        self.yaw_servo = bool(yaw_servo)
+        self.replan = None if replan is None else positive_float(replan, "replan distance")
+        self.replan_min_time = positive_float(replan_min_time, "replan_min_time")
+        if isinstance(max_replans, bool) or not isinstance(max_replans, int) or max_replans < 0:
+            raise TBGInputError(f"max_replans must be a whole number >= 0, got {max_replans!r}")
+        self.max_replans = max_replans
+        self.replans = 0
+        self._t_first: float | None = None
+        self._arrival = math.nan  # absolute arrival time of the current run, s
+        self._design = (math.nan, math.nan, math.nan)  # (t0, r0, alpha0) of the current run
+        self.robot = robot
+        eff = DifferentialDrive(robot.wheel_radius, robot.track / self.turn_gain)
+        kwargs.setdefault("feedback_time", FEEDBACK_TIME)
+        self.inner = TBGRobotController(
+            tf, beta, goal=self._point((gx, gy, gth)), robot=eff, limits=limits, **kwargs
+        )
+        g = self.inner.goal
+        self._goal_p = (float(g[0]), float(g[1]), float(g[2]))
+
+    # -- the no-slip point ----------------------------------------------------------------
+    @staticmethod
+    def _pose(pose: Any, what: str = "pose") -> tuple[float, float, float]:
+        try:
+            x, y, th = (float(c) for c in pose)
+        except (TypeError, ValueError):
+            raise TBGInputError(
+                f"{what} must be three numbers (x, y, theta), got {pose!r}"
+            ) from None
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+            raise TBGInputError(f"{what} must be finite, got {(x, y, th)!r}")
+        return x, y, th
+
+    def _point(self, pose: Any) -> tuple[float, float, float]:
+        """World pose of the no-slip point of an axle-centre pose."""
+        x, y, th = self._pose(pose)
+        d = self.offset
+        return x - d * math.cos(th), y - d * math.sin(th), th
+
+    # -- the controller's public face -----------------------------------------------------
+    @property
+    def tf(self) -> float:
+        """Arrival time, s since the first :meth:`start` (after any stretch or re-plan)."""
+        if self._t_first is None:
+            return self.inner.tf
+        return self._end() - self._t_first
+
+    @property
+    def planned_tf(self) -> float:
+        """The arrival the runs were planned for, s since the first :meth:`start` (a
+        re-plan keeps it unless the limits stretch it; a run the inner loop re-triggers
+        after it, with ``retrigger=``, is a correction and does not count)."""
+        if self._t_first is None:
+            return self.inner.tf
+        return self._arrival - self._t_first
+
+    def _end(self) -> float:
+        """Absolute arrival time of the inner loop's current run (it may re-trigger)."""
+        t0 = self.inner.t0
+        return self._arrival if t0 is None else t0 + self.inner.tf
+
+    @property
+    def beta(self) -> float:
+        return self.inner.beta
+
+    @property
+    def limits(self) -> Limits | None:
+        return self.inner.limits
+
+    @property
+    def stats(self) -> dict[str, int]:
+        return self.inner.stats
+
+    @property
+    def kv(self) -> float:
+        return self.inner.kv
+
+    @property
+    def kw(self) -> float:
+        """Learned turn gain left over the effective track's (1: the model is right)."""
+        return self.inner.kw
+
+    @property
+    def delay(self) -> float:
+        return self.inner.delay
+
+    def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None:
+        """Start a run at ``t0`` (s) from the axle-centre pose ``pose0``."""
+        self._begin(finite_float(t0, "t0"), self._point(pose0), tf)
+        self._t_first = float(t0)
+        self.replans = 0
+
+    def _begin(self, t0: float, p: tuple[float, float, float], tf: float | None) -> None:
+        self.inner.start(t0, p, tf)
+        x, y, th = self._local(p)
+        r = math.hypot(x, y)
+        self._design = (t0, r, _wrap(th - 2.0 * math.atan2(y, x)) if r > 0.0 else 0.0)
+        self._arrival = t0 + self.inner.tf
+
+    def _local(self, p: tuple[float, float, float]) -> tuple[float, float, float]:
+        gx, gy, gth = self._goal_p
+        c, s = math.cos(gth), math.sin(gth)
+        dx, dy = p[0] - gx, p[1] - gy
+        return c * dx + s * dy, -s * dx + c * dy, p[2] - gth
+
+    def _off_design(self, t: float, p: tuple[float, float, float]) -> bool:
+        """Whether the no-slip point left the designed run: its distance to the goal
+        differs from the design's ``r0 xi(t)`` by more than ``replan`` m and than
+        ``REPLAN_FRACTION`` of the design's distance, in the first ``REPLAN_BEFORE`` of
+        the run."""
+        assert self.replan is not None
+        t0, r0, _ = self._design
+        if t - t0 > REPLAN_BEFORE * self.inner.tf:
+            return False
+        xi = float(self.inner.timebase.xi(t - t0))
+        x, y, _ = self._local(p)
+        return abs(math.hypot(x, y) - r0 * xi) > max(self.replan, REPLAN_FRACTION * r0 * xi)
+
+    def finished(self, t: float) -> bool:
+        return float(t) >= self._end()
+
+    def sample_command(
+        self,
+        t: float,
+        pose: ArrayLike,
+        period: float,
+        *,
+        wheels: tuple[float, float] | None = None,
+        yaw_rate: float | None = None,
+    ) -> tuple[float, float]:
+        """``(v [m/s], omega [rad/s])`` to hold for ``period`` s, in geometric terms.
+
+        ``omega`` is the geometric turn rate ``r (w_R - w_L) / track`` of the wheel speeds
+        to send (:meth:`wheel_speeds`): the real turn the law wants with ``yaw_servo``
+        (the driver servoes to it), that turn over ``turn_gain`` without. ``pose`` is the
+        axle centre's; ``wheels`` (odometry) are read through the effective track (a
+        skid steer's wheel odometry misreads its turn: prefer ``yaw_rate``, a gyro).
+        """
+        p = self._point(pose)
+        left = self._arrival - float(t)
+        if (
+            self.replan is not None
+            and self.replans < self.max_replans
+            and left >= self.replan_min_time
+            and self._off_design(float(t), p)
+        ):
+            # a new run from where the point is, arriving when the run would have
+            self.replans += 1
+            self._begin(float(t), p, left)
+        v, w = self.inner.sample_command(t, p, period, wheels=wheels, yaw_rate=yaw_rate)
+        return v, (w if self.yaw_servo else w / self.turn_gain)
+
+    def wheel_speeds(self, v: float, omega: float) -> tuple[float, float]:
+        """``(right, left)`` wheel speeds (rad/s) of a command of :meth:`sample_command`."""
+        r, half = self.robot.wheel_radius, 0.5 * self.robot.track
+        return (v + half * omega) / r, (v - half * omega) / r
+
+
+def fit_skid_steer(
+    t: ArrayLike,
+    pose: ArrayLike,
+    wheels: ArrayLike,
+    wheel_radius: float,
+    track: float,
+    min_turn: float = 0.05,
+    quantile: float = 0.1,
+) -> tuple[float, float]:
+    """A skid steer's ``(offset, turn_gain)`` from a recorded drive.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times, s (increasing).
+    pose : array_like, shape (n, 3)
+        Measured world poses of the axle centre (m, m, rad).
+    wheels : array_like, shape (n, 2)
+        Measured ``(right, left)`` wheel speeds, rad/s.
+    wheel_radius, track : float
+        Geometric wheel radius and track, m.
+    min_turn : float
+        Intervals turning slower than this (rad/s) are left out.
+    quantile : float
+        The turn gain is this quantile of the per-interval ratios of the real turn to the
+        geometric turn of the wheels (a low one: the plan needs what the robot turns at
+        least, not on average).
+
+    Returns
+    -------
+    (float, float)
+        ``offset``: the no-slip point's distance behind the axle centre, m (least squares
+        of the sideways velocity against the yaw rate, ``v_y = offset * omega``);
+        ``turn_gain``: real over geometric turn, in (0, 1].
+    """
+    import numpy as np
+
+    ts = np.asarray(t, dtype=float)
+    p = np.asarray(pose, dtype=float)
+    wh = np.asarray(wheels, dtype=float)
+    n = ts.size
+    if n < 3 or p.shape != (n, 3) or wh.shape != (n, 2):
+        raise TBGInputError(
+            f"t, pose, wheels must be (n,), (n, 3), (n, 2) with n >= 3, got "
+            f"{ts.shape}, {p.shape}, {wh.shape}"
+        )
+    if not (np.all(np.isfinite(ts)) and np.all(np.isfinite(p)) and np.all(np.isfinite(wh))):
+        raise TBGInputError("t, pose and wheels must be finite")
+    dt = np.diff(ts)
+    if np.any(dt <= 0.0):
+        raise TBGInputError("t must be increasing")
+    r = positive_float(wheel_radius, "wheel_radius")
+    b = positive_float(track, "track")
+    th = np.unwrap(p[:, 2])
+    dth = np.diff(th)
+    mid = th[:-1] + 0.5 * dth
+    dx, dy = np.diff(p[:, 0]), np.diff(p[:, 1])
+    vy = (-np.sin(mid) * dx + np.cos(mid) * dy) / dt
+    w = dth / dt
+    geo = r * (wh[:-1, 0] - wh[:-1, 1]) / b  # the turn of the wheels held over the interval
+    turning = np.abs(w) > positive_float(min_turn, "min_turn")
+    if np.count_nonzero(turning) < 2:
+        raise TBGInputError("the drive turns too little to fit a skid steer")
+    offset = float(np.sum(vy[turning] * w[turning]) / np.sum(w[turning] ** 2))
+    ok = turning & (np.abs(geo) > positive_float(min_turn, "min_turn"))
+    ratio = w[ok] / geo[ok]
+    ratio = ratio[ratio > 0.0]
+    if ratio.size == 0:
+        raise TBGInputError("the drive's turns do not follow its wheels")
+    gain = float(np.quantile(ratio, quantile))
+    return offset, min(1.0, max(gain, 1e-3))
