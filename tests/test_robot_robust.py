@@ -278,6 +278,32 @@ def test_every_command_within_the_limits(r, phi, psi, tf) -> None:  # type: igno
     assert ctl.stats["fallback"] == 0
 
 
+def test_a_new_run_started_mid_motion_keeps_the_rate_limits() -> None:
+    # a re-plan (start() again, as a wrapper or a user does) while the robot still moves
+    # under the last command: the rate limits hold against that command, not against rest
+    # (they did against (0, 0): a wheel step of 2.3 rad/s in one tick on the bench's Husky)
+    ctl = TBGRobotController(4.0, 0.75, robot=ROBOT, limits=LIM)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        ctl.start(0.0, (-2.0, 1.0, 0.0))
+        x, y, th = -2.0, 1.0, 0.0
+        cmds = []
+        for k in range(250):
+            if k == 150:
+                ctl.start(k * H, (x, y, th), tf=3.0)  # a new run from where it is
+            v, w = ctl.sample_command(k * H, (x, y, th), H)
+            cmds.append((v, w))
+            x, y, th = arc(x, y, th, v, w, H)
+    c = np.array(cmds)
+    assert abs(c[149, 0]) > 0.3  # moving when the new run starts
+    right, left = ROBOT.wheel_speeds(c[:, 0], c[:, 1])
+    eps = 1e-9
+    assert np.abs(np.diff(c[:, 0])).max() <= LIM.a_max * H + eps  # type: ignore[operator]
+    assert np.abs(np.diff(c[:, 1])).max() <= LIM.alpha_max * H + eps  # type: ignore[operator]
+    steps = max(np.abs(np.diff(right)).max(), np.abs(np.diff(left)).max())
+    assert steps <= LIM.wheel_accel_max * H + eps  # type: ignore[operator]
+
+
 def test_plan_stretches_for_friction_and_wheel_acceleration() -> None:
     start = (-2.0, 1.0, 0.0)
     p = plan(

@@ -33,6 +33,7 @@ if TYPE_CHECKING:
     from .plant import DifferentialDrive, nonholonomic_residual, unicycle_rates
     from .robot import Limits, LimitWarning, Peaks, Plan, TBGRobotController, plan
     from .robot.docking import DockingController, plan_dock
+    from .robot.skid import SkidSteerController, fit_skid_steer
     from .simulation import SimulationResult, simulate
     from .timebase import TimeBaseGenerator
 
@@ -61,6 +62,8 @@ _EXPORTS = {
     "PolarState": "tbgcontrol.geometry",
     "SamsonController": "tbgcontrol.controllers",
     "SimulationResult": "tbgcontrol.simulation",
+    "SkidSteerController": "tbgcontrol.robot.skid",
+    "fit_skid_steer": "tbgcontrol.robot.skid",
     "TBGController": "tbgcontrol.controllers",
     "TBGInputError": "tbgcontrol.errors",
     "TBGWarning": "tbgcontrol.errors",
@@ -125,6 +128,7 @@ __all__ = [
     "Schedule",
     "SimulationResult",
     "SingularPoseWarning",
+    "SkidSteerController",
     "SteepTimeBaseWarning",
     "TBGController",
     "TBGInputError",
@@ -133,6 +137,7 @@ __all__ = [
     "TimeBaseGenerator",
     "__version__",
     "compute_atlas",
+    "fit_skid_steer",
     "from_goal_frame",
     "load_npz",
     "make_controller",

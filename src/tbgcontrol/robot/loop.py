@@ -345,7 +345,8 @@ class TBGRobotController(Controller):
         st[S.RVC] = st[S.RWC] = 0.0  # the reference's command since then
         st[S.KH] = st[S.K] = math.nan  # the feedback gain of the period KH
         st[S.HOLD] = 0.0  # aligned (or out of time): hold until a push re-triggers
-        st[S.VP] = st[S.WP] = 0.0  # the previous command
+        # the previous command (the rate limits' base) is kept: a new run (a re-plan, a push)
+        # may start while the robot still moves under it
         st[S.C1T], st[S.C1X], st[S.C1O] = -1.0, 1.0, 0.0  # the xi cache: (tau, xi, 1 - xi)
         st[S.C2T], st[S.C2X], st[S.C2O] = -1.0, 1.0, 0.0
         st[S.TIE] = 1e-12 * tf  # sample times this close are one time

@@ -45,6 +45,7 @@ from numpy.typing import ArrayLike
 
 from .._validate import finite_float, positive_float
 from ..errors import TBGInputError
+from ..geometry import wrap
 from ..plant import DifferentialDrive
 from .limits import Limits
 from .loop import TBGRobotController
@@ -63,10 +64,6 @@ REPLAN_FRACTION = 0.25
 #: goal and a robot a little behind it catches up, while a new run (from rest) would not
 #: (re-planned late, the Husky ended 2-8 cm off where the tracking alone ended 1-4 cm off)
 REPLAN_BEFORE = 0.5
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class SkidSteerController:
@@ -216,7 +213,7 @@ class SkidSteerController:
         self.inner.start(t0, p, tf)
         x, y, th = self._local(p)
         r = math.hypot(x, y)
-        self._design = (t0, r, _wrap(th - 2.0 * math.atan2(y, x)) if r > 0.0 else 0.0)
+        self._design = (t0, r, wrap(th - 2.0 * math.atan2(y, x)) if r > 0.0 else 0.0)
         self._arrival = t0 + self.inner.tf
 
     def _local(self, p: tuple[float, float, float]) -> tuple[float, float, float]:
