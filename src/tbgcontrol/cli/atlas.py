@@ -29,6 +29,7 @@ from ._common import (
 
 if TYPE_CHECKING:
     from ..analysis.atlas import Atlas
+    from ..viz.atlas import FieldImage
 
 NAME = "atlas"
 HELP = "the singularity and feasibility atlas of law (19)"
@@ -73,33 +74,56 @@ def run(args: argparse.Namespace) -> int:
     )
     formats = (("png", "svg") if args.svg else ("png",)) if args.figure else ()
     child = _start_child(beta, args.res, n_workers) if formats and not wants_bar(args) else None
-    frame = None
-    if child is not None:  # the atlas is computed on the other core while the figure is framed
+    frame = images = None
+    if child is not None:
+        # the other core computes the atlas and colour-maps it; this one imports matplotlib,
+        # builds the figure's frame and draws as much of the PNG as needs no data
         try:
-            from ..viz.atlas import atlas_frame
+            from ..viz.atlas import atlas_frame, draw_frame
 
             frame = atlas_frame(beta)
+            if "png" in formats:
+                draw_frame(frame)
         except BaseException:
             child.kill()
             raise
-        atlas = cast("Atlas", child.result())
+        atlas, images = cast("tuple[Atlas, list[FieldImage]]", child.result())
     else:
         atlas = _compute_here(args, beta, points, n_workers, bool(formats))
     from ..viz.atlas import write_atlas
 
     with Outputs() as staged:
         folder = staged.folder(out)
-        write_atlas(atlas, folder, formats, frame)
+        write_atlas(atlas, folder, formats, frame, images)
         summary = (folder / "atlas.md").read_text()
     sys.stdout.write(summary)
     return 0
 
 
 def _start_child(beta: float, res: int, n_workers: int) -> Forked | None:
-    """The atlas computed in a forked process (``None`` where that is not safe)."""
-    from ..analysis.atlas import compute_atlas
+    """The atlas and its images (:func:`_atlas_and_images`) computed in a forked process
+    (``None`` where that is not safe)."""
+    from ..analysis import atlas as _  # noqa: F401  (imported once, here, for the child)
 
-    return Forked.start(compute_atlas, beta, res, n_workers)
+    return Forked.start(_atlas_and_images, beta, res, n_workers)
+
+
+def _atlas_and_images(beta: float, res: int, n_workers: int) -> tuple[Atlas, list[FieldImage]]:
+    """What the forked child computes: the atlas and its colour-mapped fields.
+
+    numba, when it starts, probes for BLAS by importing ``scipy.linalg`` (a quarter of a
+    second here, half of numba's start-up) for its ``np.dot`` and ``np.linalg``; the kernel
+    uses neither. The child only runs the kernel and exits, so there the probe is answered
+    "no BLAS" (``sys.modules[name] = None`` makes that import fail) when neither numba nor
+    scipy.linalg is loaded yet.
+    """
+    if not any(m in sys.modules for m in ("numba", "scipy.linalg")):
+        sys.modules.setdefault("scipy.linalg.cython_blas", None)  # type: ignore[arg-type]
+    from ..analysis.atlas import compute_atlas
+    from ..viz.atlas import field_images
+
+    atlas = compute_atlas(beta, res, n_workers)
+    return atlas, field_images(atlas)
 
 
 def _compute_here(

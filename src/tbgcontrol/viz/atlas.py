@@ -1,27 +1,47 @@
 """The atlas figure (heatmaps of every field) and the atlas files (``tbg atlas``).
 
 The figure is a plain :class:`~matplotlib.figure.Figure` (no pyplot, no global state) with a
-fixed layout, so that each file format is rendered exactly once.
+fixed layout, so that each file format is rendered exactly once. It is made in three parts,
+so that ``tbg atlas`` can spread them over its two processes and over the wait for the data:
+
+- :func:`field_images`: each field colour-mapped to RGBA pixels, with its colour scale. It
+  needs only :mod:`matplotlib.colors` (not the figure machinery), so the process that
+  computed the atlas makes them.
+- :func:`atlas_frame`: everything that does not depend on the data (axes, ticks, titles,
+  labels, the singular lines), and :func:`draw_frame`, which renders that much of the PNG
+  while the data is still being computed.
+- :func:`plot_atlas` puts the images and colour bars in; :func:`write_atlas` writes the
+  files, the PNG by drawing only what the frame held back onto the frame's pixels.
+
+Nothing of matplotlib is imported by this module itself: each function imports what it uses.
 """
 
 from __future__ import annotations
 
 import math
+import struct
+import zlib
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.colors import LogNorm
-from matplotlib.figure import Figure
 
 from ..analysis.atlas import Atlas, save_npz, summary_markdown
 from ..errors import TBGInputError
-from ..io import atomic_write, atomic_write_text
+from ..io import atomic_write, atomic_write_bytes, atomic_write_text
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
+    from matplotlib.axes import Axes
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
 #: Figure formats :func:`write_atlas` can write.
 FORMATS = ("png", "svg", "pdf")
+#: Resolution of the PNG (dots per inch; the figure is 14 x 8.5 in).
+PNG_DPI = 110
 
 
 #: Ticks of the chart's axes (rad) and their labels: the singular set is at +-pi/2.
@@ -49,22 +69,79 @@ TITLES = {
     "min_abs_b1": "min |b1| along the run",
     "turn": "heading turn theta_f - theta0  [rad]",
 }
+#: Fields on a log colour scale (when all their finite values are > 0).
+LOG_FIELDS = ("peak_v", "peak_omega", "peak_accel", "path_length")
+
+
+@dataclass
+class FieldImage:
+    """One field of the atlas as the figure shows it (:func:`field_images`).
+
+    ``rgba`` is ``(n_alpha0, n_psi0, 4)`` uint8, row 0 at ``alpha0 = -pi`` (drawn with
+    ``origin="lower"``); non-finite values (and values <= 0 on a log scale) are transparent.
+    The colour scale runs from ``vmin`` to ``vmax`` (log or linear) in colour map ``cmap``.
+    """
+
+    key: str
+    rgba: np.ndarray
+    log: bool
+    vmin: float
+    vmax: float
+    cmap: str
+
+
+def field_images(atlas: Atlas) -> list[FieldImage]:
+    """Every field of :data:`TITLES` colour-mapped, with its colour scale.
+
+    The log fields run from their smallest finite value to the 99.5th percentile (the
+    singular set's peaks would squash the rest); the others over their finite range. The
+    pixels are those ``imshow`` makes from the values with the same norm and colour map
+    (nearest-neighbour sampling commutes with colour-mapping).
+    """
+    import matplotlib
+    from matplotlib.colors import LogNorm, Normalize
+
+    out = []
+    for key in TITLES:
+        data = np.asarray(getattr(atlas, key), dtype=np.float64).T  # rows: alpha0
+        finite = data[np.isfinite(data)]
+        masked = np.ma.masked_invalid(data)
+        norm: Normalize
+        if key in LOG_FIELDS and finite.size and np.all(finite > 0):
+            lo, hi = float(np.min(finite)), float(np.percentile(finite, 99.5))
+            norm, cmap = LogNorm(vmin=lo, vmax=max(hi, lo * 1.0001)), "viridis"
+        else:
+            norm, cmap = Normalize(), "twilight" if key == "turn" else "viridis"
+            norm.autoscale_None(masked)  # as imshow does: (0, 0) if nothing is finite
+        rgba = matplotlib.colormaps[cmap](norm(masked), bytes=True)
+        vmin, vmax = float(norm.vmin or 0.0), float(norm.vmax or 0.0)
+        out.append(FieldImage(key, rgba, isinstance(norm, LogNorm), vmin, vmax, cmap))
+    return out
 
 
 @dataclass
 class AtlasFrame:
     """The atlas figure before its data: axes with ticks, titles, labels and the singular
-    lines, and an axes for each colour bar (:func:`atlas_frame`)."""
+    lines, and an axes for each colour bar (:func:`atlas_frame`).
+
+    After :func:`draw_frame`, ``canvas`` holds the PNG's pixels of everything but the
+    ``held`` artists (the singular lines and the axes' spines, which are drawn over the
+    images, and the colour-bar axes), which :func:`write_atlas` draws once the data is in.
+    """
 
     figure: Figure
     axes: list[Axes]
     colorbar_axes: list[Axes]
+    canvas: FigureCanvasAgg | None = None
+    held: list[Artist] = field(default_factory=list)
+    dpi: float = 0.0  # the figure's own, while draw_frame has set PNG_DPI
 
 
 def atlas_frame(beta: float) -> AtlasFrame:
     """Everything of the figure that does not depend on the atlas's values (for ``beta``),
     so that it can be built while they are computed."""
     from matplotlib.colorbar import make_axes
+    from matplotlib.figure import Figure
 
     fig = Figure(figsize=(14, 8.5))
     axes = list(fig.subplots(2, 3).ravel())
@@ -96,49 +173,117 @@ def atlas_frame(beta: float) -> AtlasFrame:
     return AtlasFrame(fig, axes, caxes)
 
 
-def plot_atlas(atlas: Atlas, frame: AtlasFrame | None = None) -> Figure:
+def draw_frame(frame: AtlasFrame) -> None:
+    """Render the frame's part of the PNG now (into ``frame.canvas``): all but the artists
+    that lie over the images and the colour-bar axes, which wait for the data."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    held: list[Artist] = [*frame.colorbar_axes]
+    for ax in frame.axes:
+        held += [*ax.lines, *ax.spines.values()]
+    for artist in held:
+        artist.set_visible(False)
+    dpi = frame.figure.dpi
+    try:
+        frame.figure.set_dpi(PNG_DPI)
+        canvas = FigureCanvasAgg(frame.figure)
+        canvas.draw()  # type: ignore[no-untyped-call]
+    finally:
+        for artist in held:
+            artist.set_visible(True)
+    frame.canvas, frame.held, frame.dpi = canvas, held, dpi
+
+
+def plot_atlas(
+    atlas: Atlas, frame: AtlasFrame | None = None, images: Sequence[FieldImage] | None = None
+) -> Figure:
     """Heatmaps of every field with the singular set drawn (into ``frame`` if given, a frame
-    of :func:`atlas_frame` for the same beta)."""
+    of :func:`atlas_frame` for the same beta; ``images``: :func:`field_images` of ``atlas``
+    if already made)."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import LogNorm, Normalize
+
     frame = frame if frame is not None else atlas_frame(atlas.beta)
+    images = images if images is not None else field_images(atlas)
     fig = frame.figure
     ext = (-math.pi, math.pi, -math.pi, math.pi)
-    for ax, cax, key in zip(frame.axes, frame.colorbar_axes, TITLES, strict=True):
-        data = np.asarray(getattr(atlas, key), dtype=np.float64).T  # rows: alpha0
-        finite = data[np.isfinite(data)]
-        if (
-            key in ("peak_v", "peak_omega", "peak_accel", "path_length")
-            and finite.size
-            and np.all(finite > 0)
-        ):
-            lo, hi = float(np.min(finite)), float(np.percentile(finite, 99.5))
-            im = ax.imshow(
-                data,
-                origin="lower",
-                extent=ext,
-                aspect="auto",
-                cmap="viridis",
-                norm=LogNorm(vmin=lo, vmax=max(hi, lo * 1.0001)),
-                interpolation="nearest",
-            )
-        else:
-            im = ax.imshow(
-                data,
-                origin="lower",
-                extent=ext,
-                aspect="auto",
-                cmap="twilight" if key == "turn" else "viridis",
-                interpolation="nearest",
-            )
-        cb = fig.colorbar(im, cax=cax)
-        if isinstance(im.norm, LogNorm):  # a few plain labels: no mathtext, no minor ticks
-            ticks = log_ticks(float(im.norm.vmin or 1.0), float(im.norm.vmax or 1.0))
+    for ax, cax, img in zip(frame.axes, frame.colorbar_axes, images, strict=True):
+        ax.imshow(img.rgba, origin="lower", extent=ext, aspect="auto", interpolation="nearest")
+        norm = (LogNorm if img.log else Normalize)(vmin=img.vmin, vmax=img.vmax)
+        cb = fig.colorbar(ScalarMappable(norm=norm, cmap=img.cmap), cax=cax)
+        if img.log:  # a few plain labels: no mathtext, no minor ticks
+            ticks = log_ticks(img.vmin, img.vmax)
             cb.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
             cb.ax.minorticks_off()
     return fig
 
 
+def png_bytes(fig: Figure, frame: AtlasFrame | None = None) -> bytes:
+    """The PNG of ``fig`` at :data:`PNG_DPI`.
+
+    With ``frame`` drawn by :func:`draw_frame` (and the data plotted into it since), only
+    what it held back is drawn, onto its pixels: per axes the image, singular lines and
+    spines in the order ``Axes.draw`` takes them (by zorder), then the colour-bar axes.
+    Nothing the frame drew overlaps these, so the pixels are those of a whole draw.
+    """
+    dpi = fig.dpi
+    try:
+        if frame is not None and frame.canvas is not None:
+            canvas = frame.canvas
+            renderer = canvas.get_renderer()  # type: ignore[no-untyped-call]
+            for ax in frame.axes:
+                over = [*ax.images, *ax.lines, *ax.spines.values()]
+                for artist in sorted(over, key=lambda a: a.get_zorder()):
+                    artist.draw(renderer)
+            for cax in frame.colorbar_axes:
+                cax.draw(renderer)
+            frame.canvas = None  # its pixels are now the whole figure's
+        else:
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+            fig.set_dpi(PNG_DPI)
+            canvas = FigureCanvasAgg(fig)
+            canvas.draw()  # type: ignore[no-untyped-call]
+        pixels = np.asarray(canvas.buffer_rgba())  # type: ignore[no-untyped-call]
+        return encode_png(pixels, PNG_DPI)
+    finally:
+        fig.set_dpi(frame.dpi if frame is not None and frame.dpi else dpi)
+
+
+def encode_png(rgba: np.ndarray, dpi: float) -> bytes:
+    """A PNG file of 8-bit RGBA pixels (rows top first), zlib level 1 without row filters
+    (a figure's flat colours compress about as well that way, in a third of the time)."""
+    import matplotlib
+
+    h, w, _ = rgba.shape
+    rows = np.empty((h, 1 + 4 * w), dtype=np.uint8)
+    rows[:, 0] = 0  # filter type None
+    rows[:, 1:] = rgba.reshape(h, 4 * w)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
+
+    ppm = int(dpi / 0.0254 + 0.5)  # pixels per metre, as PIL writes it
+    software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    return b"".join(
+        [
+            b"\x89PNG\r\n\x1a\n",
+            chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)),
+            chunk(b"tEXt", b"Software\0" + software.encode("latin-1")),
+            chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1)),
+            chunk(b"IDAT", zlib.compress(rows.tobytes(), 1)),
+            chunk(b"IEND", b""),
+        ]
+    )
+
+
 def write_atlas(
-    atlas: Atlas, out: Path, formats: Sequence[str] = ("png",), frame: AtlasFrame | None = None
+    atlas: Atlas,
+    out: Path,
+    formats: Sequence[str] = ("png",),
+    frame: AtlasFrame | None = None,
+    images: Sequence[FieldImage] | None = None,
 ) -> None:
     """Write ``atlas.npz``, ``atlas.md`` and the figure ``atlas.<fmt>`` for each of ``formats``.
 
@@ -149,23 +294,27 @@ def write_atlas(
     out : Path
         Existing folder.
     formats : sequence of str
-        Figure formats, of :data:`FORMATS` (PNG at 110 dpi); each is rendered once.
+        Figure formats, of :data:`FORMATS` (PNG at :data:`PNG_DPI`); each is rendered once.
     frame : AtlasFrame, optional
-        The figure's frame, built beforehand (:func:`atlas_frame` of the same beta).
+        The figure's frame, built beforehand (:func:`atlas_frame` of the same beta), maybe
+        drawn (:func:`draw_frame`).
+    images : sequence of FieldImage, optional
+        :func:`field_images` of ``atlas``, if made beforehand.
     """
     bad = [f for f in formats if f not in FORMATS]
     if bad:
         raise TBGInputError(f"figure format {bad[0]!r} unknown; one of {', '.join(FORMATS)}")
     save_npz(atlas, out / "atlas.npz")
     if formats:
-        fig = plot_atlas(atlas, frame)
-        for fmt in dict.fromkeys(formats):
+        fig = plot_atlas(atlas, frame, images)
+        # the PNG first: a drawn frame holds its pixels (at PNG_DPI)
+        for fmt in sorted(dict.fromkeys(formats), key=lambda f: f != "png"):
+            if fmt == "png":
+                atomic_write_bytes(out / "atlas.png", png_bytes(fig, frame))
+            else:
 
-            def render(tmp: Path, fmt: str = fmt) -> None:
-                if fmt == "png":  # zlib level 1: a third of the encoding time, ~10% larger
-                    fig.savefig(tmp, format=fmt, dpi=110, pil_kwargs={"compress_level": 1})
-                else:
+                def render(tmp: Path, fmt: str = fmt) -> None:
                     fig.savefig(tmp, format=fmt)
 
-            atomic_write(out / f"atlas.{fmt}", render)
+                atomic_write(out / f"atlas.{fmt}", render)
     atomic_write_text(out / "atlas.md", summary_markdown(atlas))
