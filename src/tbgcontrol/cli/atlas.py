@@ -9,6 +9,7 @@ none; other files in an existing ``--out`` are left alone); a progress bar on a 
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -58,6 +59,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # The command makes about 1e5 objects that live to its end (matplotlib's modules, the
+    # figure's artists) and next to no garbage cycles: the cyclic collector's passes over
+    # them (~0.05 s of the 1.5 s at --res 256) find nothing, so it waits until the end.
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _run(args)
+    finally:
+        if collecting:
+            # what was made meanwhile goes to the oldest generation (freeze, then unfreeze):
+            # collected at the next full collection, not all scanned at the next allocation
+            gc.freeze()
+            gc.unfreeze()
+            gc.enable()
+
+
+def _run(args: argparse.Namespace) -> int:
     beta = open_unit(args.beta, "--beta")
     if args.res < 4:
         raise TBGInputError(f"--res must be >= 4, got {args.res}")

@@ -20,11 +20,13 @@ from __future__ import annotations
 
 import math
 import struct
+import sys
 import zlib
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -119,37 +121,67 @@ def field_images(atlas: Atlas) -> list[FieldImage]:
     return out
 
 
+#: The figure's fixed layout (figure fractions; constrained layout would be solved again for
+#: every file written): a 2 x 3 grid of cells; each cell holds a heatmap and, to its right, its
+#: colour bar, as ``Figure.subplots_adjust`` and ``colorbar.make_axes(shrink=0.85)`` place them.
+FIGSIZE = (14.0, 8.5)
+GRID = {"left": 0.045, "right": 0.985, "bottom": 0.065, "top": 0.92, "wspace": 0.28, "hspace": 0.3}
+COLORBAR = {"fraction": 0.15, "pad": 0.05, "shrink": 0.85, "aspect": 20.0}
+
+Rect = tuple[float, float, float, float]
+
+
+def atlas_layout() -> list[tuple[Rect, Rect]]:
+    """Per field, in :data:`TITLES` order (rows from the top), the rectangles
+    ``(left, bottom, width, height)`` of its heatmap and of its colour bar."""
+    g, c = GRID, COLORBAR
+    cell_w = (g["right"] - g["left"]) / (3 + 2 * g["wspace"])
+    cell_h = (g["top"] - g["bottom"]) / (2 + g["hspace"])
+    out = []
+    for i in range(6):
+        row, col = divmod(i, 3)
+        x0 = g["left"] + col * cell_w * (1 + g["wspace"])
+        y0 = g["top"] - (row + 1) * cell_h - row * cell_h * g["hspace"]
+        heatmap = (x0, y0, cell_w * (1 - c["fraction"] - c["pad"]), cell_h)
+        bar_h = c["shrink"] * cell_h  # the bar: 1/aspect as wide as tall, on the page
+        bar_w = bar_h * FIGSIZE[1] / (c["aspect"] * FIGSIZE[0])
+        bar = (x0 + cell_w * (1 - c["fraction"]), y0 + (1 - c["shrink"]) / 2 * cell_h, bar_w, bar_h)
+        out.append((heatmap, bar))
+    return out
+
+
 @dataclass
 class AtlasFrame:
-    """The atlas figure before its data: axes with ticks, titles, labels and the singular
-    lines, and an axes for each colour bar (:func:`atlas_frame`).
+    """The atlas figure before its data (:func:`atlas_frame`): the heatmaps' axes with ticks,
+    titles, labels and the singular lines, and the place of each colour bar.
 
     After :func:`draw_frame`, ``canvas`` holds the PNG's pixels of everything but the
     ``held`` artists (the singular lines and the axes' spines, which are drawn over the
-    images, and the colour-bar axes), which :func:`write_atlas` draws once the data is in.
+    images); :func:`plot_atlas` adds the images and the colour bars (``bars``: their
+    artists) and :func:`png_bytes` draws what is missing onto those pixels.
     """
 
     figure: Figure
     axes: list[Axes]
-    colorbar_axes: list[Axes]
+    colorbar_rects: list[Rect]
     canvas: FigureCanvasAgg | None = None
     held: list[Artist] = field(default_factory=list)
+    bars: list[Artist] = field(default_factory=list)
     dpi: float = 0.0  # the figure's own, while draw_frame has set PNG_DPI
 
 
 def atlas_frame(beta: float) -> AtlasFrame:
     """Everything of the figure that does not depend on the atlas's values (for ``beta``),
     so that it can be built while they are computed."""
-    from matplotlib.colorbar import make_axes
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(14, 8.5))
-    axes = list(fig.subplots(2, 3).ravel())
-    # a fixed layout: constrained layout would be solved again for every file written
-    fig.subplots_adjust(left=0.045, right=0.985, bottom=0.065, top=0.92, wspace=0.28, hspace=0.3)
-    caxes = []
-    for i, (ax, key) in enumerate(zip(axes, TITLES, strict=True)):
-        caxes.append(make_axes(ax, shrink=0.85)[0])
+    fig = Figure(figsize=FIGSIZE)
+    fig.suppressComposite = True  # the colour ramps: one image each in a vector file too
+    axes, rects = [], []
+    for i, (key, (heatmap, bar)) in enumerate(zip(TITLES, atlas_layout(), strict=True)):
+        ax = fig.add_axes(heatmap)
+        axes.append(ax)
+        rects.append(bar)
         for x in (-math.pi / 2, math.pi / 2):
             ax.axvline(x, color="w", lw=1.2, ls="--", zorder=3)
         for y in (-math.pi, math.pi - 1e-9):
@@ -170,15 +202,15 @@ def atlas_frame(beta: float) -> AtlasFrame:
         "(psi0 = +-pi/2), red alpha0 = +-pi",
         fontsize=11,
     )
-    return AtlasFrame(fig, axes, caxes)
+    return AtlasFrame(fig, axes, rects)
 
 
 def draw_frame(frame: AtlasFrame) -> None:
     """Render the frame's part of the PNG now (into ``frame.canvas``): all but the artists
-    that lie over the images and the colour-bar axes, which wait for the data."""
+    that lie over the images, which wait for the data with the images and colour bars."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    held: list[Artist] = [*frame.colorbar_axes]
+    held: list[Artist] = []
     for ax in frame.axes:
         held += [*ax.lines, *ax.spines.values()]
     for artist in held:
@@ -200,31 +232,106 @@ def plot_atlas(
     """Heatmaps of every field with the singular set drawn (into ``frame`` if given, a frame
     of :func:`atlas_frame` for the same beta; ``images``: :func:`field_images` of ``atlas``
     if already made)."""
-    from matplotlib.cm import ScalarMappable
-    from matplotlib.colors import LogNorm, Normalize
-
     frame = frame if frame is not None else atlas_frame(atlas.beta)
     images = images if images is not None else field_images(atlas)
-    fig = frame.figure
     ext = (-math.pi, math.pi, -math.pi, math.pi)
-    for ax, cax, img in zip(frame.axes, frame.colorbar_axes, images, strict=True):
+    for ax, rect, img in zip(frame.axes, frame.colorbar_rects, images, strict=True):
         ax.imshow(img.rgba, origin="lower", extent=ext, aspect="auto", interpolation="nearest")
-        norm = (LogNorm if img.log else Normalize)(vmin=img.vmin, vmax=img.vmax)
-        cb = fig.colorbar(ScalarMappable(norm=norm, cmap=img.cmap), cax=cax)
-        if img.log:  # a few plain labels: no mathtext, no minor ticks
-            ticks = log_ticks(img.vmin, img.vmax)
-            cb.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
-            cb.ax.minorticks_off()
-    return fig
+        frame.bars += colorbar(frame.figure, rect, img)
+    return frame.figure
+
+
+def colorbar(fig: Figure, rect: Rect, img: FieldImage) -> list[Artist]:
+    """The colour bar of ``img`` in ``rect`` (figure fractions), added to ``fig``; returns its
+    artists.
+
+    It looks as ``Figure.colorbar`` draws one, but is made of four plain artists (the colour
+    ramp, its outline, the tick marks, a text per label) instead of an axes with its axis
+    machinery, which cost four times as much to make and draw. Ticks: on a log scale a few
+    round values (:func:`log_ticks`, plain labels); on a linear one matplotlib's default
+    locator and formatter for an axis of the bar's length.
+    """
+    import matplotlib as mpl
+    from matplotlib.image import BboxImage
+    from matplotlib.lines import Line2D
+    from matplotlib.markers import TICKRIGHT
+    from matplotlib.patches import Rectangle
+    from matplotlib.ticker import MaxNLocator, ScalarFormatter
+    from matplotlib.transforms import Bbox, TransformedBbox, offset_copy
+
+    rc = mpl.rcParams
+    x, y, w, h = rect
+    cmap = mpl.colormaps[img.cmap]
+    ramp = BboxImage(
+        TransformedBbox(Bbox.from_bounds(x, y, w, h), fig.transFigure),
+        interpolation="nearest",
+        origin="lower",
+    )
+    ramp.set_data(cmap(np.arange(cmap.N), bytes=True)[:, None, :])  # one band per colour
+    outline = Rectangle(
+        (x, y), w, h, transform=fig.transFigure, fill=False,
+        linewidth=rc["axes.linewidth"], edgecolor=rc["axes.edgecolor"],
+    )  # fmt: skip
+    if img.log:
+        values = log_ticks(img.vmin, img.vmax)
+        lo, hi = math.log10(img.vmin), math.log10(img.vmax)
+        where = [(math.log10(v) - lo) / (hi - lo) for v in values]
+        labels = [f"{v:g}" for v in values]
+    else:
+        lo, hi = _nonsingular(img.vmin, img.vmax)
+        size = mpl.font_manager.FontProperties(size=rc["ytick.labelsize"]).get_size_in_points()
+        space = max(int(h * FIGSIZE[1] * 72 / (2 * size)), 1)  # YAxis.get_tick_space
+        ticks = MaxNLocator(nbins=space, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
+        tol = 1e-10 * (hi - lo)
+        values = [float(v) for v in ticks if lo - tol <= v <= hi + tol]
+        fmt = ScalarFormatter()
+        fmt.create_dummy_axis()
+        assert fmt.axis is not None
+        fmt.axis.set_view_interval(lo, hi)  # the formatter's offset and digits see the range
+        labels = fmt.format_ticks(values)
+        where = [(v - lo) / (hi - lo) for v in values]
+    ys = [y + f * h for f in where]
+    color = rc["ytick.color"]
+    label_color = color if rc["ytick.labelcolor"] == "inherit" else rc["ytick.labelcolor"]
+    tick: Any = TICKRIGHT  # a tick mark to the right: matplotlib's marker 1
+    marks = Line2D(
+        [x + w] * len(ys), ys, transform=fig.transFigure, linestyle="none", marker=tick,
+        markersize=rc["ytick.major.size"], markeredgewidth=rc["ytick.major.width"], color=color,
+    )  # fmt: skip
+    beside = offset_copy(
+        fig.transFigure, fig=fig, x=rc["ytick.major.size"] + rc["ytick.major.pad"], units="points"
+    )
+    artists: list[Artist] = [ramp, outline, marks]
+    for f, text in zip(ys, labels, strict=True):
+        label = fig.text(x + w, f, text, transform=beside, ha="left", va="center_baseline",
+                         fontsize=rc["ytick.labelsize"], color=label_color)  # fmt: skip
+        artists.append(label)
+    for artist in artists[:3]:
+        fig.add_artist(artist)
+    return artists
+
+
+def _nonsingular(lo: float, hi: float, expander: float = 0.1) -> tuple[float, float]:
+    """The range a colour bar shows for ``[lo, hi]``: widened by ``expander`` (of the
+    values, or absolute around 0) when empty, as ``Figure.colorbar`` widens it."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return -expander, expander
+    lo, hi = min(lo, hi), max(lo, hi)
+    big = max(abs(lo), abs(hi))
+    if big < 1e6 / 1e-15 * sys.float_info.min or (hi - lo <= big * 1e-15 and big == 0):
+        return -expander, expander
+    if hi - lo <= big * 1e-15:
+        return lo - expander * abs(lo), hi + expander * abs(hi)
+    return lo, hi
 
 
 def png_bytes(fig: Figure, frame: AtlasFrame | None = None) -> bytes:
     """The PNG of ``fig`` at :data:`PNG_DPI`.
 
     With ``frame`` drawn by :func:`draw_frame` (and the data plotted into it since), only
-    what it held back is drawn, onto its pixels: per axes the image, singular lines and
-    spines in the order ``Axes.draw`` takes them (by zorder), then the colour-bar axes.
-    Nothing the frame drew overlaps these, so the pixels are those of a whole draw.
+    what it lacks is drawn, onto its pixels: per axes the image, singular lines and spines
+    in the order ``Axes.draw`` takes them (by zorder), then the colour bars. Nothing the
+    frame drew overlaps these, so the pixels are those of a whole draw.
     """
     dpi = fig.dpi
     try:
@@ -235,8 +342,8 @@ def png_bytes(fig: Figure, frame: AtlasFrame | None = None) -> bytes:
                 over = [*ax.images, *ax.lines, *ax.spines.values()]
                 for artist in sorted(over, key=lambda a: a.get_zorder()):
                     artist.draw(renderer)
-            for cax in frame.colorbar_axes:
-                cax.draw(renderer)
+            for artist in frame.bars:
+                artist.draw(renderer)
             frame.canvas = None  # its pixels are now the whole figure's
         else:
             from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -248,6 +355,25 @@ def png_bytes(fig: Figure, frame: AtlasFrame | None = None) -> bytes:
         return encode_png(pixels, PNG_DPI)
     finally:
         fig.set_dpi(frame.dpi if frame is not None and frame.dpi else dpi)
+
+
+def _deflate(rows: np.ndarray, parts: int = 2) -> bytes:
+    """``zlib.compress(rows, 1)``'s format, compressed in ``parts`` threads (zlib releases the
+    GIL): each part a raw deflate stream ending on a byte boundary (a full flush), joined
+    under one zlib header and the Adler-32 of the whole."""
+    data = memoryview(rows.tobytes())
+    cuts = [len(data) * k // parts for k in range(parts + 1)]
+
+    def part(k: int) -> bytes:
+        z = zlib.compressobj(1, zlib.DEFLATED, -15)
+        last = k == parts - 1
+        return z.compress(data[cuts[k] : cuts[k + 1]]) + z.flush(
+            zlib.Z_FINISH if last else zlib.Z_FULL_FLUSH
+        )
+
+    with ThreadPoolExecutor(max_workers=parts) as pool:
+        body = b"".join(pool.map(part, range(parts)))
+    return b"\x78\x01" + body + struct.pack(">I", zlib.adler32(data))
 
 
 def encode_png(rgba: np.ndarray, dpi: float) -> bytes:
@@ -272,7 +398,7 @@ def encode_png(rgba: np.ndarray, dpi: float) -> bytes:
             chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0)),
             chunk(b"tEXt", b"Software\0" + software.encode("latin-1")),
             chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1)),
-            chunk(b"IDAT", zlib.compress(rows.tobytes(), 1)),
+            chunk(b"IDAT", _deflate(rows)),
             chunk(b"IEND", b""),
         ]
     )
