@@ -249,7 +249,8 @@ def colorbar(fig: Figure, rect: Rect, img: FieldImage) -> list[Artist]:
     ramp, its outline, the tick marks, a text per label) instead of an axes with its axis
     machinery, which cost four times as much to make and draw. Ticks: on a log scale a few
     round values (:func:`log_ticks`, plain labels); on a linear one matplotlib's default
-    locator and formatter for an axis of the bar's length.
+    locator and formatter for an axis of the bar's length (whole values, ``%.12g``, where
+    that formatter would need an offset or a factor written above the bar).
     """
     import matplotlib as mpl
     from matplotlib.image import BboxImage
@@ -289,6 +290,8 @@ def colorbar(fig: Figure, rect: Rect, img: FieldImage) -> list[Artist]:
         assert fmt.axis is not None
         fmt.axis.set_view_interval(lo, hi)  # the formatter's offset and digits see the range
         labels = fmt.format_ticks(values)
+        if fmt.get_offset():  # no offset or factor text above the bar: whole labels instead
+            labels = [f"{v:.12g}" for v in values]
         where = [(v - lo) / (hi - lo) for v in values]
     ys = [y + f * h for f in where]
     color = rc["ytick.color"]
