@@ -15,6 +15,7 @@ counted, so the fraction is an upper bound of how far the kernel could still go.
 
 from __future__ import annotations
 
+import compileall
 import math
 import os
 import subprocess
@@ -28,6 +29,7 @@ from pathlib import Path
 import numpy as np
 from scipy.special import betaincinv
 
+import tbgcontrol
 from tbgcontrol.analysis.atlas import compute_atlas
 from tbgcontrol.analysis.batch import N_FAR, N_NEAR, integrate_reduced, simulate_batch
 
@@ -274,6 +276,9 @@ def cli_rows(quick: bool) -> list[dict[str, object]]:
     plain numpy / matplotlib work timed in the same run (no code of this project)."""
     n = 100_000 if quick else 1_000_000
     rows = []
+    # the package's bytecode compiled first, as pip compiles it at install: a checkout run with
+    # PYTHONDONTWRITEBYTECODE set would otherwise compile every module it imports, every time
+    compileall.compile_dir(str(Path(tbgcontrol.__file__).parent), quiet=1)
     with tempfile.TemporaryDirectory() as d:
         folder = Path(d)
         starts = _random_starts(n, seed=2)
