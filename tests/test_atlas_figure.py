@@ -1,14 +1,16 @@
 """The atlas figure of ``tbg atlas``: its PNG writer, the frame drawn ahead of the data, the
-colour-mapped fields and the plain colour bars against what matplotlib draws for them, and
-the forked child's computation without scipy.linalg."""
+colour-mapped fields, the heatmap artist and the plain colour bars against what matplotlib
+draws for them, and the forked child's computation without scipy.linalg."""
 
 from __future__ import annotations
 
 import io
+import json
 import math
 import subprocess
 import sys
 import zlib
+from typing import Literal
 
 import numpy as np
 import pytest
@@ -16,13 +18,17 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
+from matplotlib.image import AxesImage
 from matplotlib.text import Text
 from PIL import Image
 
 from tbgcontrol.analysis.atlas import compute_atlas
+from tbgcontrol.analysis.batch import integrate_reduced
+from tbgcontrol.viz._nearest import NearestImage
 from tbgcontrol.viz.atlas import (
     FIGSIZE,
     PNG_DPI,
+    TITLES,
     FieldImage,
     _deflate,
     atlas_frame,
@@ -67,6 +73,37 @@ def test_deflate_in_parts_is_one_zlib_stream(parts: int, size: tuple[int, int]) 
     assert zlib.decompress(_deflate(rows, parts)) == rows.tobytes()
 
 
+@pytest.mark.parametrize(
+    ("origin", "extent"),
+    [("lower", (-math.pi, math.pi, -math.pi, math.pi)), ("upper", (2.0, -1.0, 0.5, 7.0))],
+)
+def test_nearest_image_draws_what_axes_image_draws(
+    origin: Literal["lower", "upper"], extent: tuple[float, float, float, float]
+) -> None:
+    """NearestImage against AxesImage (Agg's nearest filter) over sizes, resolutions and
+    places, transparent pixels and a reversed axis included: the same pixels but where a
+    screen pixel's centre falls on a data pixel's edge (Agg rounds it to 1/256 pixel)."""
+    rng = np.random.default_rng(3)
+    differ = total = 0
+    for k in range(6):
+        a = rng.integers(0, 256, size=(*rng.integers(2, 300, size=2), 4), dtype=np.uint8)
+        a[..., 3] = np.where(rng.random(a.shape[:2]) < 0.1, 0, 255)
+        drawn = []
+        for kind in (AxesImage, NearestImage):
+            fig = Figure(figsize=(3 + k % 5, 2 + k % 4), dpi=60 + 13 * k)
+            ax = fig.add_axes((0.1 + 0.01 * k, 0.13, 0.7, 0.66))
+            im = kind(ax, origin=origin, interpolation="nearest", extent=extent)
+            im.set_data(a)
+            im.set_clip_path(ax.patch)
+            ax.add_image(im)
+            ax.set_xlim(*extent[:2])
+            ax.set_ylim(*extent[2:])
+            drawn.append(_draw(fig).astype(int))
+        diff = np.abs(drawn[0] - drawn[1]).max(axis=2)
+        differ, total = differ + int(np.count_nonzero(diff)), total + diff.size
+    assert differ <= 1e-3 * total
+
+
 def test_frame_drawn_ahead_gives_the_whole_draw() -> None:
     """The PNG of a frame drawn before the data (the held-back artists drawn after) is the
     PNG of the finished figure drawn at once, pixel for pixel."""
@@ -80,7 +117,7 @@ def test_frame_drawn_ahead_gives_the_whole_draw() -> None:
     a, b = _pixels(ahead), _pixels(at_once)
     assert a.shape == (round(FIGSIZE[1] * PNG_DPI), round(FIGSIZE[0] * PNG_DPI), 4)
     np.testing.assert_array_equal(a, b)
-    assert len(np.unique(a.reshape(-1, 4), axis=0)) > 100  # the heatmaps are there
+    assert np.unique(a.view(np.uint32)).size > 100  # the heatmaps are there
 
 
 @pytest.mark.parametrize("beta", [0.3, 0.75])
@@ -158,19 +195,22 @@ def test_colorbar_labels_stand_alone(vmin: float, vmax: float) -> None:
 
 
 def test_the_childs_computation_needs_no_scipy_linalg() -> None:
-    """What the forked child of ``tbg atlas`` computes, in a fresh interpreter: the same
-    atlas, the kernel compiled (where numba is installed), scipy.linalg never imported."""
+    """What the forked child of ``tbg atlas`` computes, in a fresh interpreter: the kernel
+    compiled (where numba is installed) and scipy.linalg never imported; the atlas the numpy
+    engine gives here at sampled grid points, the images of all six fields."""
     code = (
-        "import sys, numpy as np\n"
+        "import sys, json, numpy as np\n"
         "from tbgcontrol.cli.atlas import _atlas_and_images\n"
         "atlas, images = _atlas_and_images(0.7, 256, 1)\n"  # 256^2: numba by 'auto'
         "from tbgcontrol.analysis import _kernel as K\n"
-        "print('scipy.linalg' in sys.modules, K.HAVE_NUMBA == K.state['compiled_ran'],"
-        " len(images), repr(float(np.sum(atlas.peak_v))))\n"
+        "print(json.dumps(['scipy.linalg' in sys.modules, K.HAVE_NUMBA == K.state['compiled_ran'],"
+        " [i.key for i in images], atlas.peak_v.ravel()[::997].tolist()]))\n"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=sub_env(), timeout=120, check=True)  # fmt: skip
-    loaded, compiled, n, total = res.stdout.split()
-    assert (loaded, compiled, n) == ("False", "True", "6")
-    here = compute_atlas(0.7, 256)
-    assert float(total) == pytest.approx(float(np.sum(here.peak_v)), rel=1e-12)
+    loaded, compiled, keys, peaks = json.loads(res.stdout)
+    assert not loaded and compiled and keys == list(TITLES)
+    axis = np.linspace(-np.pi, np.pi, 256, endpoint=False)
+    psi, alpha = (g.ravel()[::997] for g in np.meshgrid(axis, axis, indexing="ij"))
+    here = integrate_reduced(psi, alpha, 0.7, engine="numpy").peak_v
+    np.testing.assert_allclose(peaks, here, rtol=1e-12)

@@ -232,11 +232,18 @@ def plot_atlas(
     """Heatmaps of every field with the singular set drawn (into ``frame`` if given, a frame
     of :func:`atlas_frame` for the same beta; ``images``: :func:`field_images` of ``atlas``
     if already made)."""
+    from ._nearest import NearestImage
+
     frame = frame if frame is not None else atlas_frame(atlas.beta)
     images = images if images is not None else field_images(atlas)
     ext = (-math.pi, math.pi, -math.pi, math.pi)
     for ax, rect, img in zip(frame.axes, frame.colorbar_rects, images, strict=True):
-        ax.imshow(img.rgba, origin="lower", extent=ext, aspect="auto", interpolation="nearest")
+        # imshow(img.rgba, origin="lower", extent=ext, interpolation="nearest"), drawn by
+        # indexing rather than Agg's float resampler
+        heatmap = NearestImage(ax, origin="lower", extent=ext, interpolation="nearest")
+        heatmap.set_data(img.rgba)
+        heatmap.set_clip_path(ax.patch)
+        ax.add_image(heatmap)
         frame.bars += colorbar(frame.figure, rect, img)
     return frame.figure
 
