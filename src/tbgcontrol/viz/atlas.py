@@ -254,10 +254,10 @@ def colorbar(fig: Figure, rect: Rect, img: FieldImage) -> list[Artist]:
 
     It looks as ``Figure.colorbar`` draws one, but is made of four plain artists (the colour
     ramp, its outline, the tick marks, a text per label) instead of an axes with its axis
-    machinery, which cost four times as much to make and draw. Ticks: on a log scale a few
-    round values (:func:`log_ticks`, plain labels); on a linear one matplotlib's default
-    locator and formatter for an axis of the bar's length (whole values, ``%.12g``, where
-    that formatter would need an offset or a factor written above the bar).
+    machinery (the atlas's six: 0.06 s to make and draw here, against 0.20 s). Ticks: on a
+    log scale a few round values (:func:`log_ticks`, plain labels); on a linear one
+    matplotlib's default locator and formatter for an axis of the bar's length (whole values,
+    ``%.12g``, where that formatter would need an offset or a factor written above the bar).
     """
     import matplotlib as mpl
     from matplotlib.image import BboxImage
