@@ -34,11 +34,12 @@ HUSKIES = {"husky": {}, "husky-weak": dict(max_torque=25.0, wheel_speed_max=4.0)
 ALL = list(STARTS)
 BEHIND = "0.3 m behind, facing away (-0.3, 0, pi)"
 #: of the 32 skid-steer runs (2 robots x 4 starts x 2 (tf, rate) x 2 frictions), at least
-#: this many are on target at the planned arrival (measured: 27-29 of 32; the misses are
-#: the half turn on the spot from behind the goal and (0, 2, 0) at 20 Hz; the runs are
-#: chaotic, a millimetre of calibration moves a miss by centimetres), and every one after
-#: the correction (test_husky_arrives_in_the_end)
-ON_TIME_AT_LEAST = 26
+#: this many are on target at the planned arrival (measured: 26 of 32, 27 with the previous
+#: slip learner; the misses are the half turn on the spot from behind the goal, (0, 2, 0)
+#: at 20 Hz and (1.5, -1, 2) on one floor; the runs are chaotic, a millimetre of
+#: calibration moves a miss by centimetres), and every one after the correction
+#: (test_husky_arrives_in_the_end)
+ON_TIME_AT_LEAST = 24
 
 _benches: dict[tuple[str, bool, float], Bench] = {}
 

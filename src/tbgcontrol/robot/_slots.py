@@ -24,7 +24,7 @@ from .limits import C_SIZE
     # counters (stats)
     N_CALLS, N_FALLBACK, N_SCANNED, N_BOUNDED, N_SAT, N_YIELD, N_TERM, N_ALIGN,
     # the estimator: parameters
-    E_FG, E_LEARN, E_WIN, E_LAM, E_THRW, E_THRV,
+    E_FG, E_LEARN, E_WIN, E_LAM, E_THRW, E_THRV, E_LAGMAX,
     # the estimator: estimate, odometry, gains, least-squares sums
     E_HAS, EX, EY, ETH, E_T, O_HAS, O_T, O_V, O_W, KV, KW, NAVG,
     # the estimator: least-squares sums of the speed (V..) and turn (W..) gains
@@ -33,7 +33,7 @@ from .limits import C_SIZE
     H0, NH, HCAP, RS, RN, RCAP,
     # the clamp (HASCL, then C_SIZE parameters from CL, laid out as limits.C_V ..)
     HASCL, CL,
-) = range(85)
+) = range(86)
 # fmt: on
 
 #: length of the state vector

@@ -90,8 +90,10 @@ from ._slots import (
     K,
 )
 from .estimator import (
+    _gain_step,
     _learn,
     _nearest,
+    _rate,
     _ring_append,
     _travel,
     _trim,
@@ -345,6 +347,8 @@ FAMILY: list[Callable[..., Any]] = [
     _ring_append,
     _travel,
     _nearest,
+    _rate,
+    _gain_step,
     _learn,
     update,
     _trim,

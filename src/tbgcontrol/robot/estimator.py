@@ -26,6 +26,7 @@ from ..plant import arc
 from ._slots import (
     E_FG,
     E_HAS,
+    E_LAGMAX,
     E_LAM,
     E_LEARN,
     E_T,
@@ -64,7 +65,7 @@ Floats = MutableSequence[float]
 #: bounds of the learned gains
 KV_RANGE = (0.5, 1.5)
 KW_RANGE = (0.15, 1.5)
-#: the largest actuator lag the slip learning allows for, s (see :func:`_learn`)
+#: the largest actuator lag the slip learning allows for by default, s (see :func:`_learn`)
 LAG_MAX = 0.1
 #: the speed gain is learned only on commands whose turning radius exceeds this, m (a skid
 #: steer turning on the spot moves its reference point without driving, and the speed gain
@@ -78,6 +79,7 @@ def setup(
     filter_gain: float,
     learn: bool,
     period: float,
+    lag_max: float = 0.1,
 ) -> int:
     """Write the estimator's parameters into ``s``; return the learning window (samples).
 
@@ -93,7 +95,10 @@ def setup(
         Learn the effective gains ``kv``, ``kw``.
     period : float
         Nominal sample period, s (sets the learning window).
+    lag_max : float
+        Largest actuator lag the slip learning allows for, s (:func:`_learn`).
     """
+    s[E_LAGMAX] = lag_max
     s[E_FG] = filter_gain if noise is not None else 1.0
     s[E_LEARN] = 1.0 if learn else 0.0
     sxy, sth = noise if noise is not None else (0.0, 0.0)
@@ -357,7 +362,6 @@ def _learn(
     nothing from its lag; a skid steer turning at 0.3 of the command learns it at once, to
     within the band, and exactly in a steady state).
     """
-    lam = s[E_LAM]
     dth = mth - tha
     if not -3.0 < dth < 3.0:  # wrap is the identity there
         dth = wrap(dth)
@@ -368,32 +372,46 @@ def _learn(
     aiv = ivb if ivb >= 0.0 else -ivb
     aiw = iwb if iwb >= 0.0 else -iwb
     if aiw > thr:
-        ratio = dth / iwb
-        adth = dth if dth >= 0.0 else -dth
-        rate = (dwb if dwb >= 0.0 else -dwb) / aiw
-        if adth > 0.0:
-            rate += (dth - dth0 if dth >= dth0 else dth0 - dth) / (adth * span)
-        kw = _nearest(s[KW], ratio, LAG_MAX * rate)
-        s[W11] = lam * s[W11] + iwb * iwb
-        s[WB1] = lam * s[WB1] + iwb * iwb * kw
-        kw = s[WB1] / s[W11]
-        s[KW] = KW_RANGE[0] if kw < KW_RANGE[0] else KW_RANGE[1] if kw > KW_RANGE[1] else kw
+        _gain_step(s, W11, WB1, KW, iwb, dth / iwb, _rate(dwb, aiw, dth, dth0, span), KW_RANGE)
     if aiv > s[E_THRV] and -0.05 < dth < 0.05 and -0.05 < dth0 < 0.05 and aiw * CURVE_RADIUS < aiv:
         # travel along the arc: its chord projected on the start heading, / sinc(dth)
         # (not while turning fast: a point off the turning centre then moves without
         # driving, and would pass for speed)
         dist = _travel(mx - xa, my - ya, tha, dth)
         dist0 = _travel(xa - xp, ya - yp, thp, dth0)
-        ratio = dist / ivb
-        adist = dist if dist >= 0.0 else -dist
-        rate = (dvb if dvb >= 0.0 else -dvb) / aiv
-        if adist > 0.0:
-            rate += (dist - dist0 if dist >= dist0 else dist0 - dist) / (adist * span)
-        kv = _nearest(s[KV], ratio, LAG_MAX * rate)
-        s[V11] = lam * s[V11] + ivb * ivb
-        s[VB1] = lam * s[VB1] + ivb * ivb * kv
-        kv = s[VB1] / s[V11]
-        s[KV] = KV_RANGE[0] if kv < KV_RANGE[0] else KV_RANGE[1] if kv > KV_RANGE[1] else kv
+        _gain_step(s, V11, VB1, KV, ivb, dist / ivb, _rate(dvb, aiv, dist, dist0, span), KV_RANGE)
+
+
+def _rate(dc: float, ic: float, m: float, m0: float, span: float) -> float:
+    """Relative rate of change (1/s) across a window of ``span`` s: of the command (its
+    change ``dc`` over its integral ``ic`` > 0) plus of the measured motion (``m`` over the
+    window, ``m0`` over the one before)."""
+    rate = (dc if dc >= 0.0 else -dc) / ic
+    am = m if m >= 0.0 else -m
+    if am > 0.0:
+        rate += (m - m0 if m >= m0 else m0 - m) / (am * span)
+    return rate
+
+
+def _gain_step(
+    s: Floats,
+    a: int,
+    b: int,
+    k: int,
+    x: float,
+    ratio: float,
+    rate: float,
+    bounds: tuple[float, float],
+) -> None:
+    """One forgetting least-squares step of the gain in slot ``k`` (sums in ``a``, ``b``)
+    on a window of commanded integral ``x`` whose motion over command is ``ratio``: the
+    point of the lag's band (the lag allowed for times ``rate``) nearest to the gain."""
+    lam = s[E_LAM]
+    g = _nearest(s[k], ratio, s[E_LAGMAX] * rate)
+    s[a] = lam * s[a] + x * x
+    s[b] = lam * s[b] + x * x * g
+    g = s[b] / s[a]
+    s[k] = bounds[0] if g < bounds[0] else bounds[1] if g > bounds[1] else g
 
 
 def _nearest(k: float, ratio: float, rel: float) -> float:

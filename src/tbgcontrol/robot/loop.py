@@ -103,6 +103,11 @@ class TBGRobotController(Controller):
         Time constant of the terminal and alignment feedback, s (at least 2.5 periods).
     learn_slip : bool
         Learn the effective speed and turn gains on-line. Default True.
+    slip_lag : float
+        Largest actuator lag (s) the slip learning allows for: a window's motion that a
+        lag this long behind the changing command could explain is not read as slip
+        (:mod:`~tbgcontrol.robot.estimator`). Default 0.1; 0 reads every shortfall as slip
+        (fast, but a torque-limited robot's lag then passes for slip).
     align_time : float
         Longest final alignment after ``tf``, s (then the robot holds). Default 2.
     headroom : float
@@ -154,6 +159,7 @@ class TBGRobotController(Controller):
         terminal_distance: float = 0.02,
         feedback_time: float = 0.1,
         learn_slip: bool = True,
+        slip_lag: float = estimator.LAG_MAX,
         align_time: float = 2.0,
         headroom: float = 1.0,
         track: bool = True,
@@ -187,6 +193,7 @@ class TBGRobotController(Controller):
             raise TBGInputError(f"headroom must lie in (0, 1], got {headroom!r}")
         self.latency = nonnegative_float(latency, "latency")
         self.learn_slip = bool(learn_slip)
+        self.slip_lag = nonnegative_float(slip_lag, "slip_lag")
         self.track = bool(track)
         # gains are learned while the law runs; on the reference too when tracking from the
         # start without noise (under declared noise the reference is not learned on)
@@ -498,7 +505,7 @@ class TBGRobotController(Controller):
         """The estimator for period ``h`` (s): its parameters, history and ring."""
         self._period = h
         st = self._st
-        win = estimator.setup(st, self.noise, self.filter_gain, self.learn_slip, h)
+        win = estimator.setup(st, self.noise, self.filter_gain, self.learn_slip, h, self.slip_lag)
         cap = 2 * (S.H_KEEP + 2) + win
         st[S.HCAP] = float(cap)
         if self._jit:

@@ -50,12 +50,17 @@ from ..plant import DifferentialDrive
 from .limits import Limits
 from .loop import TBGRobotController
 
-__all__ = ["FEEDBACK_TIME", "SkidSteerController", "fit_skid_steer"]
+__all__ = ["FEEDBACK_TIME", "SLIP_LAG", "SkidSteerController", "fit_skid_steer"]
 
 #: the inner loop's default ``feedback_time``, s: a skid steer answers a turn command in
 #: 0.2-0.5 s (wheel scrub), and the default 0.1 s made the Husky's last metres overshoot
 #: and swerve on the physics bench (36 mm off from (-2, 1, 0) against 4 mm at 0.4 s)
 FEEDBACK_TIME = 0.4
+#: the inner loop's default ``slip_lag``, s: the calibration has taken out the skid steer's
+#: turn gain, and what is left (a turn that varies with speed and floor) must be learned at
+#: once; with the two-wheel robots' 0.1 s allowance 22 of the bench's 32 runs were on
+#: target at their planned arrival, 27 with none
+SLIP_LAG = 0.0
 #: a re-plan needs the distance to differ from the design's by this fraction of it too:
 #: a new run starts from rest, so re-planning a robot that merely lags along its path
 #: (5 cm at 0.3 m/s is 0.17 s) brakes it for nothing
@@ -131,6 +136,7 @@ class SkidSteerController:
         self.robot = robot
         eff = DifferentialDrive(robot.wheel_radius, robot.track / self.turn_gain)
         kwargs.setdefault("feedback_time", FEEDBACK_TIME)
+        kwargs.setdefault("slip_lag", SLIP_LAG)
         self.inner = TBGRobotController(
             tf, beta, goal=self._point((gx, gy, gth)), robot=eff, limits=limits, **kwargs
         )
