@@ -433,7 +433,7 @@ class Bench:
             rec["pi"].append(pitch)
             self.advance(sub)
             if tbg:  # a controller that re-plans may arrive later: run until then
-                tf_now = float(controller.tf)
+                tf_now = float(getattr(controller, "tf", tf))
                 if tf_now > tf:
                     tf = tf_now
                     n = math.floor((tf + t_after) * rate + 1e-9) + 1

@@ -29,10 +29,11 @@ BUDGET_FRACTION = 0.01
 #: the bench's TBG controller plans with this fraction of the wheel limit (the rest is the
 #: feedback's headroom)
 HEADROOM = 0.9
-#: tbg-skid: a robot still farther than the skid target (2 cm, 2 deg) from the goal after
-#: the run starts a corrective run (the inner loop's ``retrigger``); the record's ``tf`` is
-#: then the corrected arrival and ``extra["tf_planned"]`` the planned one
-SKID_RETRIGGER = (0.02, math.radians(2.0))
+#: tbg-skid: a robot still farther than 3/4 of the skid target (2 cm, 2 deg) from the goal
+#: after the run starts a corrective run (the inner loop's ``retrigger``; at the target
+#: itself a correction that ended 20.01 mm off was not corrected again); the record's
+#: ``tf`` is then the corrected arrival and ``extra["tf_planned"]`` the planned one
+SKID_RETRIGGER = (0.015, math.radians(1.5))
 
 
 def time_to_fraction(ctl: Controller, start: ArrayLike, fraction: float = BUDGET_FRACTION) -> float:
