@@ -124,7 +124,7 @@ def test_the_physics_lines_tell_the_controller_the_robot_s_geometry_and_limits()
     the earliest arrivals the doc quotes are the planner's."""
     from tbgcontrol.physics.laws import HEADROOM, time_budget
     from tbgcontrol.physics.robots import DIFFBOT, ROBOTS
-    from tbgcontrol.ros._params import controller_config, sim_config
+    from tbgcontrol.ros._params import SIM_ROBOTS, controller_config, sim_config
 
     sim_words, node_words = _physics_lines()
     sim = sim_config(_params(sim_words[3:]))
@@ -144,7 +144,7 @@ def test_the_physics_lines_tell_the_controller_the_robot_s_geometry_and_limits()
     # the robots' own values the simulator's table quotes for its zero defaults
     table = _rows("`tbg_sim` (`tbg ros-sim --help`)")
     for name in ("max_torque", "wheel_speed_max"):
-        values = ", ".join(f"{r} {getattr(ROBOTS[r](), name):g}" for r in ROBOTS)
+        values = ", ".join(f"{r} {getattr(ROBOTS[r](), name):g}" for r in SIM_ROBOTS)
         assert table[name][0] == f"0.0 (the robot's: {values})", name
     d = ROBOTS["diffbot"]()
     assert (

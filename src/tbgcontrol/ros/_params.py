@@ -15,6 +15,10 @@ from typing import Any
 from ..errors import TBGInputError
 from ..physics.robots import DIFFBOT, ROBOTS
 
+#: the robots of plant:=physics (the bench's husky-servo needs the bench's own stepping, which
+#: the live plant does not do)
+SIM_ROBOTS = ("diffbot", "husky")
+
 
 @dataclass(frozen=True)
 class Param:
@@ -334,9 +338,9 @@ def sim_config(values: Mapping[str, Any]) -> SimConfig:
         raise TBGInputError(
             f"parameter plant must be one of {', '.join(PLANTS)}, got {v['plant']!r}"
         )
-    if v["robot"] not in ROBOTS:
+    if v["robot"] not in SIM_ROBOTS:
         raise TBGInputError(
-            f"parameter robot must be one of {', '.join(ROBOTS)}, got {v['robot']!r}"
+            f"parameter robot must be one of {', '.join(SIM_ROBOTS)}, got {v['robot']!r}"
         )
     defaults = {p.name: p.default for p in SIM_PARAMS}
     given = [n for n in PHYSICS_ONLY if v[n] != defaults[n]]
