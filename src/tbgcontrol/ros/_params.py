@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import TBGInputError
-from ..physics.robots import DIFFBOT, ROBOTS
+from ..physics.robots import DIFFBOT
 
 #: the robots of plant:=physics (the bench's husky-servo needs the bench's own stepping, which
 #: the live plant does not do)
