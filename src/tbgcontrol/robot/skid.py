@@ -185,6 +185,21 @@ class SkidSteerController:
         return self._arrival if t0 is None else t0 + self.inner.tf
 
     @property
+    def t0(self) -> float | None:
+        """Time of the first :meth:`start`, s (None before it): :attr:`tf` counts from it."""
+        return self._t_first
+
+    @property
+    def tf_nominal(self) -> float:
+        """The ``tf`` given at construction, s."""
+        return self.inner.tf_nominal
+
+    @property
+    def runs(self) -> int:
+        """Runs the inner loop has started (starts, re-plans and corrective runs)."""
+        return self.inner.runs
+
+    @property
     def beta(self) -> float:
         return self.inner.beta
 
