@@ -333,3 +333,26 @@ def test_wheel_speeds_are_the_sampled_commands() -> None:
     assert right == pytest.approx((v + 0.15 * w) / 0.05) and left == pytest.approx(
         (v - 0.15 * w) / 0.05
     )
+
+
+def test_hand_over_makes_the_rate_limits_step_from_the_robots_motion() -> None:
+    # a controller taking over a robot that drives at (v, omega) steps its wheels from
+    # there: its first command is within one period's wheel acceleration of it
+    robot = DifferentialDrive(0.05, 0.3)
+    acc, h = 20.0, 0.02
+    lim = Limits(wheel_speed_max=30.0, wheel_accel_max=acc)
+    ctl = TBGRobotController(6.0, 0.75, robot=robot, limits=lim)
+    v0, w0 = 0.6, -1.5
+    ctl.hand_over(v0, w0)
+    ctl.start(0.0, (-2.0, 1.0, 0.0))
+    v, w = ctl.sample_command(0.0, (-2.0, 1.0, 0.0), h)
+    half = 0.5 * robot.track
+    for a, b in (((v + half * w), (v0 + half * w0)), ((v - half * w), (v0 - half * w0))):
+        assert abs(a - b) / robot.wheel_radius <= acc * h * (1 + 1e-9)
+    # the design starts from rest: without the hand-over the first command is near zero
+    fresh = TBGRobotController(6.0, 0.75, robot=robot, limits=lim)
+    fresh.start(0.0, (-2.0, 1.0, 0.0))
+    vf, _ = fresh.sample_command(0.0, (-2.0, 1.0, 0.0), h)
+    assert abs(vf) < 0.1 * v0 < abs(v)
+    with pytest.raises(TBGInputError, match="omega"):
+        ctl.hand_over(0.0, math.nan)

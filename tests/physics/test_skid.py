@@ -16,6 +16,7 @@ arrival. The same with a gyro yaw-rate loop in the Husky's motor driver
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -26,6 +27,7 @@ pytest.importorskip(
 
 from tbgcontrol.physics import Bench, RunResult, husky
 from tbgcontrol.physics.table import STARTS, Case, run_case, skid_model
+from tbgcontrol.robot import LimitWarning
 
 pytestmark = pytest.mark.slow
 
@@ -153,3 +155,49 @@ def test_calibration_is_of_the_robot_not_of_the_floor_alone() -> None:
         assert 0.0 < offset < 0.256
         assert 0.0 < gain < 1.0
     assert b[1] < a[1]
+
+
+#: of the 8 runs learned on-line (the Husky as shipped, 4 starts, 2 floors, 50 Hz), at
+#: least this many are on target at the planned arrival without a corrective run
+#: (measured: 5 of 8; the first metres run on the geometric model until the robot has
+#: turned 0.3 rad, and a model change mid-run is a new run; the calibrated controller:
+#: 6 of these 8); every one ends on target after its corrections
+LEARNED_ON_TIME_AT_LEAST = 4
+
+
+def test_husky_told_only_its_geometric_track_learns_the_model_and_arrives() -> None:
+    on_time, misses = 0, []
+    for start in ALL:
+        for friction in (1.0, 0.6):
+            bench = _bench("husky", friction)
+            res = run_case(Case("husky", start, 6.0, 50.0, 0, "tbg-skid-learn"), bench.spec, bench)
+            _safe(res, bench.spec)
+            stats = res.extra["stats"]
+            assert stats["model_updates"] >= 1
+            planned = res.extra["tf_planned"]
+            assert planned >= 6.0 and res.tf >= planned
+            _arrived(res, res.tf)  # on target in the end
+            if _on_target(res, planned) and res.tf == planned:
+                on_time += 1
+            else:
+                misses.append((start, friction))
+    assert on_time >= LEARNED_ON_TIME_AT_LEAST, misses
+
+
+@pytest.mark.parametrize("friction", [1.0, 0.6])
+def test_the_model_learned_on_line_is_the_calibrated_one(friction) -> None:  # type: ignore[no-untyped-def]
+    # the on-line fit of a run and the calibration drive (another manoeuvre) describe the
+    # same robot on the same floor
+    from tbgcontrol.physics.laws import bench_controller
+
+    bench = _bench("husky", friction)
+    start = STARTS[ALL[1]]  # (0, 2, 0): a half turn, then a curve
+    ctl = bench_controller(
+        "tbg-skid-learn", bench.spec, start, (0.0, 0.0, 0.0), 6.0, 0.75, rate=50.0
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        bench.run(ctl, start, 50.0)
+    offset, gain = skid_model(bench)
+    assert abs(ctl.offset - offset) < 0.03, (ctl.offset, offset)
+    assert 0.7 < ctl.turn_gain / gain < 1.6, (ctl.turn_gain, gain)

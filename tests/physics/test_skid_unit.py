@@ -9,11 +9,12 @@ command is an arc of the no-slip point.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 
-from tbgcontrol import DifferentialDrive, Limits, TBGInputError, TBGRobotController
+from tbgcontrol import DifferentialDrive, Limits, LimitWarning, TBGInputError, TBGRobotController
 from tbgcontrol.robot.skid import SkidSteerController, fit_skid_steer
 
 R, TRACK = 0.17775, 0.5708
@@ -163,3 +164,74 @@ def test_fit_rejects_a_drive_that_does_not_turn() -> None:
     poses = np.c_[0.1 * t, np.zeros(10), np.zeros(10)]
     with pytest.raises(TBGInputError, match="turns too little"):
         fit_skid_steer(t, poses, np.ones((10, 2)), R, TRACK)
+
+
+# -- the model learned on-line (offset and turn_gain not given) ---------------------------
+
+
+@pytest.mark.parametrize(
+    ("d", "g", "start"),
+    [
+        (0.17, 0.35, (-2.0, 1.0, 0.0)),
+        (0.18, 0.13, (0.0, 2.0, 0.0)),
+        (-0.05, 0.6, (-0.3, 0.0, math.pi)),
+        (0.1, 0.25, (1.5, -1.0, 2.0)),
+    ],
+)
+def test_the_model_is_learned_on_line_from_the_geometric_track_alone(d, g, start) -> None:  # type: ignore[no-untyped-def]
+    # the kinematic skid steer follows the model exactly: the fit recovers it from the
+    # first turn, and the run ends where the calibrated controller's does
+    goal = (0.3, -0.2, 0.5)
+    top, acc = 8.0, 20.0
+    lim = Limits(wheel_speed_max=top, wheel_accel_max=acc)
+    robot = DifferentialDrive(R, TRACK)
+    skid = SkidSteerController(8.0, 0.75, goal=goal, robot=robot, limits=lim)
+    assert skid.learn_offset and skid.learn_gain
+    with warnings.catch_warnings():  # the first plan may be stretched (geometric turn)
+        warnings.simplefilter("ignore", LimitWarning)
+        poses, cmds, tf = drive(skid, start, d, g)
+    assert skid.offset == pytest.approx(d, abs=1e-3)
+    assert skid.turn_gain == pytest.approx(g, rel=1e-2)
+    assert skid.model_updates >= 1 and skid.stats["model_updates"] == skid.model_updates
+    assert tf >= 8.0  # the arrival kept, or later if the learned turn needs it
+    e, h = _err(poses[-1], goal)
+    assert e < 1e-3 and h < math.radians(0.1), (e, h)
+    # the wheel speeds sent never exceed the limit, and never step by more than the wheel
+    # acceleration limit allows, across the model changes too (the new inner loop takes
+    # over the moving robot's last command)
+    wheels = np.array([skid.wheel_speeds(v, w) for v, w in cmds])
+    assert np.abs(wheels).max() <= top * (1 + 1e-9)
+    steps = np.abs(np.diff(wheels, axis=0))
+    assert steps.max() <= acc / 50.0 * (1 + 1e-9), steps.max()
+
+
+def test_a_learned_model_is_kept_for_the_next_run() -> None:
+    d, g = 0.17, 0.3
+    robot = DifferentialDrive(R, TRACK)
+    skid = SkidSteerController(8.0, 0.75, robot=robot)
+    drive(skid, (-2.0, 1.0, 0.0), d, g)
+    learned = (skid.offset, skid.turn_gain)
+    assert learned == (pytest.approx(d, abs=1e-3), pytest.approx(g, rel=1e-2))
+    # a second goal: started on the learned model, nothing to change, the run is the
+    # calibrated controller's
+    poses, _, tf = drive(skid, (1.5, -1.0, 2.0), d, g)
+    assert skid.model_updates == 0 and tf == pytest.approx(8.0)
+    assert (skid.offset, skid.turn_gain) == learned
+    e, h = _err(poses[-1], (0.0, 0.0, 0.0))
+    assert e < 1e-3 and h < math.radians(0.1)
+
+
+def test_only_what_is_not_given_is_learned() -> None:
+    d, g = 0.12, 0.4
+    robot = DifferentialDrive(R, TRACK)
+    skid = SkidSteerController(8.0, 0.75, robot=robot, turn_gain=g)  # offset learned
+    drive(skid, (-2.0, 1.0, 0.0), d, g)
+    assert skid.turn_gain == g and skid.offset == pytest.approx(d, abs=1e-3)
+    skid = SkidSteerController(8.0, 0.75, robot=robot, offset=d)  # turn gain learned
+    drive(skid, (-2.0, 1.0, 0.0), d, g)
+    assert skid.offset == d and skid.turn_gain == pytest.approx(g, rel=1e-2)
+    # with a yaw servo the driver changes the wheel speeds sent: without measured wheel
+    # speeds the turn gain cannot be told (kept), the offset still is
+    skid = SkidSteerController(8.0, 0.75, robot=robot, yaw_servo=True)
+    drive(skid, (-2.0, 1.0, 0.0), d, 1.0)  # the servo makes the commanded turn
+    assert skid.turn_gain == 1.0 and skid.offset == pytest.approx(d, abs=1e-3)

@@ -40,7 +40,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--controller",
         default="tbg",
         help="tbg (default), tbg-skid (a skid steer's no-slip point and turn, calibrated on the "
-        "bench first), or a baseline (aicardi, polar, ...) with the same time budget",
+        "bench first), tbg-skid-learn (the same learned on-line from the run's poses), or a "
+        "baseline (aicardi, polar, ...) with the same time budget",
     )
     p.add_argument("--odometry", action="store_true", help="give tbg the measured wheel speeds")
     p.add_argument("--out", required=True, help="output folder: run.csv, run.png, summary.json")

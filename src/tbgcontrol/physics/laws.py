@@ -97,42 +97,44 @@ def bench_controller(
     headroom, latency and noise) with ``skid = (offset, turn_gain)`` (from
     :func:`~tbgcontrol.physics.calibrate.calibrate_skid`), told whether the robot's driver
     servoes its yaw rate, and ``retrigger=SKID_RETRIGGER`` (a corrective run after ``tf``
-    when the robot is still off by more than the skid target).
+    when the robot is still off by more than the skid target). ``"tbg-skid-learn"`` is the
+    same told only the geometric radius and track: it learns ``(offset, turn_gain)`` on-line
+    from the measured poses (``skid`` None).
     """
-    if law == "tbg-skid":
-        if skid is None:
-            raise TBGInputError("law 'tbg-skid' needs skid=(offset, turn_gain)")
+    # what every TBG loop of the bench is told: the geometry, the limits, latency and noise
+    common: dict[str, Any] = {
+        "goal": goal,
+        "robot": DifferentialDrive(spec.wheel_radius, spec.track),
+        "limits": Limits(
+            wheel_speed_max=spec.wheel_speed_max, wheel_accel_max=spec.wheel_accel_max
+        ),
+        "latency": latency / positive_float(rate, "rate"),
+        "noise": noise,
+        "headroom": HEADROOM,
+    }
+    if law in ("tbg-skid", "tbg-skid-learn"):
+        if (skid is None) != (law == "tbg-skid-learn"):
+            raise TBGInputError(
+                "law 'tbg-skid' needs skid=(offset, turn_gain); 'tbg-skid-learn' learns them"
+            )
         return SkidSteerController(
             tf,
             beta,
-            goal=goal,
-            robot=DifferentialDrive(spec.wheel_radius, spec.track),
-            limits=Limits(
-                wheel_speed_max=spec.wheel_speed_max, wheel_accel_max=spec.wheel_accel_max
-            ),
-            offset=skid[0],
-            turn_gain=skid[1],
+            offset=None if skid is None else skid[0],
+            turn_gain=None if skid is None else skid[1],
             yaw_servo=spec.yaw_servo is not None,
-            latency=latency / positive_float(rate, "rate"),
-            noise=noise,
-            **{"headroom": HEADROOM, "retrigger": SKID_RETRIGGER, **tbg},
+            **{**common, "retrigger": SKID_RETRIGGER, **tbg},
         )
     if law in ("tbg", "tbg-robot"):
-        return TBGRobotController(
-            tf,
-            beta,
-            goal=goal,
-            robot=DifferentialDrive(spec.wheel_radius, spec.track),
-            limits=Limits(
-                wheel_speed_max=spec.wheel_speed_max, wheel_accel_max=spec.wheel_accel_max
-            ),
-            latency=latency / positive_float(rate, "rate"),
-            noise=noise,
-            **{"headroom": HEADROOM, **tbg},
-        )
+        return TBGRobotController(tf, beta, **{**common, **tbg})
     if law not in CONTROLLERS:
         known = ", ".join(
-            ["tbg", "tbg-skid", *sorted(k for k in CONTROLLERS if k not in ("tbg", "tbg-robot"))]
+            [
+                "tbg",
+                "tbg-skid",
+                "tbg-skid-learn",
+                *sorted(k for k in CONTROLLERS if k not in ("tbg", "tbg-robot")),
+            ]
         )
         raise TBGInputError(f"--controller {law!r} is unknown; choose one of: {known}")
     return budgeted(law, start, goal, time_budget(spec, start, goal, tf, beta))

@@ -164,6 +164,8 @@ def cases(quick: bool) -> list[Case]:
     # the skid steer as shipped and with a yaw-rate loop in its driver, SkidSteerController
     # calibrated on the same floor (calibrate_skid): every start
     out += [Case(r, s, 8.0, 50.0, 0, "tbg-skid") for r in ("husky", "husky-servo") for s in STARTS]
+    # the skid steer told only its geometric radius and track: the model learned on-line
+    out += [Case("husky", s, 8.0, 50.0, 0, "tbg-skid-learn") for s in STARTS]
     return out
 
 
@@ -209,7 +211,8 @@ def build(md: Path, img: Path, quick: bool = False) -> dict[str, Any]:
             res = run_case(case, spec, benches[case.robot])
             s = res.summary()
             s["tf_run"] = res.tf
-            rows.append((case, s, meets(s, spec.wheel_speed_max, case.law == "tbg-skid")))
+            skid = case.law.startswith("tbg-skid")
+            rows.append((case, s, meets(s, spec.wheel_speed_max, skid)))
             key = (case.robot, case.start, case.tf, case.rate, case.latency, case.law)
             if key in FIGURES:
                 fig = run_figure(res, spec.track, f"{case.law} on {spec.name}: {case.start}")
@@ -249,7 +252,7 @@ def _markdown(
             f"| {_fmt(s['pos_end'], 3)} | {_fmt(s['head_end'], 3)} | {_fmt(s['arrival'])} "
             f"| {_fmt(s['peak_wheel'], 1)} | {_fmt(s['tip'])} | {'yes' if ok else 'no'} |\n"
         )
-    tbg = [(c, ok) for c, _, ok in rows if c.law in ("tbg", "tbg-skid")]
+    tbg = [(c, ok) for c, _, ok in rows if c.law in ("tbg", "tbg-skid", "tbg-skid-learn")]
     by_robot: dict[str, list[bool]] = {}
     for c, ok in tbg:
         by_robot.setdefault(c.robot, []).append(ok)
@@ -287,7 +290,10 @@ latency in seconds and, in the noise rows, the noise. A `tf` too short for these
 stretched by `plan` ("tf (run)"). `tbg-skid` rows: `SkidSteerController` on the
 Husky (as shipped, and with a gyro yaw-rate loop in its motor driver: husky-servo), given
 the no-slip point and turn gain of a calibration drive on the same floor (`calibrate_skid`);
-its plan stretches `tf` to the turn the robot makes, and its target is 2 cm / 2 deg. The
+its plan stretches `tf` to the turn the robot makes, and its target is 2 cm / 2 deg.
+`tbg-skid-learn` rows: the same controller told only the geometric radius and track, which
+learns the no-slip point and turn gain on-line from the run's poses (each model change a
+new run from where the robot is, to the same arrival unless the limits stretch it). The
 motor driver clips wheel speeds at the limit for
 every law; "peak wheel" is what the law commanded. Baselines (Aicardi et al., the polar
 law) get the same time budget: their gains are scaled so that on the ideal unicycle they

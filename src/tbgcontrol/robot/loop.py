@@ -576,6 +576,17 @@ class TBGRobotController(Controller):
         self._begin(t, *m, n * h)
         self._st[S.KV], self._st[S.KW] = kv, kw  # the robot is the same one
 
+    def hand_over(self, v: float, omega: float) -> None:
+        """Take over a robot that is executing the command ``(v [m/s], omega [rad/s])``.
+
+        The rate limits (``a_max``, ``alpha_max``, ``wheel_accel_max``) step from the
+        previous command; a new controller taking over a moving robot (a changed robot
+        model) is told it here, before its first :meth:`sample_command`, in its own terms
+        (``omega`` of its own ``robot``'s track).
+        """
+        v, omega = finite_float(v, "v"), finite_float(omega, "omega")
+        self._st[S.VP], self._st[S.WP] = v, omega
+
     def _world(self, m: tuple[float, float, float]) -> tuple[float, float, float]:
         x, y, th = m
         g = self._goal

@@ -69,6 +69,21 @@ REPLAN_FRACTION = 0.25
 #: goal and a robot a little behind it catches up, while a new run (from rest) would not
 #: (re-planned late, the Husky ended 2-8 cm off where the tracking alone ended 1-4 cm off)
 REPLAN_BEFORE = 0.5
+#: learning the model on-line (``offset`` or ``turn_gain`` None): a fit needs the robot to
+#: have turned this much (rad) in the record, over at least ``LEARN_MIN_SAMPLES`` turning
+#: intervals; a second fit (a better one, from more turn) needs ``LEARN_REFIT`` times more
+LEARN_TURN = 0.3
+LEARN_MIN_SAMPLES = 10
+LEARN_REFIT = 4.0
+#: the model is changed (a new run from where the robot is) only when the fit moves the
+#: turn gain by this fraction or the offset by ``LEARN_OFFSET_STEP`` m
+LEARN_GAIN_STEP = 0.15
+LEARN_OFFSET_STEP = 0.01
+#: the learned turn gain is the median of the record's per-interval ratios of real to
+#: geometric turn (the lag behind a changing command biases the low quantiles)
+LEARN_QUANTILE = 0.1
+#: the record the fit reads: this many seconds back
+LEARN_WINDOW = 60.0
 
 
 class SkidSteerController:
@@ -107,8 +122,8 @@ class SkidSteerController:
         *,
         robot: DifferentialDrive,
         limits: Limits | None = None,
-        offset: float = 0.0,
-        turn_gain: float = 1.0,
+        offset: float | None = None,
+        turn_gain: float | None = None,
         yaw_servo: bool = False,
         replan: float | None = 0.05,
         replan_min_time: float = 3.0,
@@ -117,8 +132,11 @@ class SkidSteerController:
     ) -> None:
         if not isinstance(robot, DifferentialDrive):
             raise TBGInputError(f"robot must be a DifferentialDrive, got {robot!r}")
-        self.offset = finite_float(offset, "offset")
-        self.turn_gain = positive_float(turn_gain, "turn_gain")
+        #: whether the offset / the turn gain are learned on-line (given as None)
+        self.learn_offset = offset is None
+        self.learn_gain = turn_gain is None
+        self.offset = 0.0 if offset is None else finite_float(offset, "offset")
+        self.turn_gain = 1.0 if turn_gain is None else positive_float(turn_gain, "turn_gain")
         if self.turn_gain > 1.0:
             raise TBGInputError(f"turn_gain must lie in (0, 1], got {turn_gain!r}")
         gx, gy, gth = self._pose(goal, "goal")
@@ -134,14 +152,29 @@ class SkidSteerController:
         self._arrival = math.nan  # absolute arrival time of the current run, s
         self._design = (math.nan, math.nan, math.nan)  # (t0, r0, alpha0) of the current run
         self.robot = robot
-        eff = DifferentialDrive(robot.wheel_radius, robot.track / self.turn_gain)
         kwargs.setdefault("feedback_time", FEEDBACK_TIME)
         kwargs.setdefault("slip_lag", SLIP_LAG)
-        self.inner = TBGRobotController(
-            tf, beta, goal=self._point((gx, gy, gth)), robot=eff, limits=limits, **kwargs
+        self._make = (float(tf), beta, limits, kwargs)
+        self.inner = self._inner(tf)
+        #: model changes learned on-line (each a new run from where the robot is)
+        self.model_updates = 0
+        self._rec: list[tuple[float, float, float, float, float, float]] = []
+        self._sent: list[tuple[float, float, float]] = []  # (t, right, left) sent, rad/s
+        self._turned = 0.0  # |turn| in the record, rad
+        self._fit_at = LEARN_TURN  # the record's turn at which the next fit is tried, rad
+        self._support = 0.0  # the turn (rad) of the record the current model was fitted on
+        self._last = (0.0, 0.0)  # the last command returned (v, geometric omega)
+
+    def _inner(self, tf: float) -> TBGRobotController:
+        """The inner loop on the current model (offset, effective track)."""
+        _, beta, limits, kwargs = self._make
+        eff = DifferentialDrive(self.robot.wheel_radius, self.robot.track / self.turn_gain)
+        inner = TBGRobotController(
+            tf, beta, goal=self._point(self.goal_axle), robot=eff, limits=limits, **kwargs
         )
-        g = self.inner.goal
+        g = inner.goal
         self._goal_p = (float(g[0]), float(g[1]), float(g[2]))
+        return inner
 
     # -- the no-slip point ----------------------------------------------------------------
     @staticmethod
@@ -209,7 +242,12 @@ class SkidSteerController:
 
     @property
     def stats(self) -> dict[str, int]:
-        return self.inner.stats
+        """The inner loop's counters of its current run, with ``replans`` (off the design)
+        and ``model_updates`` (learned model changes) since :meth:`start`."""
+        st = self.inner.stats
+        if st:
+            st = {**st, "replans": self.replans, "model_updates": self.model_updates}
+        return st
 
     @property
     def kv(self) -> float:
@@ -226,9 +264,17 @@ class SkidSteerController:
 
     def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None:
         """Start a run at ``t0`` (s) from the axle-centre pose ``pose0``."""
-        self._begin(finite_float(t0, "t0"), self._point(pose0), tf)
-        self._t_first = float(t0)
+        t0 = finite_float(t0, "t0")
+        self._begin(t0, self._point(pose0), tf)
+        self._t_first = t0
         self.replans = 0
+        self.model_updates = 0
+        self._rec.clear()
+        self._sent.clear()
+        self._turned = 0.0
+        # a model learned in an earlier run is kept: this run's record changes it only
+        # once it holds more turn than the record the model came from
+        self._fit_at = max(LEARN_TURN, self._support)
 
     def _begin(self, t0: float, p: tuple[float, float, float], tf: float | None) -> None:
         self.inner.start(t0, p, tf)
@@ -276,8 +322,11 @@ class SkidSteerController:
         axle centre's; ``wheels`` (odometry) are read through the effective track (a
         skid steer's wheel odometry misreads its turn: prefer ``yaw_rate``, a gyro).
         """
+        t = float(t)
+        if (self.learn_offset or self.learn_gain) and self._t_first is not None:
+            self._learn(t, pose, wheels)
         p = self._point(pose)
-        left = self._arrival - float(t)
+        left = self._arrival - t
         if (
             self.replan is not None
             and self.replans < self.max_replans
@@ -288,7 +337,101 @@ class SkidSteerController:
             self.replans += 1
             self._begin(float(t), p, left)
         v, w = self.inner.sample_command(t, p, period, wheels=wheels, yaw_rate=yaw_rate)
-        return v, (w if self.yaw_servo else w / self.turn_gain)
+        w = w if self.yaw_servo else w / self.turn_gain
+        self._last = (v, w)
+        if self.learn_offset or self.learn_gain:
+            right, left_w = self.wheel_speeds(v, w)
+            self._sent.append((t, right, left_w))
+        return v, w
+
+    # -- learning the model on-line -------------------------------------------------------
+    def _learn(self, t: float, pose: Any, wheels: tuple[float, float] | None) -> None:
+        """Record the measurement and, once the robot has turned enough, fit the model;
+        a model that moved starts a new run from here on it."""
+        x, y, th = self._pose(pose)
+        if self._rec and t <= self._rec[-1][0]:
+            return
+        if self._rec:
+            self._turned += abs(wrap(th - self._rec[-1][3]))
+        mr = ml = math.nan  # measured wheel speeds, if given
+        if wheels is not None:
+            mr, ml = float(wheels[0]), float(wheels[1])
+        self._rec.append((t, x, y, th, mr, ml))
+        while self._rec[0][0] < t - LEARN_WINDOW:
+            old = self._rec.pop(0)
+            self._turned -= abs(wrap(self._rec[0][3] - old[3]))
+        if self._turned < self._fit_at or len(self._rec) < LEARN_MIN_SAMPLES:
+            return
+        self._fit_at = self._turned * LEARN_REFIT
+        fit = self._fit()
+        if fit is None:
+            return
+        offset, gain, gain_known = fit
+        if not gain_known:
+            gain = self.turn_gain
+        moved = (self.learn_offset and abs(offset - self.offset) > LEARN_OFFSET_STEP) or (
+            self.learn_gain and abs(gain / self.turn_gain - 1.0) > LEARN_GAIN_STEP
+        )
+        if not moved or self._arrival - t < 2.0 * self.inner.feedback_time:
+            return
+        self._support = self._turned
+        self._relearn(
+            t,
+            (x, y, th),
+            offset if self.learn_offset else self.offset,
+            gain if self.learn_gain else self.turn_gain,
+        )
+
+    def _fit(self) -> tuple[float, float, bool] | None:
+        """:func:`fit_skid_steer` of the record: the wheel speeds held over each interval
+        (measured if given, else the ones sent ``latency`` s before), and whether its turn
+        gain tells the robot's (not with a yaw servo and sent wheel speeds: its driver
+        changes them); None if it cannot fit."""
+        import numpy as np
+
+        rec = np.asarray(self._rec)
+        lat = self.inner.latency
+        wh = rec[:, 4:6].copy()
+        sent_t = np.asarray([c[0] for c in self._sent])
+        sent = np.asarray([(c[1], c[2]) for c in self._sent]).reshape(-1, 2)
+        missing = ~np.isfinite(wh[:, 0])
+        if np.any(missing):
+            k = np.searchsorted(sent_t, rec[:, 0] - lat + 1e-9, side="right") - 1
+            ok = k >= 0
+            wh[missing & ok] = sent[k[missing & ok]]
+            wh[missing & ~ok] = 0.0
+        try:
+            offset, gain = fit_skid_steer(
+                rec[:, 0],
+                rec[:, 1:4],
+                wh,
+                self.robot.wheel_radius,
+                self.robot.track,
+                quantile=LEARN_QUANTILE,
+            )
+        except TBGInputError:
+            return None
+        return offset, gain, not (self.yaw_servo and bool(np.any(missing)))
+
+    def _relearn(
+        self, t: float, pose: tuple[float, float, float], offset: float, gain: float
+    ) -> None:
+        """A new inner loop on the model ``(offset, gain)``, taking over the moving robot
+        with the last command, and a new run from here to the same arrival (later only if
+        the limits stretch it)."""
+        import warnings
+
+        from .limits import LimitWarning
+
+        left = max(self._arrival - t, 2.0 * self.inner.feedback_time)
+        self.offset, self.turn_gain = offset, gain
+        self.inner = self._inner(self._make[0])
+        v, w = self._last
+        self.inner.hand_over(v, w if self.yaw_servo else w * gain)
+        self.model_updates += 1
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LimitWarning)  # the new arrival is in tf
+            self._begin(t, self._point(pose), left)
 
     def wheel_speeds(self, v: float, omega: float) -> tuple[float, float]:
         """``(right, left)`` wheel speeds (rad/s) of a command of :meth:`sample_command`."""
