@@ -22,7 +22,13 @@ Rules:
   the design's clock runs;
 * odometry older than ``odom_timeout`` stops the robot (zero velocity, status aborted) until a
   new goal; a new goal pre-empts the current run from the current pose;
-* after the arrival the robot holds zero velocity and the library re-triggers on a push.
+* after the arrival the robot holds zero velocity and the library re-triggers on a push;
+* a skid steer (a ``skid_*`` parameter set) is driven by
+  :class:`~tbgcontrol.SkidSteerController` on its no-slip point, ``skid_offset`` m behind
+  the axle centre, with the effective track ``track / skid_turn_gain``: the odometry is
+  carried forward on that robot's motion (the point's arc at the turn the robot makes), and
+  a run it re-plans (the point strayed from the design early in the run) is announced as a
+  new run with the same arrival (unless the limits stretch it).
 """
 
 from __future__ import annotations
@@ -33,9 +39,18 @@ import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, Protocol
 
-from .. import DifferentialDrive, Limits, LimitWarning, TBGInputError, TBGRobotController
+from numpy.typing import ArrayLike
+
+from .. import (
+    DifferentialDrive,
+    Limits,
+    LimitWarning,
+    SkidSteerController,
+    TBGInputError,
+    TBGRobotController,
+)
 from ..geometry import wrap
 from ..plant import arc
 from ._params import LIMIT_KEYWORDS, ControllerConfig
@@ -54,18 +69,53 @@ WARM_UP_START = (-1.0, 0.5, 0.3)
 WARM_UP_TICKS = 50
 #: Commands that a finished run never needs again are dropped after this many seconds.
 LOG_KEEP = 2.0
+#: Keywords of :class:`~tbgcontrol.SkidSteerController` the skid parameters set.
+SKID_KEYWORDS = ("offset", "turn_gain", "yaw_servo")
+
+
+class RobotLoop(Protocol):
+    """What the core reads of a robot loop: :class:`~tbgcontrol.TBGRobotController` and
+    :class:`~tbgcontrol.SkidSteerController` both are one.
+
+    ``t0`` is the first :meth:`start` of the controller (s; ``None`` before it) and ``tf``
+    the arrival of its current run counted from there (s): ``t0 + tf`` is the absolute
+    arrival after any stretch, re-plan or re-trigger. ``runs`` counts the runs started
+    (a change at a tick: a new run began at that tick's time).
+    """
+
+    @property
+    def t0(self) -> float | None: ...
+
+    @property
+    def tf(self) -> float: ...
+
+    @property
+    def tf_nominal(self) -> float: ...
+
+    @property
+    def runs(self) -> int: ...
+
+    def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None: ...
+
+    def sample_command(self, t: float, pose: ArrayLike, period: float) -> tuple[float, float]: ...
+
+    def finished(self, t: float) -> bool: ...
 
 
 def library_support() -> dict[str, bool]:
     """Which optional features this tbgcontrol's robot loop has (keyword -> present).
 
     ``latency`` and ``terminal_distance`` are keywords of
-    :class:`~tbgcontrol.TBGRobotController`; the others are fields of
-    :class:`~tbgcontrol.Limits`.
+    :class:`~tbgcontrol.TBGRobotController` (:class:`~tbgcontrol.SkidSteerController`
+    hands its further keywords to one); ``skid`` whether
+    :class:`~tbgcontrol.SkidSteerController` takes every keyword of
+    :data:`SKID_KEYWORDS`; the others are fields of :class:`~tbgcontrol.Limits`.
     """
     ctl_kw = inspect.signature(TBGRobotController).parameters
+    skid_kw = inspect.signature(SkidSteerController).parameters
     limit_fields = {f.name for f in fields(Limits)}
     out = {k: k in ctl_kw for k in ("latency", "terminal_distance")}
+    out["skid"] = all(k in skid_kw for k in SKID_KEYWORDS)
     out.update({k: k in limit_fields for _, k in LIMIT_KEYWORDS})
     return out
 
@@ -83,6 +133,12 @@ def check_supported(cfg: ControllerConfig) -> None:
         raise TBGInputError(
             "parameter latency: this tbgcontrol's TBGRobotController has no latency "
             "compensation; leave latency at 0 or upgrade tbgcontrol"
+        )
+    if cfg.skid and not have["skid"]:
+        raise TBGInputError(
+            f"parameter {cfg.skid_params[0]}: this tbgcontrol's SkidSteerController does not "
+            f"take {', '.join(SKID_KEYWORDS)}; leave the skid parameters at their defaults "
+            "or upgrade tbgcontrol"
         )
     for param, keyword in LIMIT_KEYWORDS:
         if getattr(cfg, param) > 0.0 and not have[keyword]:
@@ -170,8 +226,7 @@ class ControllerCore:
     cfg : ControllerConfig
         Checked parameters.
     make_controller : callable, optional
-        ``goal -> TBGRobotController`` (tests replace it); by default
-        :meth:`default_controller`.
+        ``goal -> RobotLoop`` (tests replace it); by default :meth:`default_controller`.
     clock : callable, optional
         ``() -> float``: the node's clock (s, the time axis of :meth:`tick`). When given,
         a tick that starts a goal reads it again after the start and computes the first
@@ -181,7 +236,7 @@ class ControllerCore:
     def __init__(
         self,
         cfg: ControllerConfig,
-        make_controller: Callable[[Pose], TBGRobotController] | None = None,
+        make_controller: Callable[[Pose], RobotLoop] | None = None,
         clock: Callable[[], float] | None = None,
     ) -> None:
         check_supported(cfg)
@@ -190,10 +245,11 @@ class ControllerCore:
         self._clock = clock
         self.state = IDLE
         self.run: Run | None = None
-        self.ctl: TBGRobotController | None = None
+        self.ctl: RobotLoop | None = None
         self.odom_frame: str | None = None
         self.goal_seq = 0
         self._runs_seen = 0
+        self._replans_seen = 0
         self._odom: tuple[float, Pose, float, float] | None = None  # (t, pose, v, omega)
         self._cmd_t: list[float] = []  # when each command took effect (sent + latency), s
         self._cmd_vw: list[tuple[float, float]] = []
@@ -203,8 +259,10 @@ class ControllerCore:
         self.counts: dict[str, int] = {}
 
     # -- construction ----------------------------------------------------------------------
-    def default_controller(self, goal: Pose) -> TBGRobotController:
-        """A :class:`~tbgcontrol.TBGRobotController` for ``goal`` from the parameters."""
+    def default_controller(self, goal: Pose) -> RobotLoop:
+        """The robot loop for ``goal`` from the parameters: a
+        :class:`~tbgcontrol.SkidSteerController` for a skid steer (a ``skid_*`` parameter
+        set), else a :class:`~tbgcontrol.TBGRobotController`."""
         c = self.cfg
         lim = c.limits()
         robot = DifferentialDrive(c.wheel_radius, c.track) if c.wheel_radius > 0.0 else None
@@ -213,6 +271,21 @@ class ControllerCore:
         # first tick
         noise = (c.noise_xy, c.noise_theta) if c.noise_xy > 0.0 or c.noise_theta > 0.0 else None
         extra: dict[str, Any] = {"latency": c.latency} if c.latency > 0.0 else {}
+        if c.skid:
+            assert robot is not None  # controller_config: skid parameters need both
+            return SkidSteerController(
+                c.tf,
+                c.beta,
+                goal=goal,
+                robot=robot,
+                limits=Limits(**lim) if lim else None,
+                offset=c.skid_offset,
+                turn_gain=c.skid_turn_gain,
+                yaw_servo=c.skid_yaw_servo,
+                noise=noise,
+                retrigger=(c.goal_tolerance_xy, c.goal_tolerance_theta),
+                **extra,
+            )
         return TBGRobotController(
             c.tf,
             c.beta,
@@ -232,7 +305,8 @@ class ControllerCore:
         clock's table is built once per ``beta``): about 0.5 s here, 1 s on a loaded
         machine, against a few ms afterwards. Paid inside the tick of the first goal, that
         time would pass with the robot standing while the design's clock runs. This builds
-        a controller with the node's parameters and drives it on the ideal unicycle from
+        a controller with the node's parameters and drives it on the ideal robot of the
+        parameters (:meth:`move`: a unicycle, or a skid steer's no-slip point) from
         :data:`WARM_UP_START` through every stage of a run (law, terminal phase, final
         arc, alignment) in :data:`WARM_UP_TICKS` ticks.
 
@@ -251,8 +325,32 @@ class ControllerCore:
             t = 0.0
             for _ in range(WARM_UP_TICKS):
                 v, w = ctl.sample_command(t, pose, h)
-                pose = arc(*pose, v, w, h)
+                pose = self.move(pose, v, self.turn_of(w), h)
                 t += h
+
+    def turn_of(self, w: float) -> float:
+        """The turn rate (rad/s) the robot makes under a command's ``omega`` (rad/s).
+
+        A skid steer's wheels turn it by only ``skid_turn_gain`` of the geometric turn a
+        command asks for, unless its driver servoes the yaw rate (``skid_yaw_servo``).
+        """
+        c = self.cfg
+        return w if c.skid_yaw_servo else w * c.skid_turn_gain
+
+    def move(self, pose: Pose, v: float, w: float, dt: float) -> Pose:
+        """The axle-centre ``pose`` moved ``dt`` s at speed ``v`` (m/s) and real turn rate
+        ``w`` (rad/s).
+
+        The point of the centre line that does not slip sideways (``skid_offset`` m behind
+        the axle centre; the axle centre itself when that is 0) moves along the exact arc;
+        the axle centre, rigidly ahead of it, slides sideways at ``skid_offset * w``.
+        """
+        d = self.cfg.skid_offset
+        if d == 0.0:
+            return arc(*pose, v, w, dt)
+        x, y, th = pose
+        px, py, pth = arc(x - d * math.cos(th), y - d * math.sin(th), th, v, w, dt)
+        return px + d * math.cos(pth), py + d * math.sin(pth), pth
 
     def _count(self, key: str) -> int:
         self.counts[key] = self.counts.get(key, 0) + 1
@@ -353,24 +451,27 @@ class ControllerCore:
 
         Between the odometry's stamp and ``now`` the robot executed the commands this node
         sent (each from its send time plus ``latency``); before the first of them, the
-        odometry's own twist. Each held command moves the robot along its exact arc.
+        odometry's own twist. Each held command moves the robot along its exact arc (a
+        skid steer: its no-slip point's, at the turn the command makes, :meth:`move`).
         """
         assert self._odom is not None
-        t, (x, y, th), v, w = self._odom
+        t, pose, v, w = self._odom  # the odometry's twist: the turn the robot made
         if now <= t:
-            return x, y, th
+            return pose
         i = bisect.bisect_right(self._cmd_t, t) - 1
         if i >= 0:
             v, w = self._cmd_vw[i]
+            w = self.turn_of(w)
         cur = t
         for j in range(i + 1, len(self._cmd_t)):
             tj = self._cmd_t[j]
             if tj >= now:
                 break
-            x, y, th = arc(x, y, th, v, w, tj - cur)
+            pose = self.move(pose, v, w, tj - cur)
             cur = tj
             v, w = self._cmd_vw[j]
-        return arc(x, y, th, v, w, now - cur)
+            w = self.turn_of(w)
+        return self.move(pose, v, w, now - cur)
 
     def _prune(self, t: float) -> None:
         """Forget commands that took effect before the last one in effect at ``t - LOG_KEEP``."""
@@ -478,28 +579,46 @@ class ControllerCore:
             out.logs.append(("error", f"non-finite command ({v}, {w}) replaced by zero ({n})"))
             v = w = 0.0
         if self.ctl.runs != self._runs_seen:
+            # a new run began at this tick (the library starts it at the time it is given):
+            # a push after the arrival, or a skid steer's re-plan during the run
             self._runs_seen = self.ctl.runs
-            t0 = float(self.ctl.t0 if self.ctl.t0 is not None else now)
+            replans = _replans(self.ctl)
+            replanned = replans != self._replans_seen
+            self._replans_seen = replans
+            arrival = _arrival(self.ctl, now)
+            prev = self.run
+            requested = prev.requested if replanned else None
             self.run = Run(
                 self.goal_seq,
                 pose,
-                self.run.goal,
-                t0,
-                t0 + float(self.ctl.tf),
-                None,
-                False,
+                prev.goal,
+                now,
+                arrival,
+                requested,
+                requested is not None and arrival > requested + 1e-9,
                 retriggered=True,
             )
             out.new_run = self.run
             self._set(RUNNING, out, force=True)
             out.next_tick = self.next_tick(now)  # the library's tf is whole periods from now
-            out.logs.append(
-                (
-                    "info",
-                    f"pushed to {_fmt(pose)}, beyond the goal tolerance: new run, arrival "
-                    f"in {self.run.tf:.3f} s",
+            if replanned:
+                later = arrival - prev.arrival
+                out.logs.append(
+                    (
+                        "info",
+                        f"re-planned from {_fmt(pose)} (the skid steer's no-slip point left "
+                        f"the design): new run, arrival in {self.run.tf:.3f} s"
+                        + (f", {later:.3f} s later than planned" if later > 1e-9 else ""),
+                    )
                 )
-            )
+            else:
+                out.logs.append(
+                    (
+                        "info",
+                        f"pushed to {_fmt(pose)}, beyond the goal tolerance: new run, arrival "
+                        f"in {self.run.tf:.3f} s",
+                    )
+                )
         elif self.state == RUNNING and self.ctl.finished(now):
             self._set(ARRIVED, out)
             gx, gy, gth = self.run.goal
@@ -589,7 +708,7 @@ class ControllerCore:
                 warnings.warn_explicit(wmsg.message, wmsg.category, wmsg.filename, wmsg.lineno)
         self._adopt(ctl)
         t0 = float(ctl.t0 if ctl.t0 is not None else now)
-        arrival = t0 + float(ctl.tf)
+        arrival = _arrival(ctl, now)
         requested = now + c.tf if g.stamp is None else g.stamp
         stretched = arrival > requested + 1e-9
         self.run = Run(self.goal_seq, pose, g.pose, t0, arrival, requested, stretched)
@@ -612,9 +731,22 @@ class ControllerCore:
             )
         )
 
-    def _adopt(self, ctl: TBGRobotController) -> None:
+    def _adopt(self, ctl: RobotLoop) -> None:
         self.ctl = ctl
         self._runs_seen = ctl.runs
+        self._replans_seen = _replans(ctl)
+
+
+def _arrival(ctl: RobotLoop, now: float) -> float:
+    """Absolute arrival time (s) of ``ctl``'s current run: ``t0 + tf``, both counted from
+    its first start (``now`` if it has none)."""
+    return float(ctl.t0 if ctl.t0 is not None else now) + float(ctl.tf)
+
+
+def _replans(ctl: RobotLoop) -> int:
+    """How many times ``ctl`` re-planned a run (a skid steer's ``replans``; 0 for others)."""
+    n = getattr(ctl, "replans", 0)
+    return n if isinstance(n, int) else 0
 
 
 def _clock_hint(age: float) -> str:

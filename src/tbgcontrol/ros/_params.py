@@ -36,7 +36,8 @@ class Param:
         One-line description.
     kind : str
         ``"positive"`` (> 0), ``"nonnegative"`` (>= 0; for limits 0 means "no limit"),
-        ``"unit"`` (in (0, 1)), ``"real"`` (finite), ``"bool"``, ``"int"``, ``"str"``.
+        ``"unit"`` (in (0, 1)), ``"fraction"`` (in (0, 1]), ``"real"`` (finite), ``"bool"``,
+        ``"int"``, ``"str"``.
     """
 
     name: str
@@ -78,6 +79,27 @@ CONTROLLER_PARAMS: tuple[Param, ...] = (
         "rad/s^2",
         "largest wheel angular acceleration, torque limit (0: no limit)",
         "nonnegative",
+    ),
+    Param(
+        "skid_offset",
+        0.0,
+        "m",
+        "skid steer: its no-slip point is this far behind the axle centre (0: none)",
+        "real",
+    ),
+    Param(
+        "skid_turn_gain",
+        1.0,
+        "",
+        "skid steer: real turn over the wheels' geometric turn, in (0, 1] (1: no scrub)",
+        "fraction",
+    ),
+    Param(
+        "skid_yaw_servo",
+        False,
+        "",
+        "skid steer: its driver servoes the yaw rate to cmd_vel's angular.z (a gyro loop)",
+        "bool",
     ),
     Param("latency", 0.0, "s", "delay from a cmd_vel to the wheels, compensated", "nonnegative"),
     Param("noise_xy", 0.0, "m", "std. dev. of the odometry position (0: exact)", "nonnegative"),
@@ -189,6 +211,8 @@ def check_value(p: Param, value: Any) -> float | bool | int | str:
         raise TBGInputError(f"{where} must be >= 0 (0: none), got {value!r}")
     if p.kind == "unit" and not 0.0 < out < 1.0:
         raise TBGInputError(f"{where} must lie in the open interval (0, 1), got {value!r}")
+    if p.kind == "fraction" and not 0.0 < out <= 1.0:
+        raise TBGInputError(f"{where} must lie in (0, 1], got {value!r}")
     return out
 
 
@@ -220,6 +244,9 @@ class ControllerConfig:
     track: float
     wheel_speed_max: float
     wheel_accel_max: float
+    skid_offset: float
+    skid_turn_gain: float
+    skid_yaw_servo: bool
     latency: float
     noise_xy: float
     noise_theta: float
@@ -246,6 +273,25 @@ class ControllerConfig:
     def has_limits(self) -> bool:
         """Whether any speed, acceleration or wheel limit is set."""
         return bool(self.limits())
+
+    @property
+    def skid_params(self) -> list[str]:
+        """The skid-steer parameters set (away from their defaults), in table order."""
+        out = []
+        if self.skid_offset != 0.0:
+            out.append("skid_offset")
+        if self.skid_turn_gain != 1.0:
+            out.append("skid_turn_gain")
+        if self.skid_yaw_servo:
+            out.append("skid_yaw_servo")
+        return out
+
+    @property
+    def skid(self) -> bool:
+        """Whether the robot is a skid steer (a skid parameter is set): the node then runs
+        :class:`~tbgcontrol.SkidSteerController` instead of
+        :class:`~tbgcontrol.TBGRobotController`."""
+        return bool(self.skid_params)
 
 
 #: Limit parameters and the :class:`~tbgcontrol.Limits` keyword of each.
@@ -275,6 +321,13 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
             raise TBGInputError(
                 f"parameter {name} needs wheel_radius and track (m) > 0, got "
                 f"wheel_radius={cfg.wheel_radius!r}, track={cfg.track!r}"
+            )
+    for name in cfg.skid_params:
+        if cfg.wheel_radius <= 0.0 or cfg.track <= 0.0:
+            raise TBGInputError(
+                f"parameter {name} needs wheel_radius and track (m) > 0 (the geometric ones: "
+                f"the commands are in their terms), got wheel_radius={cfg.wheel_radius!r}, "
+                f"track={cfg.track!r}"
             )
     if (cfg.wheel_radius > 0.0) != (cfg.track > 0.0):
         raise TBGInputError(

@@ -68,8 +68,15 @@ def designed_path(
     beta: float,
     tf: float,
     n: int,
+    offset: float = 0.0,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``n`` poses of the run of law (19) from ``start`` to ``goal`` in ``tf`` s, even in time.
+
+    With ``offset``, the law drives the point ``offset`` m behind the axle centre (a skid
+    steer's no-slip point, :class:`~tbgcontrol.SkidSteerController`): the design is that
+    point's run, from ``start`` to ``goal`` both moved back along their headings, and the
+    poses returned are the axle centre's on it, each moved forward by ``offset`` along its
+    heading (the axle centre arrives at ``goal`` with the point).
 
     Parameters
     ----------
@@ -81,6 +88,9 @@ def designed_path(
         Run duration, s.
     n : int
         Number of poses (>= 2), the first at ``t = 0``, the last (the goal) at ``tf``.
+    offset : float
+        Distance of the point the law drives behind the axle centre, m (0: the axle
+        centre itself).
 
     Returns
     -------
@@ -90,6 +100,13 @@ def designed_path(
         World poses ``(x [m], y [m], theta [rad])``; ``theta`` unwrapped along the path.
     """
     n = max(2, int(n))
+    d = float(offset)
+    if d != 0.0:
+        t, p = designed_path(_behind(start, d), _behind(goal, d), beta, tf, n)
+        p[:, 0] += d * np.cos(p[:, 2])
+        p[:, 1] += d * np.sin(p[:, 2])
+        p[-1, :2] = goal[0], goal[1]  # the point's goal moved forward again, without rounding
+        return t, p
     t = np.linspace(0.0, tf, n)
     xi = np.asarray(TimeBaseGenerator(tf=tf, beta=beta).xi(t), dtype=np.float64)
     xi[0], xi[-1] = 1.0, 0.0
@@ -127,3 +144,9 @@ def designed_path(
     poses[:, 1] = gy + sn * lx + c * ly
     poses[:, 2] = gth + lth + (start[2] - gth - th0)  # continuous from the start's own angle
     return t, poses
+
+
+def _behind(pose: tuple[float, float, float], d: float) -> tuple[float, float, float]:
+    """The point ``d`` m behind ``pose`` along its heading (same heading)."""
+    x, y, th = pose
+    return x - d * math.cos(th), y - d * math.sin(th), th

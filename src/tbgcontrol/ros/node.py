@@ -120,9 +120,15 @@ class TBGControllerNode(Node):
         self._base_frame = "base_link"
         self._publish_status()
         c = self.cfg
+        skid = (
+            f", skid steer (no-slip point {c.skid_offset:g} m behind the axle centre, turn gain "
+            f"{c.skid_turn_gain:g}{', yaw servo' if c.skid_yaw_servo else ''})"
+            if c.skid
+            else ""
+        )
         self.get_logger().info(
             f"ready: rate {c.rate:g} Hz, beta {c.beta:g}, tf {c.tf:g} s, limits "
-            f"{self._limits_text()}; waiting for odom and goal_pose"
+            f"{self._limits_text()}{skid}; waiting for odom and goal_pose"
         )
 
     # -- time ------------------------------------------------------------------------------
@@ -279,7 +285,9 @@ class TBGControllerNode(Node):
         poses: list[tuple[float, float, float]] = [run.goal]
         if run.tf > 0.0:
             try:
-                t, p = _path.designed_path(run.start, run.goal, self.cfg.beta, run.tf, n)
+                t, p = _path.designed_path(
+                    run.start, run.goal, self.cfg.beta, run.tf, n, offset=self.cfg.skid_offset
+                )
             except Exception as exc:  # the plan is information: never let it stop the loop
                 self.get_logger().error(f"plan not published: {exc}")
                 return
