@@ -294,6 +294,106 @@ def test_a_re_plan_is_a_new_run_with_the_same_arrival() -> None:
     assert math.hypot(*b.pose[:2]) < 2e-3 and abs(wrap(b.pose[2])) < math.radians(0.2)
 
 
+# -- tbg calibrate-skid -----------------------------------------------------------------------
+def _calibrate(capsys, *argv: str) -> tuple[int, str, str]:
+    from tbgcontrol.cli import main
+
+    code = main(["calibrate-skid", *argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _node_params(line: str) -> dict[str, object]:
+    """The ``-p NAME:=VALUE`` words of ``line``, each value read as YAML, as rcl does."""
+    import yaml
+
+    words = line.split()
+    assert words[::2] == ["-p"] * (len(words) // 2) and len(words) % 2 == 0, line
+    return {k: yaml.safe_load(v) for k, v in (w.split(":=", 1) for w in words[1::2])}
+
+
+def test_calibrate_skid_fits_a_recorded_drive(tmp_path, capsys) -> None:
+    """A drive of the test's skid steer (no-slip point 0.21 m behind, 0.3 of the geometric
+    turn), recorded as poses and wheel speeds: the printed parameters are its offset and
+    turn gain, and the node takes them as they are."""
+    r, track, d, g, h = 0.11, 0.48, 0.21, 0.3, 0.02
+    rows, pose, t = [], (0.3, -0.2, 0.4), 0.0
+    for wr, wl, n in ((4.0, -4.0, 150), (-3.0, 3.0, 150), (6.0, 4.0, 150), (3.0, 5.0, 150)):
+        for _ in range(n):
+            rows.append((t, *pose, wr, wl))
+            v, w = r * (wr + wl) / 2.0, r * (wr - wl) / track
+            pose = skid_arc(pose, v, g * w, h, d)
+            t += h
+    drive = tmp_path / "drive.csv"
+    lines = ["t,x,y,theta,wheel_right,wheel_left", *(",".join(map(repr, row)) for row in rows)]
+    drive.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    args = ("--drive", str(drive), "--wheel-radius", str(r), "--track", str(track))
+    code, out, err = _calibrate(capsys, *args)
+    assert code == 0 and err == "" and out.count("\n") == 1
+    params = _node_params(out)
+    assert params["skid_offset"] == pytest.approx(d, rel=1e-3)
+    assert params["skid_turn_gain"] == pytest.approx(g, rel=1e-4)
+    cfg = controller_config(params)
+    assert cfg.skid and (cfg.wheel_radius, cfg.track) == (r, track)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (("--robot", "r2d2"), "--robot 'r2d2' is unknown"),
+        (("--robot", "husky", "--track", "0.5"), "--track is for --drive"),
+        (("--robot", "husky", "--max-torque", "-2"), "--max-torque must be > 0"),
+        (("--robot", "husky", "--physics-hz", "500"), "--physics-hz must be >= 1000"),
+        (("--robot", "husky", "--friction", "nan"), "--friction must be"),
+        (("--drive", "drive.csv", "--wheel-radius", "0.1"), "--drive needs --track"),
+        (("--drive", "d.csv", "--wheel-radius", "1", "--track", "1", "--rate", "20"), "--rate is"),
+        (("--drive", "missing.csv", "--wheel-radius", "0.1", "--track", "0.5"), "--drive"),
+        ((), "one of the arguments --robot --drive is required"),
+        (("--robot", "husky", "--drive", "d.csv"), "not allowed with argument"),
+    ],
+)
+def test_calibrate_skid_refuses_bad_flags_in_one_line(
+    argv, message, capsys, tmp_path, monkeypatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    code, out, err = _calibrate(capsys, *argv)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and message in err, err
+
+
+@pytest.mark.slow
+def test_calibrate_skid_prints_the_bench_calibration_as_node_parameters(capfd) -> None:
+    """``--robot husky`` with motor and floor options: the numbers are those of
+    :func:`calibrate_skid` on that bench robot, with its geometry and its wheel limits at
+    the bench's headroom; nothing else reaches the standard output (the engine's loader
+    warnings included), and the node takes the line as it is."""
+    pytest.importorskip("pybullet")
+    from tbgcontrol.physics import Bench, husky
+    from tbgcontrol.physics.calibrate import calibrate_skid
+    from tbgcontrol.physics.laws import HEADROOM
+
+    spec = husky(max_torque=30.0, wheel_speed_max=5.0)
+    with Bench(spec, lateral_friction=0.8) as bench:
+        offset, gain = calibrate_skid(bench)
+    argv = ("--robot", "husky", "--max-torque", "30", "--wheel-speed-max", "5", "--friction", "0.8")
+    capfd.readouterr()  # the engine's loader warnings of the bench above
+    code, out, _ = _calibrate(capfd, *argv)  # the file descriptors: the engine's C output
+    assert code == 0 and out.count("\n") == 1
+    params = _node_params(out)
+    assert params == pytest.approx(
+        {
+            "wheel_radius": spec.wheel_radius,
+            "track": spec.track,
+            "wheel_speed_max": HEADROOM * spec.wheel_speed_max,
+            "wheel_accel_max": HEADROOM * spec.wheel_accel_max,
+            "skid_offset": offset,
+            "skid_turn_gain": gain,
+        },
+        rel=1e-5,
+    )
+    assert controller_config(params).skid
+
+
 # -- over DDS: the physics Husky (slow) -------------------------------------------------------
 @needs_rclpy
 @pytest.mark.slow

@@ -49,6 +49,7 @@ SUBCOMMANDS = (
     "ros",
     "ros_sim",
     "physics",
+    "calibrate_skid",
 )
 
 #: Per subcommand: Python parameter name -> the flag that sets it (for library messages).
