@@ -304,3 +304,81 @@ def test_the_ros2_topic_pub_line_works_as_written(ros_domain, tmp_path) -> None:
             p.stop()
             print(f"--- {p.log.name} ---\n{p.text()}")
         probe.close()
+
+
+# -- the skid steers' lines -------------------------------------------------------------------
+def _skid_lines() -> tuple[list[str], list[str], list[str], list[str]]:
+    """The section's calibration, terminal 1, terminal 2 and real-robot lines, as words."""
+    cal, sim, node, drive = _bash_lines(_section("Skid steers"))
+    return shlex.split(cal), shlex.split(sim), node.split(), shlex.split(drive)
+
+
+def test_the_skid_lines_are_valid_and_calibrate_the_simulated_robot() -> None:
+    """Terminal 2 runs the node with the very calibration line the section shows, of the
+    robot terminal 1 simulates (the same robot, the simulator's default motors and floor);
+    the real-robot line is a valid ``--drive`` call; and the parameter line the section
+    quotes is one the node takes, a skid steer with the Husky's geometry."""
+    from tbgcontrol.cli import build_parser
+    from tbgcontrol.physics.robots import ROBOTS
+    from tbgcontrol.ros._params import controller_config, sim_config
+
+    cal, sim_words, node_words, drive = _skid_lines()
+    assert cal[:2] == ["tbg", "calibrate-skid"] and drive[:2] == ["tbg", "calibrate-skid"]
+    assert node_words[:3] == ["tbg", "ros", "--ros-args"]
+    assert " ".join(node_words[3:]) == f"$({' '.join(cal)})"
+    sim = sim_config(_params(sim_words[3:]))
+    args = build_parser().parse_args(cal[1:])
+    assert sim.plant == "physics" and args.robot == sim.robot == "husky"
+    assert args.friction is None and sim.friction == 1.0 and sim.robot_overrides() == {}
+    d = build_parser().parse_args(drive[1:])
+    assert d.drive and d.wheel_radius > 0 and d.track > 0 and d.robot is None
+    text = " ".join(_section("Skid steers").split())
+    quoted = re.search(r"\(`(-p wheel_radius:=[^`]+)`", text)
+    assert quoted is not None
+    cfg = controller_config(_params(shlex.split(quoted[1])))
+    spec = ROBOTS["husky"]()
+    assert cfg.skid and (cfg.wheel_radius, cfg.track) == (spec.wheel_radius, spec.track)
+
+
+@pytest.mark.slow
+def test_the_skid_numbers_the_doc_quotes_are_the_calibration_s() -> None:
+    """The quoted calibration line is what ``calibrate_skid`` gives for the Husky (to the
+    printed digits), and the stretched arrival it quotes (8 s asked from ``(-2, 1, 0)``) is
+    the skid steer controller's plan with those numbers."""
+    pytest.importorskip("pybullet")
+    import warnings
+
+    from tbgcontrol import DifferentialDrive, Limits, LimitWarning, SkidSteerController
+    from tbgcontrol.physics import Bench, husky
+    from tbgcontrol.physics.calibrate import calibrate_skid
+    from tbgcontrol.ros._params import controller_config
+
+    text = " ".join(_section("Skid steers").split())
+    quoted = re.search(r"\(`(-p wheel_radius:=[^`]+)`", text)
+    assert quoted is not None
+    cfg = controller_config(_params(shlex.split(quoted[1])))
+    spec = husky()
+    with Bench(spec) as bench:
+        offset, gain = calibrate_skid(bench)
+    assert cfg.skid_offset == pytest.approx(offset, rel=1e-5)
+    assert cfg.skid_turn_gain == pytest.approx(gain, rel=1e-5)
+    m = re.search(
+        r"A goal ([0-9.]+) s ahead \(the Python publisher above, with `Duration\(seconds="
+        r"([0-9.]+)\)`\) is stretched to ([0-9.]+) s",
+        text,
+    )
+    assert m is not None and float(m[1]) == float(m[2])
+    asked, stretched = float(m[1]), float(m[3])
+    ctl = SkidSteerController(
+        asked,
+        0.75,
+        (0.0, 0.0, 0.0),
+        robot=DifferentialDrive(cfg.wheel_radius, cfg.track),
+        limits=Limits(wheel_speed_max=cfg.wheel_speed_max, wheel_accel_max=cfg.wheel_accel_max),
+        offset=cfg.skid_offset,
+        turn_gain=cfg.skid_turn_gain,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        ctl.start(0.0, (-2.0, 1.0, 0.0))
+    assert ctl.tf == pytest.approx(stretched, abs=0.05)

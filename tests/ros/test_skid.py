@@ -294,6 +294,41 @@ def test_a_re_plan_is_a_new_run_with_the_same_arrival() -> None:
     assert math.hypot(*b.pose[:2]) < 2e-3 and abs(wrap(b.pose[2])) < math.radians(0.2)
 
 
+def test_a_push_after_the_arrival_is_a_run_from_the_push_to_the_goal() -> None:
+    """After the arrival a push re-triggers (the inner loop's corrective run): the core's
+    new run starts at the tick that saw it, from the pushed pose, and its arrival is that
+    run's own (the controller's ``tf`` counts from its first start, not from the push)."""
+    start, goal, stamp = (-1.0, 0.5, 0.3), (0.0, 0.0, 0.0), 6.0
+    b = SkidBench(start, 0.18, 0.13, **SKID)
+    b.core.on_goal(b.t, stamp, goal, "odom")
+    b.tick(b.t)
+    b.run_until(stamp + 0.5)
+    assert b.core.state == ARRIVED and len(b.runs) == 1
+    b.pose = (0.3, -0.2, 0.2)
+    t_push = b.next
+    b.run_until(t_push)
+    assert len(b.runs) == 2 and b.core.state == RUNNING
+    run, ctl = b.runs[-1], b.core.ctl
+    assert isinstance(ctl, SkidSteerController) and ctl.replans == 0
+    assert run.t0 == t_push and run.start == pytest.approx(b.pose, abs=1e-9)
+    assert run.arrival == pytest.approx(ctl.inner.t0 + ctl.inner.tf, abs=1e-12)
+    assert run.tf == pytest.approx(ctl.inner.tf, abs=1e-12) and run.tf < ctl.tf
+    assert any("pushed" in text for _, text in b.logs)
+    b.run_until(run.arrival)
+    assert b.core.state == ARRIVED
+    assert math.hypot(*b.pose[:2]) < 1e-3 and abs(wrap(b.pose[2])) < math.radians(0.1)
+
+
+def test_a_goal_at_the_current_pose_holds_the_skid_steer_still() -> None:
+    b = SkidBench((1.0, 2.0, 0.5), 0.18, 0.13, **SKID)
+    b.run_until(0.2)
+    b.core.on_goal(b.t, 3.0, (1.0, 2.0, 0.5), "odom")
+    b.tick(b.t)
+    assert b.core.state == ARRIVED
+    b.run_until(4.0)
+    assert all(v == w == 0.0 for _, v, w in b.cmds) and b.pose == (1.0, 2.0, 0.5)
+
+
 # -- tbg calibrate-skid -----------------------------------------------------------------------
 def _calibrate(capsys, *argv: str) -> tuple[int, str, str]:
     from tbgcontrol.cli import main

@@ -17,7 +17,8 @@ EPILOG = (
     "(action_msgs/GoalStatus).\n\n"
     "parameters (--ros-args -p NAME:=VALUE; name, default, unit, meaning):\n"
     + help_table(CONTROLLER_PARAMS)
-    + "\n\nexample: tbg ros --ros-args -p v_max:=0.5 -p w_max:=1.5 -r __ns:=/robot1\n"
+    + "\n\nexamples: tbg ros --ros-args -p v_max:=0.5 -p w_max:=1.5 -r __ns:=/robot1\n"
+    "          tbg ros --ros-args $(tbg calibrate-skid --robot husky)   (a skid steer)\n"
     "see docs/ros.md"
 )
 

@@ -21,6 +21,8 @@ EPILOG = (
     + help_table(SIM_PARAMS)
     + "\n\nexamples: tbg ros-sim --ros-args -p x:=-2.0 -p y:=1.0 -p theta:=0.3\n"
     "          tbg ros-sim --ros-args -p plant:=physics -p robot:=husky -p x:=-2.0\n"
+    "          (and for the husky, a skid steer: tbg ros --ros-args $(tbg calibrate-skid\n"
+    "          --robot husky), its calibrated no-slip point and turn gain)\n"
     "see docs/ros.md"
 )
 
