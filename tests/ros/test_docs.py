@@ -382,3 +382,52 @@ def test_the_skid_numbers_the_doc_quotes_are_the_calibration_s() -> None:
         warnings.simplefilter("ignore", LimitWarning)
         ctl.start(0.0, (-2.0, 1.0, 0.0))
     assert ctl.tf == pytest.approx(stretched, abs=0.05)
+
+
+@needs_rclpy
+@pytest.mark.slow
+def test_the_skid_lines_run_as_written(ros_domain, tmp_path) -> None:
+    """The section's terminals as written (terminal 2's ``$(...)`` expanded by running the
+    calibration line), in a namespace of their own, and a goal 8 s ahead: the arrival is
+    stretched to the time the section quotes, and the Husky is at the goal then (+ 2
+    periods) within the skid target, 2 cm and 2 deg."""
+    pytest.importorskip("pybullet")
+    import math
+
+    from ._probe import STATUS, Probe, launch, ros_env, wrap
+
+    cal, sim_words, node_words, _ = _skid_lines()
+    r = subprocess.run(
+        _tbg(cal), capture_output=True, text=True, env=ros_env(ros_domain, tmp_path), timeout=120
+    )
+    assert r.returncode == 0 and r.stdout.count("\n") == 1, r.stderr
+    node_cmd = _tbg([*node_words[:3], *r.stdout.split()])
+    text = " ".join(_section("Skid steers").split())
+    m = re.search(r"A goal ([0-9.]+) s ahead .*? is stretched to ([0-9.]+) s", text)
+    assert m is not None
+    ahead, stretched = float(m[1]), float(m[2])
+    ns = f"/tbgdoc_skid_{os.getpid()}"
+    sim = launch(_tbg(sim_words), ns, {}, ros_domain, tmp_path / "sim.log")
+    node = launch(node_cmd, ns, {}, ros_domain, tmp_path / "node.log")
+    sim.is_controller, node.is_controller = False, True
+    probe = Probe(ns, ros_domain)
+    try:
+        probe.wait_ready([node, sim])
+        sent = probe.node_now()
+        probe.send_goal(0.0, 0.0, 0.0, sent + int(ahead * 1e9))
+        probe.wait(
+            lambda: any(c == STATUS.SUCCEEDED for _, c, _ in probe.statuses()),
+            stretched + 20.0,
+            "arrived",
+        )
+        codes = list(probe.statuses())
+        done = next(i for i, (_, c, _) in enumerate(codes) if c == STATUS.SUCCEEDED)
+        arrival = [a for _, c, a in codes[:done] if c == STATUS.EXECUTING][-1]
+        assert (arrival - sent) * 1e-9 == pytest.approx(stretched, abs=0.1)
+        x, y, th = probe.pose_at(arrival + 40_000_000, timeout=5.0)
+        assert math.hypot(x, y) < 0.02 and abs(wrap(th)) < math.radians(2.0), (x, y, th)
+    finally:
+        for p in (node, sim):
+            p.stop()
+            print(f"--- {p.log.name} ---\n{p.text()}")
+        probe.close()
