@@ -37,6 +37,11 @@ BAD_NODE = [
     (["-p", "wheel_speed_max:=20.0"], "wheel_speed_max"),
     (["-p", "odom_timeout:=-1.0"], "odom_timeout"),
     (["-p", "stamped:=maybe"], "stamped"),
+    (["-p", "skid_offset:=0.18"], "skid_offset needs wheel_radius and track"),
+    (
+        ["-p", "wheel_radius:=0.1", "-p", "track:=0.5", "-p", "skid_turn_gain:=1.5"],
+        "skid_turn_gain",
+    ),
 ]
 BAD_SIM = [(["-p", "rate:=0.0"], "rate"), (["-p", "x:=.nan"], "x")]
 
