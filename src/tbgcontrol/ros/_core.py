@@ -77,10 +77,11 @@ class RobotLoop(Protocol):
     """What the core reads of a robot loop: :class:`~tbgcontrol.TBGRobotController` and
     :class:`~tbgcontrol.SkidSteerController` both are one.
 
-    ``t0`` is the first :meth:`start` of the controller (s; ``None`` before it) and ``tf``
-    the arrival of its current run counted from there (s): ``t0 + tf`` is the absolute
-    arrival after any stretch, re-plan or re-trigger. ``runs`` counts the runs started
-    (a change at a tick: a new run began at that tick's time).
+    ``t0 + tf`` is the absolute arrival of the current run (s), after any stretch, re-plan
+    or re-trigger (the plain loop counts both from its current run's start, the skid steer
+    controller from its first :meth:`start`; ``t0`` is ``None`` before it). ``runs`` counts
+    the runs started: a change seen after a tick's :meth:`sample_command` means a new run
+    began at that tick's time.
     """
 
     @property
