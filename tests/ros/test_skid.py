@@ -319,6 +319,49 @@ def test_a_push_after_the_arrival_is_a_run_from_the_push_to_the_goal() -> None:
     assert math.hypot(*b.pose[:2]) < 1e-3 and abs(wrap(b.pose[2])) < math.radians(0.1)
 
 
+class _Relearning:
+    """A robot loop that, 1 s into its run, re-plans on a model it learned by replacing its
+    inner loop: its ``runs`` starts again at 1, its ``model_updates`` counts the change, its
+    arrival (counted from its first start) stays."""
+
+    def __init__(self) -> None:
+        self.t0: float | None = None
+        self.tf = self.tf_nominal = 5.0
+        self.runs = self.replans = self.model_updates = 0
+
+    def start(self, t0, pose0, tf=None) -> None:
+        self.t0, self.tf, self.runs = t0, self.tf if tf is None else tf, 1
+
+    def sample_command(self, t, pose, period):
+        assert self.t0 is not None
+        if t >= self.t0 + 1.0 and self.model_updates == 0:
+            self.model_updates, self.runs = 1, 1  # a new inner loop, its first run
+        return 0.1, 0.0
+
+    def finished(self, t) -> bool:
+        assert self.t0 is not None
+        return t >= self.t0 + self.tf
+
+
+def test_a_run_re_planned_on_a_learned_model_is_announced_though_runs_starts_again() -> None:
+    core = ControllerCore(controller_config(SKID), make_controller=lambda goal: _Relearning())
+    core.on_odom(0.0, 0.0, (-1.0, 0.0, 0.0), "odom", (0.0, 0.0))
+    core.on_goal(0.0, 4.0, (0.0, 0.0, 0.0), "odom")
+    out, t, new = core.tick(0.0), 0.0, []
+    assert out.new_run is not None and core.run is not None and core.run.arrival == 4.0
+    while t < 1.5:
+        t = out.next_tick
+        core.on_odom(t, t, core.pose_at(t), "odom", (0.1, 0.0))
+        out = core.tick(t)
+        if out.new_run is not None:
+            new.append((t, out.new_run, out.logs))
+    assert len(new) == 1
+    t_new, run, logs = new[0]
+    assert 1.0 <= t_new < 1.0 + 1.25 * core.cfg.period and run.t0 == t_new
+    assert run.arrival == 4.0 and run.requested == 4.0 and not run.stretched
+    assert any("re-planned" in text for _, text in logs) and core.state == RUNNING
+
+
 def test_a_goal_at_the_current_pose_holds_the_skid_steer_still() -> None:
     b = SkidBench((1.0, 2.0, 0.5), 0.18, 0.13, **SKID)
     b.run_until(0.2)

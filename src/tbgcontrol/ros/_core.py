@@ -249,8 +249,7 @@ class ControllerCore:
         self.ctl: RobotLoop | None = None
         self.odom_frame: str | None = None
         self.goal_seq = 0
-        self._runs_seen = 0
-        self._replans_seen = 0
+        self._runs_seen = (0, 0, 0)  # _run_key of the controller after the last tick
         self._odom: tuple[float, Pose, float, float] | None = None  # (t, pose, v, omega)
         self._cmd_t: list[float] = []  # when each command took effect (sent + latency), s
         self._cmd_vw: list[tuple[float, float]] = []
@@ -579,13 +578,13 @@ class ControllerCore:
             n = self._count("nonfinite_command")
             out.logs.append(("error", f"non-finite command ({v}, {w}) replaced by zero ({n})"))
             v = w = 0.0
-        if self.ctl.runs != self._runs_seen:
+        key = _run_key(self.ctl)
+        if key != self._runs_seen:
             # a new run began at this tick (the library starts it at the time it is given):
-            # a push after the arrival, or a skid steer's re-plan during the run
-            self._runs_seen = self.ctl.runs
-            replans = _replans(self.ctl)
-            replanned = replans != self._replans_seen
-            self._replans_seen = replans
+            # a push after the arrival, or a skid steer's re-plan during the run (off its
+            # design, or on a model it learned)
+            replanned = key[1:] != self._runs_seen[1:]
+            self._runs_seen = key
             arrival = _arrival(self.ctl, now)
             prev = self.run
             requested = prev.requested if replanned else None
@@ -734,8 +733,7 @@ class ControllerCore:
 
     def _adopt(self, ctl: RobotLoop) -> None:
         self.ctl = ctl
-        self._runs_seen = ctl.runs
-        self._replans_seen = _replans(ctl)
+        self._runs_seen = _run_key(ctl)
 
 
 def _arrival(ctl: RobotLoop, now: float) -> float:
@@ -744,10 +742,19 @@ def _arrival(ctl: RobotLoop, now: float) -> float:
     return float(ctl.t0 if ctl.t0 is not None else now) + float(ctl.tf)
 
 
-def _replans(ctl: RobotLoop) -> int:
-    """How many times ``ctl`` re-planned a run (a skid steer's ``replans``; 0 for others)."""
-    n = getattr(ctl, "replans", 0)
-    return n if isinstance(n, int) else 0
+def _run_key(ctl: RobotLoop) -> tuple[int, int, int]:
+    """``(runs, replans, model_updates)`` of ``ctl``: any change means a new run.
+
+    ``replans`` (runs re-planned off the design) and ``model_updates`` (runs re-planned on
+    a model learned on-line) are a skid steer controller's, 0 for others; with both a
+    re-plan is told from a push, and a controller that replaces its inner loop (whose
+    ``runs`` then starts again) is still seen to start a run.
+    """
+    out = [int(ctl.runs)]
+    for name in ("replans", "model_updates"):
+        n = getattr(ctl, name, 0)
+        out.append(n if isinstance(n, int) and not isinstance(n, bool) else 0)
+    return out[0], out[1], out[2]
 
 
 def _clock_hint(age: float) -> str:
