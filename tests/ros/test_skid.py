@@ -439,6 +439,33 @@ def test_calibrate_skid_refuses_bad_flags_in_one_line(
     assert err.count("\n") == 1 and message in err, err
 
 
+@pytest.mark.parametrize(
+    "sim",
+    [
+        {"plant": "physics", "robot": "husky"},
+        {"plant": "physics", "robot": "husky", "max_torque": 25, "wheel_speed_max": 4.0},
+        {"plant": "physics", "robot": "husky", "friction": 0.6, "physics_hz": 2000.0},
+    ],
+)
+def test_the_simulated_husky_names_the_calibration_of_itself(sim) -> None:
+    """``tbg_sim`` with the Husky logs the ``tbg calibrate-skid`` line of the robot it
+    simulates: the same robot, motor limits, floor and physics rate, as the calibration
+    command reads them; a diffbot or the unicycle gets none."""
+    from tbgcontrol.cli import build_parser
+    from tbgcontrol.ros._params import calibrate_command, sim_config
+
+    cfg = sim_config(sim)
+    line = calibrate_command(cfg)
+    assert line is not None and line.startswith("tbg calibrate-skid ")
+    args = build_parser().parse_args(line.split()[1:])
+    assert args.robot == cfg.robot and args.drive is None
+    got = {k: getattr(args, k) for k in ("max_torque", "wheel_speed_max") if getattr(args, k)}
+    assert got == cfg.robot_overrides()
+    assert (args.friction or 1.0, args.physics_hz or 1000.0) == (cfg.friction, cfg.physics_hz)
+    assert calibrate_command(sim_config({"plant": "physics", "robot": "diffbot"})) is None
+    assert calibrate_command(sim_config({})) is None
+
+
 @pytest.mark.slow
 def test_calibrate_skid_prints_the_bench_calibration_as_node_parameters(capfd) -> None:
     """``--robot husky`` with motor and floor options: the numbers are those of

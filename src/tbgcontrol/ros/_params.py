@@ -379,6 +379,25 @@ class SimConfig:
         return {n: float(getattr(self, n)) for n in names if getattr(self, n) > 0.0}
 
 
+#: the robots of plant:=physics that are skid steers (the node needs their calibration)
+SKID_ROBOTS = ("husky",)
+
+
+def calibrate_command(c: SimConfig) -> str | None:
+    """The ``tbg calibrate-skid`` line for the robot ``c`` simulates (its motors, floor and
+    physics rate), whose output is the node's parameters; ``None`` if it is no skid steer."""
+    if c.plant != "physics" or c.robot not in SKID_ROBOTS:
+        return None
+    words = ["tbg", "calibrate-skid", "--robot", c.robot]
+    for name, value in c.robot_overrides().items():
+        words += [f"--{name.replace('_', '-')}", f"{value:g}"]
+    if c.friction != 1.0:
+        words += ["--friction", f"{c.friction:g}"]
+    if c.physics_hz != 1000.0:
+        words += ["--physics-hz", f"{c.physics_hz:g}"]
+    return " ".join(words)
+
+
 def sim_config(values: Mapping[str, Any]) -> SimConfig:
     """Check the simulated robot's parameters; see :func:`controller_config`."""
     v = check_values(SIM_PARAMS, values)

@@ -31,7 +31,15 @@ from rclpy.node import Node
 from ..errors import TBGInputError
 from ..plant import arc
 from ._geometry import planar_pose, quaternion_from_yaw
-from ._params import SIM_PARAMS, SIM_USAGE, SimConfig, sim_config, usage, wants_help
+from ._params import (
+    SIM_PARAMS,
+    SIM_USAGE,
+    SimConfig,
+    calibrate_command,
+    sim_config,
+    usage,
+    wants_help,
+)
 from .node import read_params, refuse_changes, run_node
 
 if TYPE_CHECKING:
@@ -149,6 +157,12 @@ class TBGSimNode(Node):
         self.get_logger().info(
             f"{what} at ({c.x:g}, {c.y:g}, {c.theta:g}), odom at {c.rate:g} Hz in {c.frame_id!r}"
         )
+        cal = calibrate_command(c)
+        if cal is not None:
+            self.get_logger().info(
+                f"a skid steer: run the controller in skid mode, calibrated on this robot: "
+                f"tbg ros --ros-args $({cal})"
+            )
 
     def destroy_node(self) -> None:
         """Destroy the node and disconnect its physics."""
