@@ -235,3 +235,20 @@ def test_only_what_is_not_given_is_learned() -> None:
     skid = SkidSteerController(8.0, 0.75, robot=robot, yaw_servo=True)
     drive(skid, (-2.0, 1.0, 0.0), d, 1.0)  # the servo makes the commanded turn
     assert skid.turn_gain == 1.0 and skid.offset == pytest.approx(d, abs=1e-3)
+
+
+def test_learn_true_goes_on_from_a_model_given_and_false_learns_nothing() -> None:
+    d, g = 0.15, 0.3
+    robot = DifferentialDrive(R, TRACK)
+    # from a model off by 5 cm and 50 %: learned again
+    skid = SkidSteerController(8.0, 0.75, robot=robot, offset=0.1, turn_gain=0.45, learn=True)
+    poses, _, _ = drive(skid, (-2.0, 1.0, 0.0), d, g)
+    assert skid.offset == pytest.approx(d, abs=1e-3)
+    assert skid.turn_gain == pytest.approx(g, rel=1e-2)
+    assert _err(poses[-1], (0.0, 0.0, 0.0))[0] < 1e-3
+    # learn=False: the plain axle-centre model, kept
+    skid = SkidSteerController(8.0, 0.75, robot=robot, learn=False)
+    drive(skid, (-2.0, 1.0, 0.0), d, g)
+    assert (skid.offset, skid.turn_gain, skid.model_updates) == (0.0, 1.0, 0)
+    with pytest.raises(TBGInputError, match="learn"):
+        SkidSteerController(8.0, 0.75, robot=robot, learn=1)  # type: ignore[arg-type]

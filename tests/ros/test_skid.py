@@ -265,6 +265,39 @@ def test_the_skid_mode_brings_a_skid_steer_to_the_goal_at_its_stamp() -> None:
     assert errors["plain"][0] > 0.02 or errors["plain"][1] > math.radians(2.0), errors
 
 
+def test_skid_learn_learns_the_model_on_line_and_keeps_it_for_the_next_goal() -> None:
+    """Told only the geometric track and ``skid_learn``, the node learns the skid steer's
+    no-slip point and turn gain from the odometry during the first goal (each model change
+    announced as a re-plan) and arrives; the second goal starts on the learned model."""
+    d, g = 0.18, 0.13
+    lim = {"tf": 10.0, "wheel_speed_max": 6.0, "wheel_accel_max": 40.0}
+    b = SkidBench((-2.0, 1.0, 0.0), d, g, **GEOMETRY, **lim, skid_learn=True)
+    assert b.cfg.skid and b.cfg.skid_params == ["skid_learn"]
+    b.core.on_goal(b.t, None, (0.0, 0.0, 0.0), "odom")
+    b.tick(b.t)
+    while b.core.state != ARRIVED and b.t < 100.0:  # re-plans move the arrival
+        b.run_until(b.core.run.arrival)  # type: ignore[union-attr]
+    ctl = b.core.ctl
+    assert isinstance(ctl, SkidSteerController) and ctl.learn_offset and ctl.learn_gain
+    assert ctl.model_updates >= 1 and len(b.runs) >= 1 + ctl.model_updates
+    assert any("re-planned" in text for _, text in b.logs)
+    assert (ctl.offset, ctl.turn_gain) == (pytest.approx(d, abs=5e-3), pytest.approx(g, rel=0.05))
+    assert b.core.skid_model == (ctl.offset, ctl.turn_gain)
+    assert b.core.state == ARRIVED
+    assert math.hypot(*b.pose[:2]) < 2e-3 and abs(wrap(b.pose[2])) < math.radians(0.2)
+    # the next goal: a new controller on the learned model, nothing left to learn
+    b.core.on_goal(b.t, None, (1.0, -1.0, 1.0), "odom")
+    b.tick(b.t)
+    second = b.core.ctl
+    assert second is not ctl and isinstance(second, SkidSteerController)
+    assert (second.offset, second.turn_gain) == (ctl.offset, ctl.turn_gain)
+    b.run_until(b.core.run.arrival)  # type: ignore[union-attr]
+    assert second.model_updates == 0 and b.core.state == ARRIVED
+    # within what the model learned from odometry (1.5 % off here) leaves: well inside the
+    # skid target of 2 cm
+    assert math.hypot(b.pose[0] - 1.0, b.pose[1] + 1.0) < 5e-3
+
+
 def test_a_re_plan_is_a_new_run_with_the_same_arrival() -> None:
     """Pushed 0.8 m farther from the goal early in the run (the no-slip point far off its
     design's distance ``r0 xi(t)``), the skid steer controller starts a new run from there

@@ -99,15 +99,19 @@ class SkidSteerController:
         The geometric wheel radius and track (m): what the commands are expressed in.
     limits : Limits, optional
         The robot's limits (wheel limits are held on the real wheel speeds).
-    offset : float
-        Distance of the no-slip point behind the axle centre, m (negative: ahead).
-    turn_gain : float
+    offset : float, optional
+        Distance of the no-slip point behind the axle centre, m (negative: ahead). None:
+        learned on-line (from 0).
+    turn_gain : float, optional
         Real turn over geometric turn, in (0, 1]: the plan and the wheel clamp use the
-        effective track ``robot.track / turn_gain``.
+        effective track ``robot.track / turn_gain``. None: learned on-line (from 1).
     yaw_servo : bool
         Whether the robot's driver servoes its yaw rate to the commanded geometric turn
         rate (a gyro loop): then the command's ``omega`` is the real turn rate; without,
         it is ``omega / turn_gain``.
+    learn : bool, optional
+        Learn the model on-line: None (default) what is left out, True both (from the
+        values given: a model learned before), False neither (0 and 1 for left-out ones).
     **kwargs
         Further keywords of :class:`~tbgcontrol.robot.TBGRobotController`.
     """
@@ -125,6 +129,7 @@ class SkidSteerController:
         offset: float | None = None,
         turn_gain: float | None = None,
         yaw_servo: bool = False,
+        learn: bool | None = None,
         replan: float | None = 0.05,
         replan_min_time: float = 3.0,
         max_replans: int = 3,
@@ -133,8 +138,10 @@ class SkidSteerController:
         if not isinstance(robot, DifferentialDrive):
             raise TBGInputError(f"robot must be a DifferentialDrive, got {robot!r}")
         #: whether the offset / the turn gain are learned on-line (given as None)
-        self.learn_offset = offset is None
-        self.learn_gain = turn_gain is None
+        if learn is not None and not isinstance(learn, bool):
+            raise TBGInputError(f"learn must be None, True or False, got {learn!r}")
+        self.learn_offset = offset is None if learn is None else learn
+        self.learn_gain = turn_gain is None if learn is None else learn
         self.offset = 0.0 if offset is None else finite_float(offset, "offset")
         self.turn_gain = 1.0 if turn_gain is None else positive_float(turn_gain, "turn_gain")
         if self.turn_gain > 1.0:

@@ -273,15 +273,17 @@ class ControllerCore:
         extra: dict[str, Any] = {"latency": c.latency} if c.latency > 0.0 else {}
         if c.skid:
             assert robot is not None  # controller_config: skid parameters need both
+            offset, gain = self.skid_model
             return SkidSteerController(
                 c.tf,
                 c.beta,
                 goal=goal,
                 robot=robot,
                 limits=Limits(**lim) if lim else None,
-                offset=c.skid_offset,
-                turn_gain=c.skid_turn_gain,
+                offset=offset,
+                turn_gain=gain,
                 yaw_servo=c.skid_yaw_servo,
+                learn=c.skid_learn,
                 noise=noise,
                 retrigger=(c.goal_tolerance_xy, c.goal_tolerance_theta),
                 **extra,
@@ -335,7 +337,16 @@ class ControllerCore:
         command asks for, unless its driver servoes the yaw rate (``skid_yaw_servo``).
         """
         c = self.cfg
-        return w if c.skid_yaw_servo else w * c.skid_turn_gain
+        return w if c.skid_yaw_servo else w * self.skid_model[1]
+
+    @property
+    def skid_model(self) -> tuple[float, float]:
+        """``(offset [m], turn_gain)`` of the skid steer now: the parameters', or with
+        ``skid_learn`` what the running controller has learned (kept for the next goal)."""
+        ctl = self.ctl
+        if self.cfg.skid_learn and isinstance(ctl, SkidSteerController):
+            return ctl.offset, ctl.turn_gain
+        return self.cfg.skid_offset, self.cfg.skid_turn_gain
 
     def move(self, pose: Pose, v: float, w: float, dt: float) -> Pose:
         """The axle-centre ``pose`` moved ``dt`` s at speed ``v`` (m/s) and real turn rate
@@ -345,7 +356,7 @@ class ControllerCore:
         the axle centre; the axle centre itself when that is 0) moves along the exact arc;
         the axle centre, rigidly ahead of it, slides sideways at ``skid_offset * w``.
         """
-        d = self.cfg.skid_offset
+        d = self.skid_model[0]
         if d == 0.0:
             return arc(*pose, v, w, dt)
         x, y, th = pose

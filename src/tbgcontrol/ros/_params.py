@@ -101,6 +101,14 @@ CONTROLLER_PARAMS: tuple[Param, ...] = (
         "skid steer: its driver servoes the yaw rate to cmd_vel's angular.z (a gyro loop)",
         "bool",
     ),
+    Param(
+        "skid_learn",
+        False,
+        "",
+        "skid steer: learn skid_offset and skid_turn_gain on-line (from the values set), "
+        "kept from goal to goal",
+        "bool",
+    ),
     Param("latency", 0.0, "s", "delay from a cmd_vel to the wheels, compensated", "nonnegative"),
     Param("noise_xy", 0.0, "m", "std. dev. of the odometry position (0: exact)", "nonnegative"),
     Param("noise_theta", 0.0, "rad", "std. dev. of the odometry heading (0: exact)", "nonnegative"),
@@ -247,6 +255,7 @@ class ControllerConfig:
     skid_offset: float
     skid_turn_gain: float
     skid_yaw_servo: bool
+    skid_learn: bool
     latency: float
     noise_xy: float
     noise_theta: float
@@ -284,6 +293,8 @@ class ControllerConfig:
             out.append("skid_turn_gain")
         if self.skid_yaw_servo:
             out.append("skid_yaw_servo")
+        if self.skid_learn:
+            out.append("skid_learn")
         return out
 
     @property

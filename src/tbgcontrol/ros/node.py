@@ -122,7 +122,8 @@ class TBGControllerNode(Node):
         c = self.cfg
         skid = (
             f", skid steer (no-slip point {c.skid_offset:g} m behind the axle centre, turn gain "
-            f"{c.skid_turn_gain:g}{', yaw servo' if c.skid_yaw_servo else ''})"
+            f"{c.skid_turn_gain:g}{', yaw servo' if c.skid_yaw_servo else ''}"
+            f"{', learned on-line' if c.skid_learn else ''})"
             if c.skid
             else ""
         )
