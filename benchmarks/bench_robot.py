@@ -137,7 +137,7 @@ def rows(quick: bool) -> list[dict[str, object]]:
             "value": sec * 1e3,
             "unit": "ms/call",
             "yardstick": "math-only arc + one solve residual",
-            "yardstick_value": yard * 1e6,
+            "yardstick_value": yard * 1e3,  # in the row's unit (ms)
             "ratio": sec / yard,
             "target": "<= 2 ms",
             "note": "start (-2, 1, 0.3), beta 0.75",
