@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 from .._validate import finite_float, nonnegative_float, open_unit, positive_float
 from ..errors import TBGInputError
@@ -91,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     from ..physics.figure import run_figure
     from ..physics.laws import bench_controller, time_budget
     from ..robot import LimitWarning
+    from ..robot.skid import SkidSteerController
 
     spec = ROBOTS[args.robot]()
     skid = args.controller == "tbg-skid"
@@ -127,12 +129,25 @@ def run(args: argparse.Namespace) -> int:
     fig.savefig(tmp, dpi=110)
     tmp.replace(out / "run.png")
     summary = res.summary()
+    planned = float(res.extra.get("tf_planned", res.tf))
+    skid_info: dict[str, Any] = {}
+    if isinstance(ctl, SkidSteerController):
+        skid_info = {
+            "skid_model": {
+                "offset": ctl.offset,
+                "turn_gain": ctl.turn_gain,
+                "learned": ctl.learn_offset or ctl.learn_gain,
+                "model_updates": ctl.model_updates,
+                "replans": ctl.replans,
+            }
+        }
     info = {
         "robot": spec.name,
         "controller": args.controller,
         "start": start,
         "goal": goal,
         "tf": res.tf,
+        "tf_planned": planned,
         "beta": beta,
         "rate": rate,
         "latency": args.latency,
@@ -140,10 +155,19 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         **{k: (v if math.isfinite(v) else None) for k, v in summary.items()},
         "stats": res.extra.get("stats"),
+        **skid_info,
     }
     write_text(out / "summary.json", json.dumps(info, indent=2) + "\n")
+    when = f"arrival {res.tf:.2f} s" + (
+        f" (planned {planned:.2f} s, then corrected)" if res.tf > planned + 1e-9 else ""
+    )
+    if skid_info:
+        m = skid_info["skid_model"]
+        when += f"; skid model offset {m['offset']:.3f} m, turn gain {m['turn_gain']:.3f}" + (
+            f" (learned, {m['model_updates']} model changes)" if m["learned"] else ""
+        )
     print(
-        f"{spec.name} {args.controller}: at tf+2 periods {summary['pos_tf2']:.3f} mm "
+        f"{spec.name} {args.controller}: {when}; at tf+2 periods {summary['pos_tf2']:.3f} mm "
         f"{summary['head_tf2']:.3f} deg; at tf+1 s {summary['pos_end']:.3f} mm "
         f"{summary['head_end']:.3f} deg; within 1 cm/1 deg from tf{summary['arrival']:+.2f} s; "
         f"peak wheel {summary['peak_wheel']:.2f} rad/s; tip {summary['tip']:.2f} deg"
