@@ -108,6 +108,24 @@ def test_cli_physics_run(tmp_path) -> None:  # type: ignore[no-untyped-def]
     assert (out / "run.png").stat().st_size > 0 and (out / "summary.json").exists()
 
 
+@pytest.mark.slow
+def test_cli_physics_skid_steer_learned_on_line(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    out = tmp_path / "husky"
+    argv = ["physics", "--robot", "husky", "--controller", "tbg-skid-learn", "--start", "-2"]
+    argv += ["1", "0", "--tf", "6", "--beta", "0.75", "--rate", "50", "--out", str(out)]
+    assert main(argv) == 0
+    info = json.loads((out / "summary.json").read_text())
+    m = info["skid_model"]
+    assert m["learned"] and m["model_updates"] >= 1
+    assert 0.0 < m["offset"] < 0.256 and 0.0 < m["turn_gain"] < 1.0  # inside the wheelbase
+    assert 6.0 <= info["tf_planned"] <= info["tf"]
+    assert info["pos_end"] <= 20.0 and info["head_end"] <= 2.0  # the skid target, mm / deg
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "learned" in line and f"arrival {info['tf']:.2f} s" in line
+
+
 def test_cli_physics_bad_input(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "run"
     argv = ARGV
