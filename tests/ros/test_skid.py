@@ -600,3 +600,46 @@ def test_the_physics_husky_in_skid_mode_arrives_over_dds(ros_system) -> None:
     peak = max(max(abs(v + half * w), abs(v - half * w)) / r for _, v, w in cmds)
     assert 0.5 * node["wheel_speed_max"] < peak <= node["wheel_speed_max"] * (1 + 1e-9)
     assert node_p.popen.poll() is None and sim_p.popen.poll() is None
+
+
+@needs_rclpy
+@pytest.mark.slow
+def test_the_physics_husky_learned_on_line_arrives_over_dds(ros_system) -> None:
+    """The node told only the Husky's geometric track and ``skid_learn``: it learns the
+    skid steer's model from the odometry (a model change is a re-plan: a new plan), and
+    the Husky ends within the skid target, 2 cm and 2 deg, at the last arrival the node
+    announced (a corrective run after the first one may move it); commands finite and
+    inside the wheel-speed limit."""
+    pytest.importorskip("pybullet")
+    from tbgcontrol.physics import husky
+
+    from ._probe import STATUS
+    from .test_physics_plant import _robot_limits
+
+    spec = husky()
+    node = {**_robot_limits(spec), "skid_learn": True}
+    start, goal, lead, rate = (1.5, -1.0, 2.0), (0.0, 0.0, 0.0), 8.0, 50.0
+    probe, node_p, sim_p = ros_system(
+        node=node,
+        sim={"x": start[0], "y": start[1], "theta": start[2], "plant": "physics", "robot": "husky"},
+    )
+    probe.send_goal(*goal, probe.node_now() + int(lead * 1e9))
+    probe.wait(lambda: any(c == STATUS.EXECUTING for _, c, _ in probe.statuses()), 5.0, "the run")
+
+    def settled() -> bool:  # arrived, and no run announced since
+        codes = list(probe.statuses())
+        return bool(codes) and codes[-1][1] == STATUS.SUCCEEDED
+
+    probe.wait(settled, 150.0, "status arrived")
+    arrival = [a for _, c, a in probe.statuses() if c == STATUS.EXECUTING][-1]
+    x, y, th = probe.pose_at(arrival + int(2e9 / rate), timeout=5.0)
+    err, head = math.hypot(x - goal[0], y - goal[1]), abs(wrap(th - goal[2]))
+    print(f"learned skid mode over DDS: {err * 1e3:.1f} mm, {math.degrees(head):.2f} deg")
+    assert err < 0.02 and head < math.radians(2.0), (err, math.degrees(head))
+    assert "re-planned" in node_p.text()  # the model learned: at least one model change
+    cmds = probe.commands()
+    assert cmds and all(math.isfinite(v) and math.isfinite(w) for _, v, w in cmds)
+    r, half = spec.wheel_radius, 0.5 * spec.track
+    peak = max(max(abs(v + half * w), abs(v - half * w)) / r for _, v, w in cmds)
+    assert peak <= node["wheel_speed_max"] * (1 + 1e-9)
+    assert node_p.popen.poll() is None and sim_p.popen.poll() is None
