@@ -161,7 +161,7 @@ def test_calibration_is_of_the_robot_not_of_the_floor_alone() -> None:
 #: least this many are on target at the planned arrival without a corrective run
 #: (measured: 5 of 8; the first metres run on the geometric model until the robot has
 #: turned 0.3 rad, and a model change mid-run is a new run; the calibrated controller:
-#: 6 of these 8); every one ends on target after its corrections
+#: 7 of these 8); every one ends on target after its corrections
 LEARNED_ON_TIME_AT_LEAST = 4
 
 

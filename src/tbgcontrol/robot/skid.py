@@ -379,8 +379,8 @@ class SkidSteerController:
         moved = (self.learn_offset and abs(offset - self.offset) > LEARN_OFFSET_STEP) or (
             self.learn_gain and abs(gain / self.turn_gain - 1.0) > LEARN_GAIN_STEP
         )
-        if not moved or self._arrival - t < 2.0 * self.inner.feedback_time:
-            return
+        if not moved or self._arrival - t < self.replan_min_time:
+            return  # too late for a new run to help (as for re-plans): kept for later runs
         self._support = self._turned
         self._relearn(
             t,
