@@ -333,3 +333,75 @@ def test_wheel_speeds_are_the_sampled_commands() -> None:
     assert right == pytest.approx((v + 0.15 * w) / 0.05) and left == pytest.approx(
         (v - 0.15 * w) / 0.05
     )
+
+
+def run_weak_plant(
+    ctl: TBGRobotController,
+    start: tuple[float, float, float],
+    wheel_top: float,
+    t_after: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A unicycle whose motors reach only ``wheel_top`` rad/s (each wheel clipped there,
+    below what the controller was told): run until ``ctl.tf + t_after``, read every tick
+    (a governed run arrives later)."""
+    ctl.start(0.0, start)
+    x, y, th = start
+    poses, cmds, times = [], [], []
+    k = 0
+    while k * H <= ctl.tf + t_after + 1e-9:
+        t = k * H
+        v, w = ctl.sample_command(t, (x, y, th), H)
+        poses.append((x, y, th))
+        cmds.append((v, w))
+        times.append(t)
+        right, left = ROBOT.wheel_speeds(v, w)
+        right, left = np.clip((right, left), -wheel_top, wheel_top)
+        va, wa = 0.05 * (right + left) / 2.0, 0.05 * (right - left) / 0.3
+        x, y, th = arc(x, y, th, va, wa, H)
+        k += 1
+    return np.array(poses), np.array(cmds), np.array(times)
+
+
+WEAK_LIM = Limits(wheel_speed_max=20.0)
+
+
+@pytest.mark.parametrize("start", [(-2.0, 1.0, 0.0), (1.5, -1.0, 2.0), (0.0, 2.0, 0.0)])
+def test_governor_brings_a_robot_that_cannot_follow_home_later(start) -> None:  # type: ignore[no-untyped-def]
+    # the motors deliver half the declared wheel speed: the designed run (planned at the
+    # declared limit) cannot be followed; the governor slows the rest of the run down, and
+    # the robot arrives at the (later) arrival it reports, within the issue's targets
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        ctl = TBGRobotController(2.0, 0.75, robot=ROBOT, limits=WEAK_LIM)
+        poses, cmds, times = run_weak_plant(ctl, start, 10.0)
+        planned = ctl.limits.shortest_tf(start, (0, 0, 0), 0.75, ROBOT)  # type: ignore[union-attr]
+        off = TBGRobotController(2.0, 0.75, robot=ROBOT, limits=WEAK_LIM, governor=None)
+        p_off, _c, t_off = run_weak_plant(off, start, 10.0)
+    assert ctl.stats["governed"] > 0 and off.stats["governed"] == 0
+    assert off.tf == pytest.approx(planned)
+    assert planned < ctl.tf <= 3.0 * planned + 1e-9  # later, at most GOVERNOR_MAX times
+    for t in (ctl.tf + 2 * H, ctl.tf + 1.0):
+        pos, head = errors_at(poses, times, t)
+        assert pos <= 5e-3 and head <= math.radians(0.5)
+    pos_off, _h = errors_at(p_off, t_off, off.tf + 1.0)
+    assert pos_off > 5e-3  # without it the same robot misses the target
+    right, left = ROBOT.wheel_speeds(cmds[:, 0], cmds[:, 1])
+    assert np.isfinite(cmds).all() and np.abs([right, left]).max() <= 20.0 + 1e-9
+
+
+def test_governor_leaves_a_robot_that_follows_on_time() -> None:
+    # the exact unicycle (and one with 10% slip, learned) follows the design: never governed
+    for gains in ((1.0, 1.0), (0.9, 1.1)):
+        ctl = TBGRobotController(4.0, 0.75, robot=ROBOT, limits=LIM)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LimitWarning)
+            run_plant(ctl, (-0.3, 0.0, math.pi), gains=gains)
+        assert ctl.stats["governed"] == 0
+        assert ctl.tf == ctl.timebase.tf  # the arrival is the planned one
+
+
+def test_governor_argument_is_checked() -> None:
+    with pytest.raises(TBGInputError, match="governor"):
+        TBGRobotController(4.0, 0.75, governor=-1.0)
+    ctl = TBGRobotController(4.0, 0.75, governor=0.01, noise=(0.01, 0.01))
+    assert ctl.governor == pytest.approx(0.03)  # at least 3 sigma under declared noise

@@ -71,11 +71,15 @@ def _runs(seed: int, n_cases: int) -> list[dict[str, object]]:
         pending = [(0.0, 0.0)] * round(latency / h)
         acting = (0.0, 0.0)
         cmds, gains = [], []
-        n = int((ctl.tf + 2.5) / h)
-        for k in range(n):
+        k, k_end, arrival = -1, -1, ctl.tf
+        while k + 1 != k_end:  # 1.5 s after the first run's arrival (the governor may
+            k += 1  # delay it) a push
             t = k * h + (0.3 * h if k % 37 == 5 else 0.0)  # now and then a late tick
-            if k == n - int(1.0 / h):
+            if ctl.runs == 1:
+                arrival = ctl.tf  # (t0 = 0)
+            if k_end < 0 and k * h >= arrival + 1.5:
                 x += 0.3  # a push after tf: a new run
+                k_end = k + int(1.0 / h)
             pose = (x, y, th)
             if noisy:
                 pose = (
@@ -133,7 +137,7 @@ def test_compiled_and_python_ticks_give_the_same_runs() -> None:
         assert np.isfinite(ca).all()
         np.testing.assert_allclose(ca, cb, rtol=1e-8, atol=1e-8)  # m/s, rad/s
         np.testing.assert_allclose(np.array(a["gains"]), np.array(b["gains"]), rtol=1e-8)
-        assert a["runs"] == b["runs"] == 2  # the push re-ran
+        assert a["runs"] == b["runs"] >= 2  # the push re-ran (a retrigger before it may too)
         # "a rate limit yielded" counts a magnitude scaling of a rate-clipped command, however
         # small: a command an ulp above a limit counts, so the two differ there (not compared)
         sa, sb = dict(a["stats"]), dict(b["stats"])  # type: ignore[call-overload]

@@ -13,16 +13,19 @@ from .limits import C_SIZE
 (
     # the run: fixed at start
     TF, T0, LAT, R0, A0, WANT, CAPV, CAPW, TIE, TRACK, NOISY, SXY, STH, RTERM, FBT, ALIGNT,
-    LEARNREF, B1F,
+    LEARNREF, B1F, GOVE,
     # the clock of the run (clock.table_gain's constants)
     CA, CGAM, CBETA, CAB, CINV, CH,
     # the goal frame
     GX, GY, GTH, GC, GS,
     # the phases: reference, feedback gain, holding, previous command, the xi cache
     HASREF, RX, RY, RTH, RTAU, RVC, RWC, KH, K, HOLD, VP, WP,
+    # the governor: the longest run it may stretch to (s), the last deviation from the
+    # reference (m), the time of the last command the clamp had to hold (s)
+    GOVX, DEVP, SATT,
     C1T, C1X, C1O, C2T, C2X, C2O,
     # counters (stats)
-    N_CALLS, N_FALLBACK, N_SCANNED, N_BOUNDED, N_SAT, N_YIELD, N_TERM, N_ALIGN,
+    N_CALLS, N_FALLBACK, N_SCANNED, N_BOUNDED, N_SAT, N_YIELD, N_TERM, N_ALIGN, N_GOV,
     # the estimator: parameters
     E_FG, E_LEARN, E_WIN, E_LAM, E_THRW, E_THRV, E_LAGMAX,
     # the estimator: estimate, odometry, gains, least-squares sums
@@ -33,7 +36,7 @@ from .limits import C_SIZE
     H0, NH, HCAP, RS, RN, RCAP,
     # the clamp (HASCL, then C_SIZE parameters from CL, laid out as limits.C_V ..)
     HASCL, CL,
-) = range(86)
+) = range(91)
 # fmt: on
 
 #: length of the state vector
@@ -57,4 +60,5 @@ COUNTERS = (
     ("rate_yield", N_YIELD),
     ("terminal", N_TERM),
     ("align", N_ALIGN),
+    ("governed", N_GOV),
 )

@@ -43,11 +43,14 @@ from ._slots import (
     CH,
     CINV,
     CL,
+    DEVP,
     ETH,
     EX,
     EY,
     FBT,
     GC,
+    GOVE,
+    GOVX,
     GS,
     GTH,
     GX,
@@ -64,6 +67,7 @@ from ._slots import (
     N_BOUNDED,
     N_CALLS,
     N_FALLBACK,
+    N_GOV,
     N_SAT,
     N_SCANNED,
     N_TERM,
@@ -78,6 +82,7 @@ from ._slots import (
     RWC,
     RX,
     RY,
+    SATT,
     STH,
     SXY,
     T0,
@@ -120,6 +125,10 @@ Floats = MutableSequence[float]
 
 #: the terminal and alignment feedback's time constant is at least this many periods
 FEEDBACK_PERIODS = 2.5
+#: the governor stretches the rest of a run at up to this relative rate (1/s)
+GOVERNOR_RATE = 1.0
+#: ... and only within this time (s) after a command the clamp had to hold
+GOVERNOR_WINDOW = 0.5
 
 
 def fb_gain(s: Floats, h: float) -> float:
@@ -185,9 +194,20 @@ def law19_safe(
 
 
 def terminal(
-    s: Floats, coef: Sequence[float], ex: float, ey: float, eth: float, tau: float, h: float
+    s: Floats,
+    coef: Sequence[float],
+    ex: float,
+    ey: float,
+    eth: float,
+    tau: float,
+    h: float,
+    held: bool,
 ) -> tuple[float, float]:
-    """The reference along the sampled-data law's own arcs, plus bounded feedback."""
+    """The reference along the sampled-data law's own arcs, plus bounded feedback.
+
+    ``held``: the clamp held a command within the last ``GOVERNOR_WINDOW`` s (the robot
+    may be unable to follow the design: the governor may slow it down).
+    """
     rx, ry, rth = s[RX], s[RY], s[RTH]
     # the reference moves on by the time that really passed (a late tick holds the last
     # command longer, on the robot as on the reference), never beyond tf
@@ -198,6 +218,27 @@ def terminal(
         rx, ry, rth = arc(rx, ry, rth, s[RVC], s[RWC], dt)
         s[RX], s[RY], s[RTH] = rx, ry, rth
         s[RTAU] = end
+    e0 = s[GOVE]
+    if held and dt > 0.0 and e0 > 0.0 and s[DEVP] > e0 and tau + 2.0 * h < tf and tf < s[GOVX]:
+        # the governor: a robot that cannot follow (motors weaker than declared, its
+        # commands held at a limit) is farther than e0 behind or aside the reference: the
+        # rest of the run is slowed down (its path kept: xi is continuous, tau / tf fixed),
+        # which leaves the feedback more of each limit, and the robot arrives later
+        over = s[DEVP] / e0 - 1.0
+        f = 1.0 + GOVERNOR_RATE * dt * (over if over < 1.0 else 1.0)
+        tf2 = tf * f
+        if tf2 > s[GOVX]:
+            tf2 = s[GOVX]
+            f = tf2 / tf
+        tau_new = tau * f
+        s[T0] += tau - tau_new
+        s[RTAU] *= f
+        tau = tau_new
+        s[TF] = tf = tf2
+        s[CGAM] /= f
+        s[TIE] *= f
+        s[C1T] = s[C2T] = -1.0  # the xi cache is of the old clock
+        s[N_GOV] += 1.0
     vr, wr = law_sample(s, coef, tau, rx, ry, rth, h)
     dx, dy = ex - rx, ey - ry
     c, sn = math.cos(rth), math.sin(rth)
@@ -206,6 +247,10 @@ def terminal(
     ath = eth - rth
     if not -PI <= ath < PI:
         ath = wrap(ath)
+    bx = ax if vr < 0.0 else -ax  # behind the reference, in its direction of motion
+    if bx < 0.0:
+        bx = 0.0
+    s[DEVP] = math.sqrt(bx * bx + ay * ay)  # behind or aside the reference, m
     if h != s[KH]:
         s[KH] = h
         s[K] = fb_gain(s, h)
@@ -298,7 +343,7 @@ def tick(
                 s[N_TERM] = s[N_CALLS]
                 ref = True
         if ref:
-            v, w = terminal(s, coef, ex, ey, eth, tau, h)
+            v, w = terminal(s, coef, ex, ey, eth, tau, h, t - s[SATT] <= GOVERNOR_WINDOW)
         else:
             v, w = law_sample(s, coef, tau, ex, ey, eth, h)
     # safety: finite, within the design's scale, in the robot's units, inside the limits
@@ -318,6 +363,7 @@ def tick(
         v, w, flag = clamp_apply(s, CL, v, w, h, s[VP], s[WP], kv, kw)
         if flag != 0:
             s[N_SAT] += 1.0
+            s[SATT] = t
             if flag == 2:
                 s[N_YIELD] += 1.0
     s[VP], s[WP] = v, w

@@ -62,6 +62,13 @@ __all__ = ["FEEDBACK_PERIODS", "LimitWarning", "TBGRobotController", "arc"]
 _EPS = B1_TIE_TOL
 #: no command exceeds this many times the designed run's peak speeds (``stats["bounded"]``)
 SANITY = 3.0
+#: the governor's default deviation (m): a robot farther than this behind or aside the
+#: reference makes it wait (see ``governor``)
+GOVERNOR = 0.02
+#: under declared noise the governor's deviation is at least this many ``sigma_xy``
+GOVERNOR_SIGMAS = 3.0
+#: the governor stretches a run to at most this many times its planned length
+GOVERNOR_MAX = 3.0
 
 
 @register
@@ -118,6 +125,20 @@ class TBGRobotController(Controller):
         False: the sampled-data law from each estimate until the terminal distance (the
         exact re-planning law; a push mid-run is absorbed into a new path, but a robot
         that lags its commands can fall behind in tight loops).
+    governor : float or None
+        Deviation (m) of the estimate behind or aside the reference beyond which, while
+        the limits are holding the commands (a command clamped within the last 0.5 s,
+        ``_tick.GOVERNOR_WINDOW``), the rest of the run is slowed down: a robot that
+        cannot follow the design (motors weaker than the declared limits, a disturbance)
+        is not left behind by a reference it cannot catch, it arrives later and
+        accurately; a robot that deviates without hitting a limit is left to the
+        feedback, on time. For a
+        deviation ``d`` the remaining run is stretched at the relative rate
+        ``min(d / governor - 1, 1)`` per second (``_tick.GOVERNOR_RATE``), its path
+        kept (``tau / tf`` and so ``xi`` continuous: speeds drop, accelerations more),
+        up to ``GOVERNOR_MAX`` = 3 times the planned length; :attr:`tf` is then the later
+        arrival (``stats["governed"]`` counts the ticks). Under declared noise at least
+        ``GOVERNOR_SIGMAS`` = 3 ``sigma_xy``. Default ``GOVERNOR`` = 0.02; None: off.
 
     Attributes
     ----------
@@ -127,7 +148,8 @@ class TBGRobotController(Controller):
         beyond ``SANITY`` = 3 times the designed run's peak ``|v|`` or ``|omega|``, scaled
         down with its curvature kept: a pose far off the design late in the run), ``saturated``,
         ``rate_yield``, ``terminal`` (call at which the terminal phase began, 0 if not),
-        ``align`` (calls after ``tf``).
+        ``align`` (calls after ``tf``), ``governed`` (ticks on which the reference waited
+        for the robot, see ``governor``).
     kv, kw : float
         Learned effective speed and turn gains (1 on the nominal model).
 
@@ -163,11 +185,12 @@ class TBGRobotController(Controller):
         align_time: float = 2.0,
         headroom: float = 1.0,
         track: bool = True,
+        governor: float | None = GOVERNOR,
     ) -> None:
         self.clock = FastClock(tf, beta)
         load_tables()  # integrate_path's table: not inside the first tick's start()
         self._tick, self._jit = compiled_tick()  # compiled once per process
-        self.tf = self.tf_nominal = self.clock.tf
+        self._tf = self.tf_nominal = self.clock.tf
         self.beta = self.clock.beta
         if limits is not None and not isinstance(limits, Limits):
             raise TBGInputError(f"limits must be a Limits, got {limits!r}")
@@ -195,6 +218,11 @@ class TBGRobotController(Controller):
         self.learn_slip = bool(learn_slip)
         self.slip_lag = nonnegative_float(slip_lag, "slip_lag")
         self.track = bool(track)
+        if governor is not None:
+            governor = positive_float(governor, "governor")
+            if noise is not None:
+                governor = max(governor, GOVERNOR_SIGMAS * noise[0])
+        self.governor = governor
         # gains are learned while the law runs; on the reference too when tracking from the
         # start without noise (under declared noise the reference is not learned on)
         self._learn_ref = self.track and noise is None
@@ -237,6 +265,7 @@ class TBGRobotController(Controller):
         st[S.ALIGNT] = self.align_time
         st[S.LEARNREF] = 1.0 if self._learn_ref else 0.0
         st[S.B1F] = self.b1_floor
+        st[S.GOVE] = 0.0 if self.governor is None else self.governor
         st[S.GX], st[S.GY], st[S.GTH] = self._goal
         st[S.GC], st[S.GS] = self._c, self._s
         if self._clamp is not None:
@@ -248,7 +277,7 @@ class TBGRobotController(Controller):
     def _set_clock(self) -> None:
         """The clock's constants of the current ``tf`` into the state vector."""
         c, st = self.clock, self._st
-        st[S.TF] = self.tf
+        st[S.TF] = self._tf_set = self._tf
         st[S.CA], st[S.CGAM], st[S.CBETA] = c._a, c.gamma, c.beta
         st[S.CAB], st[S.CINV], st[S.CH] = c._ab, c._inv_a, c._h
         self._coef = c.coef if self._jit else c._flat
@@ -267,9 +296,36 @@ class TBGRobotController(Controller):
 
     # -- the Controller protocol ---------------------------------------------------------
     @property
+    def tf(self) -> float:
+        """Arrival time of the current run, s after its :meth:`start` (the requested
+        ``tf``, stretched by the limits at the start and by the governor since)."""
+        self._sync_clock()
+        if self.t0 is None:
+            return self._tf
+        return float(self._st[S.T0]) - self.t0 + self._tf
+
+    @tf.setter
+    def tf(self, value: float) -> None:
+        self._tf = float(value)
+
+    def _sync_clock(self) -> None:
+        """The Python clock of a run the governor re-timed inside the tick."""
+        tf = float(self._st[S.TF])
+        if tf != self._tf_set:
+            self.clock = FastClock(tf, self.beta)
+            self._tf = self._tf_set = tf
+
+    def _clock_t0(self) -> float:
+        """Time (s) at which the current run's clock reads 0 (the governor moves it)."""
+        self._sync_clock()
+        return 0.0 if self.t0 is None else float(self._st[S.T0])
+
+    @property
     def timebase(self) -> TimeBaseGenerator:
-        """The time base of the current run (its ``tf`` may have been stretched)."""
-        return TimeBaseGenerator(self.tf, self.beta)
+        """The time base of the current run, its time counted from :meth:`_clock_t0` (the
+        start, unless the governor re-timed the run)."""
+        self._sync_clock()
+        return TimeBaseGenerator(self._tf, self.beta)
 
     @property
     def params(self) -> dict[str, Any]:
@@ -277,8 +333,7 @@ class TBGRobotController(Controller):
 
     def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Law (19), vectorised, ``t`` in s since :meth:`start` (0 before it)."""
-        t0 = 0.0 if self.t0 is None else self.t0
-        return law19(self.timebase.gain(t - t0), pose, self.b1_floor)
+        return law19(self.timebase.gain(t - self._clock_t0()), pose, self.b1_floor)
 
     @property
     def kv(self) -> float:
@@ -326,11 +381,14 @@ class TBGRobotController(Controller):
         self._begin(t0, x, y, th, want)
 
     def _begin(self, t0: float, x: float, y: float, th: float, tf: float) -> None:
-        if tf != self.tf:
-            self.clock = FastClock(tf, self.beta)
-            self.tf = tf
-            self._set_clock()
         st = self._st
+        if tf != self.clock.tf:
+            self.clock = FastClock(tf, self.beta)
+        self._tf = tf
+        self._set_clock()  # (also undoes a re-timing of the last run by the governor)
+        st[S.DEVP] = 0.0
+        st[S.SATT] = -1e300  # no command held yet
+        st[S.GOVX] = GOVERNOR_MAX * tf
         self.t0 = t0
         st[S.T0] = t0
         r = math.hypot(x, y)
@@ -397,7 +455,8 @@ class TBGRobotController(Controller):
         scaled into the magnitude limits (curvature kept). :meth:`sample_command` is the
         one to hold over a period.
         """
-        tau = self.elapsed(t)
+        self.elapsed(t)  # (raises before start)
+        tau = float(t) - self._clock_t0()
         x, y, th = self._local(pose)
         v, w = self._law19(tau, x, y, th)
         if self._clamp is not None:
@@ -405,7 +464,7 @@ class TBGRobotController(Controller):
         return v, w
 
     def _law19(self, tau: float, x: float, y: float, th: float) -> tuple[float, float]:
-        if tau <= 0.0 or tau >= self.tf:
+        if tau <= 0.0 or tau >= self._tf:
             return 0.0, 0.0
         return law19_scalar(self.clock.gain(tau), x, y, th, self.b1_floor)
 
