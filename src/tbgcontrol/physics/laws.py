@@ -97,7 +97,8 @@ def bench_controller(
     headroom, latency and noise) with ``skid = (offset, turn_gain)`` (from
     :func:`~tbgcontrol.physics.calibrate.calibrate_skid`), told whether the robot's driver
     servoes its yaw rate, and ``retrigger=SKID_RETRIGGER`` (a corrective run after ``tf``
-    when the robot is still off by more than the skid target).
+    when the robot is still off by more than the skid target); its inner loop's governor
+    is off (the skid steer re-plans a run it left on its own, against the run's timing).
     """
     if law == "tbg-skid":
         if skid is None:
@@ -115,7 +116,7 @@ def bench_controller(
             yaw_servo=spec.yaw_servo is not None,
             latency=latency / positive_float(rate, "rate"),
             noise=noise,
-            **{"headroom": HEADROOM, "retrigger": SKID_RETRIGGER, **tbg},
+            **{"headroom": HEADROOM, "retrigger": SKID_RETRIGGER, "governor": None, **tbg},
         )
     if law in ("tbg", "tbg-robot"):
         return TBGRobotController(

@@ -24,7 +24,10 @@ Each tick goes through four stages:
    pose, the tight loops of a run (a start behind the goal facing away) asked for ever
    more turn and ended centimetres off on the physics bench. With ``track=False`` the law
    runs from the estimate until the designed distance ``r0 xi(t)`` falls below the
-   terminal distance, and the reference (the **terminal phase**) starts there. After
+   terminal distance, and the reference (the **terminal phase**) starts there. A robot
+   that cannot follow the design (its commands held at a limit while it falls more than
+   ``governor`` behind or aside the reference) has the rest of the run slowed down, its
+   path kept: it arrives later (:attr:`tf`), and accurately. After
    ``tf``, a bounded **final alignment** on the goal (heading, and the error along the
    heading) with a dead band; a push beyond ``retrigger`` starts a new run.
 4. **Safety.** Divided by the learned gains, then held inside ``limits`` (magnitudes scale
@@ -64,7 +67,7 @@ _EPS = B1_TIE_TOL
 SANITY = 3.0
 #: the governor's default deviation (m): a robot farther than this behind or aside the
 #: reference makes it wait (see ``governor``)
-GOVERNOR = 0.02
+GOVERNOR = 0.01
 #: under declared noise the governor's deviation is at least this many ``sigma_xy``
 GOVERNOR_SIGMAS = 3.0
 #: the governor stretches a run to at most this many times its planned length
@@ -138,7 +141,7 @@ class TBGRobotController(Controller):
         kept (``tau / tf`` and so ``xi`` continuous: speeds drop, accelerations more),
         up to ``GOVERNOR_MAX`` = 3 times the planned length; :attr:`tf` is then the later
         arrival (``stats["governed"]`` counts the ticks). Under declared noise at least
-        ``GOVERNOR_SIGMAS`` = 3 ``sigma_xy``. Default ``GOVERNOR`` = 0.02; None: off.
+        ``GOVERNOR_SIGMAS`` = 3 ``sigma_xy``. Default ``GOVERNOR`` = 0.01; None: off.
 
     Attributes
     ----------
@@ -455,8 +458,12 @@ class TBGRobotController(Controller):
         scaled into the magnitude limits (curvature kept). :meth:`sample_command` is the
         one to hold over a period.
         """
-        self.elapsed(t)  # (raises before start)
-        tau = float(t) - self._clock_t0()
+        if self.t0 is None:
+            raise TBGInputError("call start(t0, pose0) before using the controller")
+        st = self._st
+        if st[S.TF] != self._tf_set:
+            self._sync_clock()
+        tau = float(t) - float(st[S.T0])
         x, y, th = self._local(pose)
         v, w = self._law19(tau, x, y, th)
         if self._clamp is not None:
