@@ -54,6 +54,7 @@ def test_two_wheel_targets(two_wheel, start, tf, rate, latency) -> None:  # type
     res = run_case(Case("diffbot", start, tf, rate, latency, "tbg"), spec, bench)
     check_targets(res.summary(), spec)
     assert res.extra["stats"]["fallback"] == 0
+    assert res.extra["stats"]["governed"] == 0  # it follows the design: on time
 
 
 @pytest.mark.parametrize(("tf", "rate"), [(4.0, 50.0), (10.0, 20.0)])
@@ -109,6 +110,44 @@ def test_torque_limited_robots_at_20_hz(name, latency) -> None:  # type: ignore[
         res = run_case(Case(name, "(1.5, -1, 2)", 4.0, 20.0, latency, "tbg"), spec, bench)
     check_targets(res.summary(), spec)
     assert res.extra["stats"]["fallback"] == 0
+
+
+#: robots whose motors cannot drive the run planned at their declared limits from (1.5, -1,
+#: 2) in 4 s (0.5-0.6 N m: a bump of a wheel at speed leaves them behind and aside of the
+#: design, and the feedback meets the limits): without the governor (governor=None) they
+#: ended 0.14-1 m and up to 120 deg off. weak3 and weak4 are robots no other test drives.
+CANNOT_FOLLOW = {
+    "weak": OTHER["weak"],
+    "weak3": dict(mass=10.0, max_torque=0.6, wheel_radius=0.055, track=0.32),
+    "weak4": dict(mass=7.0, max_torque=0.5),
+}
+
+
+@pytest.mark.parametrize("latency", [0, 1, 2])
+@pytest.mark.parametrize("rate", [50.0, 20.0])
+@pytest.mark.parametrize("name", list(CANNOT_FOLLOW))
+def test_a_robot_that_cannot_follow_arrives_later_where_it_says(name, rate, latency) -> None:  # type: ignore[no-untyped-def]
+    from tbgcontrol.physics.laws import bench_controller, time_budget
+    from tbgcontrol.robot.loop import GOVERNOR_MAX
+
+    spec = diffbot(name=name, **CANNOT_FOLLOW[name])
+    start, goal = STARTS["(1.5, -1, 2)"], (0.0, 0.0, 0.0)
+    planned = time_budget(spec, start, goal, 4.0, 0.75)
+    with warnings.catch_warnings(), Bench(spec) as bench:
+        warnings.simplefilter("ignore", LimitWarning)
+        ctl = bench_controller("tbg", spec, start, goal, 4.0, 0.75, rate=rate, latency=latency)
+        res = bench.run(ctl, start, rate, latency=latency, t_end=planned)
+    # the bench runs until the arrival the controller reports (read every tick) and takes
+    # the errors there: the targets hold at the reported arrival
+    assert res.tf == ctl.tf
+    check_targets(res.summary(), spec)
+    assert res.extra["stats"]["fallback"] == 0
+    # later than planned (4 s, stretched at the start to the limits) only by the governor,
+    # and by at most GOVERNOR_MAX times the plan
+    run = ctl.tf_nominal + ctl.delay
+    assert run == pytest.approx(planned, rel=1e-3)
+    assert run <= ctl.tf <= GOVERNOR_MAX * run
+    assert (ctl.tf > run) == (res.extra["stats"]["governed"] > 0)
 
 
 def _perturbed(seed: int) -> tuple[str, tuple[float, float, float], float, float, int]:
