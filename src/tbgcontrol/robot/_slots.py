@@ -21,7 +21,7 @@ from .limits import C_SIZE
     # the phases: reference, feedback gain, holding, previous command, the xi cache
     HASREF, RX, RY, RTH, RTAU, RVC, RWC, KH, K, HOLD, VP, WP,
     # the governor: the longest run it may stretch to (s), the last deviation from the
-    # reference (m), the time of the last command the clamp had to hold (s)
+    # reference (m), the fraction of recent commands the clamp held
     GOVX, DEVP, SATT,
     C1T, C1X, C1O, C2T, C2X, C2O,
     # counters (stats)

@@ -127,8 +127,10 @@ Floats = MutableSequence[float]
 FEEDBACK_PERIODS = 2.5
 #: the governor stretches the rest of a run at up to this relative rate (1/s)
 GOVERNOR_RATE = 1.0
-#: ... and only within this time (s) after a command the clamp had to hold
-GOVERNOR_WINDOW = 0.5
+#: ... and only while the clamp held more than half of the commands of about the last
+#: this many seconds (an exponential average of the ticks it held a command: a robot that
+#: meets a limit now and then is left to the feedback, on time)
+GOVERNOR_WINDOW = 0.25
 
 
 def fb_gain(s: Floats, h: float) -> float:
@@ -205,8 +207,8 @@ def terminal(
 ) -> tuple[float, float]:
     """The reference along the sampled-data law's own arcs, plus bounded feedback.
 
-    ``held``: the clamp held a command within the last ``GOVERNOR_WINDOW`` s (the robot
-    may be unable to follow the design: the governor may slow it down).
+    ``held``: the clamp held most of the commands of the last ``GOVERNOR_WINDOW`` s (the
+    robot may be unable to follow the design: the governor may slow it down).
     """
     rx, ry, rth = s[RX], s[RY], s[RTH]
     # the reference moves on by the time that really passed (a late tick holds the last
@@ -343,7 +345,7 @@ def tick(
                 s[N_TERM] = s[N_CALLS]
                 ref = True
         if ref:
-            v, w = terminal(s, coef, ex, ey, eth, tau, h, t - s[SATT] <= GOVERNOR_WINDOW)
+            v, w = terminal(s, coef, ex, ey, eth, tau, h, s[SATT] > 0.5)
         else:
             v, w = law_sample(s, coef, tau, ex, ey, eth, h)
     # safety: finite, within the design's scale, in the robot's units, inside the limits
@@ -361,9 +363,11 @@ def tick(
     w /= kw
     if s[HASCL] != 0.0:
         v, w, flag = clamp_apply(s, CL, v, w, h, s[VP], s[WP], kv, kw)
+        # the fraction of recent commands the clamp held (the governor's gate)
+        g = h / GOVERNOR_WINDOW
+        s[SATT] += ((1.0 if flag != 0 else 0.0) - s[SATT]) * (g if g < 1.0 else 1.0)
         if flag != 0:
             s[N_SAT] += 1.0
-            s[SATT] = t
             if flag == 2:
                 s[N_YIELD] += 1.0
     s[VP], s[WP] = v, w

@@ -130,8 +130,8 @@ class TBGRobotController(Controller):
         that lags its commands can fall behind in tight loops).
     governor : float or None
         Deviation (m) of the estimate behind or aside the reference beyond which, while
-        the limits are holding the commands (a command clamped within the last 0.5 s,
-        ``_tick.GOVERNOR_WINDOW``), the rest of the run is slowed down: a robot that
+        the limits are holding the commands (more than half of those of about the last
+        0.25 s, ``_tick.GOVERNOR_WINDOW``), the rest of the run is slowed down: a robot that
         cannot follow the design (motors weaker than the declared limits, a disturbance)
         is not left behind by a reference it cannot catch, it arrives later and
         accurately; a robot that deviates without hitting a limit is left to the
@@ -390,7 +390,7 @@ class TBGRobotController(Controller):
         self._tf = tf
         self._set_clock()  # (also undoes a re-timing of the last run by the governor)
         st[S.DEVP] = 0.0
-        st[S.SATT] = -1e300  # no command held yet
+        st[S.SATT] = 0.0  # no command held yet
         st[S.GOVX] = GOVERNOR_MAX * tf
         self.t0 = t0
         st[S.T0] = t0
