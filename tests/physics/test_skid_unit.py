@@ -252,3 +252,11 @@ def test_learn_true_goes_on_from_a_model_given_and_false_learns_nothing() -> Non
     assert (skid.offset, skid.turn_gain, skid.model_updates) == (0.0, 1.0, 0)
     with pytest.raises(TBGInputError, match="learn"):
         SkidSteerController(8.0, 0.75, robot=robot, learn=1)  # type: ignore[arg-type]
+
+
+def test_the_inner_loop_runs_without_the_governor_unless_asked() -> None:
+    # the skid steer re-plans a run the robot left on its own timing, which the governor
+    # would move; asked for, it is on
+    robot = DifferentialDrive(R, TRACK)
+    assert SkidSteerController(8.0, 0.75, robot=robot).inner.governor is None
+    assert SkidSteerController(8.0, 0.75, robot=robot, governor=0.02).inner.governor == 0.02

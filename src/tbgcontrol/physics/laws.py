@@ -97,8 +97,7 @@ def bench_controller(
     headroom, latency and noise) with ``skid = (offset, turn_gain)`` (from
     :func:`~tbgcontrol.physics.calibrate.calibrate_skid`), told whether the robot's driver
     servoes its yaw rate, and ``retrigger=SKID_RETRIGGER`` (a corrective run after ``tf``
-    when the robot is still off by more than the skid target); its inner loop's governor
-    is off (the skid steer re-plans a run it left on its own, against the run's timing).
+    when the robot is still off by more than the skid target).
     ``"tbg-skid-learn"`` is the same told only the geometric radius and track: it learns
     ``(offset, turn_gain)`` on-line from the measured poses (``skid`` None).
     """
@@ -124,7 +123,7 @@ def bench_controller(
             offset=None if skid is None else skid[0],
             turn_gain=None if skid is None else skid[1],
             yaw_servo=spec.yaw_servo is not None,
-            **{**common, "retrigger": SKID_RETRIGGER, "governor": None, **tbg},
+            **{**common, "retrigger": SKID_RETRIGGER, **tbg},
         )
     if law in ("tbg", "tbg-robot"):
         return TBGRobotController(tf, beta, **{**common, **tbg})

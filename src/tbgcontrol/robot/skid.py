@@ -161,6 +161,9 @@ class SkidSteerController:
         self.robot = robot
         kwargs.setdefault("feedback_time", FEEDBACK_TIME)
         kwargs.setdefault("slip_lag", SLIP_LAG)
+        # the inner loop's governor off: this controller re-plans a run the robot left on
+        # its own (against the run's timing, which the governor would move)
+        kwargs.setdefault("governor", None)
         self._make = (float(tf), beta, limits, kwargs)
         self.inner = self._inner(tf)
         #: model changes learned on-line (each a new run from where the robot is)
