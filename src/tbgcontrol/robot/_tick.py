@@ -123,10 +123,8 @@ from .sampled_law import (
 
 Floats = MutableSequence[float]
 
-#: the terminal and alignment feedback's time constant is at least this many periods (at
-#: 20 Hz with 2 ticks of latency 2.5 left robots the tests do not drive 5.8-7.6 mm off from
-#: behind the goal, 2 of them 5.4-6.7 mm at 2: a lateral offset of the last fast spin)
-FEEDBACK_PERIODS = 2.0
+#: the terminal and alignment feedback's time constant is at least this many periods
+FEEDBACK_PERIODS = 2.5
 #: the governor stretches the rest of a run at up to this relative rate (1/s)
 GOVERNOR_RATE = 1.0
 #: ... and only while the clamp held more than half of the commands of about the last
