@@ -277,7 +277,8 @@ def test_the_husky_over_dds_does_as_well_as_on_the_bench(ros_system) -> None:
     start, goal, lead = (-1.5, 0.8, 0.3), (0.0, 0.0, 0.0), 6.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LimitWarning)
-        ctl = bench_controller("tbg", spec, start, goal, lead, 0.75, rate=50.0)
+        # as the node runs it: without the governor (it keeps to the stamp it announced)
+        ctl = bench_controller("tbg", spec, start, goal, lead, 0.75, rate=50.0, governor=None)
         with Bench(spec) as bench:
             run = bench.run(ctl, start, 50.0, 0.5)
     assert run.tf == lead  # feasible: not stretched on the bench either

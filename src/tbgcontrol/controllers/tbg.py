@@ -165,4 +165,9 @@ class TBGController(Controller):
                 SingularPoseWarning,
                 stacklevel=2,
             )
-        return law19_scalar(gain, lx, ly, lth, self.b1_floor)
+        v, w = law19_scalar(gain, lx, ly, lth, self.b1_floor)
+        if not (math.isfinite(v) and math.isfinite(w)):  # r xi'/(b1 xi) beyond any float
+            raise TBGInputError(
+                f"pose {(x, y, th)!r} is too far from the goal for a finite command"
+            )
+        return v, w

@@ -288,6 +288,8 @@ class ControllerCore:
                 retrigger=(c.goal_tolerance_xy, c.goal_tolerance_theta),
                 **extra,
             )
+        # without the governor: the node announces the stamp's arrival (status, plan) and
+        # keeps to it; a governed run would arrive after what it announced
         return TBGRobotController(
             c.tf,
             c.beta,
@@ -296,6 +298,7 @@ class ControllerCore:
             limits=Limits(**lim) if lim else None,
             noise=noise,
             retrigger=(c.goal_tolerance_xy, c.goal_tolerance_theta),
+            governor=None,
             **extra,
         )
 
