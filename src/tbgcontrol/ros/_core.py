@@ -270,37 +270,31 @@ class ControllerCore:
         # always on, and declared noise makes it filter and track its reference from the
         # first tick
         noise = (c.noise_xy, c.noise_theta) if c.noise_xy > 0.0 or c.noise_theta > 0.0 else None
-        extra: dict[str, Any] = {"latency": c.latency} if c.latency > 0.0 else {}
+        # what both loops are told (the latency only when declared)
+        common: dict[str, Any] = {
+            "goal": goal,
+            "robot": robot,
+            "limits": Limits(**lim) if lim else None,
+            "noise": noise,
+            "retrigger": (c.goal_tolerance_xy, c.goal_tolerance_theta),
+        }
+        if c.latency > 0.0:
+            common["latency"] = c.latency
         if c.skid:
             assert robot is not None  # controller_config: skid parameters need both
             offset, gain = self.skid_model
             return SkidSteerController(
                 c.tf,
                 c.beta,
-                goal=goal,
-                robot=robot,
-                limits=Limits(**lim) if lim else None,
                 offset=offset,
                 turn_gain=gain,
                 yaw_servo=c.skid_yaw_servo,
                 learn=c.skid_learn,
-                noise=noise,
-                retrigger=(c.goal_tolerance_xy, c.goal_tolerance_theta),
-                **extra,
+                **common,
             )
         # without the governor: the node announces the stamp's arrival (status, plan) and
         # keeps to it; a governed run would arrive after what it announced
-        return TBGRobotController(
-            c.tf,
-            c.beta,
-            goal=goal,
-            robot=robot,
-            limits=Limits(**lim) if lim else None,
-            noise=noise,
-            retrigger=(c.goal_tolerance_xy, c.goal_tolerance_theta),
-            governor=None,
-            **extra,
-        )
+        return TBGRobotController(c.tf, c.beta, governor=None, **common)
 
     def warm_up(self) -> None:
         """Pay the robot loop's one-off costs now, before any goal; nothing is kept.
