@@ -83,6 +83,22 @@ def test_tbg_arrives_on_the_two_wheel_robot() -> None:
     assert res.extra["stats"]["fallback"] == 0
 
 
+def test_which_laws_read_the_measured_wheel_speeds() -> None:
+    from tbgcontrol.physics import husky
+    from tbgcontrol.physics.laws import reads_wheels
+
+    plain, servo = husky(), husky(yaw_servo=True)
+    # asked for: the TBG loops take them, a baseline has no use for them
+    for law in ("tbg", "tbg-skid", "tbg-skid-learn"):
+        assert reads_wheels(law, plain, odometry=True)
+        assert not reads_wheels(law, plain)
+    assert not reads_wheels("aicardi", plain, odometry=True)
+    # a yaw-servo skid steer learning its model always gets them (its driver changes the
+    # wheel speeds sent); the calibrated controller only when asked
+    assert reads_wheels("tbg-skid-learn", servo)
+    assert not reads_wheels("tbg-skid", servo)
+
+
 def test_bench_rejects_bad_input() -> None:
     with Bench(diffbot()) as bench:
         with pytest.raises(TBGInputError, match="rate"):

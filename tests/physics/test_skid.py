@@ -201,3 +201,24 @@ def test_the_model_learned_on_line_is_the_calibrated_one(friction) -> None:  # t
     offset, gain = skid_model(bench)
     assert abs(ctl.offset - offset) < 0.03, (ctl.offset, offset)
     assert 0.7 < ctl.turn_gain / gain < 1.6, (ctl.turn_gain, gain)
+
+
+def test_a_yaw_servo_husky_learns_its_turn_gain_from_the_measured_wheels() -> None:
+    # its driver changes the wheel speeds sent, so the bench gives the learning
+    # controller the measured ones (reads_wheels): the fitted turn gain is the robot's
+    # (the calibration drive's, on the same floor), not the 1 the sent ones would give
+    from tbgcontrol.physics.laws import bench_controller, reads_wheels
+
+    bench = _bench("husky", 1.0, servo=True)
+    assert reads_wheels("tbg-skid-learn", bench.spec)
+    start = STARTS[ALL[1]]
+    ctl = bench_controller(
+        "tbg-skid-learn", bench.spec, start, (0.0, 0.0, 0.0), 6.0, 0.75, rate=50.0
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        res = bench.run(ctl, start, 50.0, odometry=reads_wheels("tbg-skid-learn", bench.spec))
+    _safe(res, bench.spec)
+    offset, gain = skid_model(bench)
+    assert abs(ctl.offset - offset) < 0.03, (ctl.offset, offset)
+    assert 0.7 < ctl.turn_gain / gain < 1.6, (ctl.turn_gain, gain)

@@ -260,3 +260,42 @@ def test_the_inner_loop_runs_without_the_governor_unless_asked() -> None:
     robot = DifferentialDrive(R, TRACK)
     assert SkidSteerController(8.0, 0.75, robot=robot).inner.governor is None
     assert SkidSteerController(8.0, 0.75, robot=robot, governor=0.02).inner.governor == 0.02
+
+
+@pytest.mark.parametrize(
+    ("d", "g", "start", "given"),
+    [
+        (0.15, 0.3, (-2.0, 1.0, 0.0), (0.05, 0.4)),
+        (0.1, 0.25, (1.5, -1.0, 2.0), (0.2, 0.25)),
+        (-0.05, 0.6, (0.0, 2.0, 0.0), (0.1, 0.5)),
+    ],
+)
+def test_a_model_learned_too_late_for_a_new_run_moves_the_offset_in_place(  # type: ignore[no-untyped-def]
+    d, g, start, given
+) -> None:
+    # replan_min_time longer than the run: every model change comes too late for a new
+    # run. The offset is changed in place (the axle centre arrives at the goal, not the
+    # given offset's error, |d - offset| along the heading, away from it); the turn gain
+    # waits for the next start
+    robot = DifferentialDrive(R, TRACK)
+    skid = SkidSteerController(
+        8.0, 0.75, robot=robot, offset=given[0], turn_gain=given[1], learn=True,
+        replan_min_time=100.0,
+    )  # fmt: skip
+    poses, _, tf = drive(skid, start, d, g)
+    assert skid.runs == 1 and tf == pytest.approx(8.0)  # no new run
+    assert skid.offset == pytest.approx(d, abs=1e-3)
+    assert skid.turn_gain == given[1]  # kept for this run ...
+    assert skid.next_model == (pytest.approx(d, abs=1e-3), pytest.approx(g, rel=1e-2))
+    assert skid.model_updates == 1  # (one change, not one per later fit)
+    e, h = _err(poses[-1], (0.0, 0.0, 0.0))
+    assert e < 5e-3 and h < math.radians(0.5), (e, h)
+    # ... and the next run plans on it
+    skid.start(0.0, start)
+    assert skid.turn_gain == pytest.approx(g, rel=1e-2) and skid.next_model[1] == skid.turn_gain
+    # the same robot told nothing new (learn=False) ends well outside that
+    fixed = SkidSteerController(
+        8.0, 0.75, robot=robot, offset=given[0], turn_gain=given[1], learn=False
+    )
+    poses, _, _ = drive(fixed, start, d, g)
+    assert _err(poses[-1], (0.0, 0.0, 0.0))[0] > 0.02

@@ -44,7 +44,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "bench first), tbg-skid-learn (the same learned on-line from the run's poses), or a "
         "baseline (aicardi, polar, ...) with the same time budget",
     )
-    p.add_argument("--odometry", action="store_true", help="give tbg the measured wheel speeds")
+    p.add_argument(
+        "--odometry",
+        action="store_true",
+        help="give the TBG loops (tbg, tbg-skid, tbg-skid-learn) the measured wheel speeds "
+        "(tbg-skid-learn on a yaw-servo robot always gets them)",
+    )
     p.add_argument("--out", required=True, help="output folder: run.csv, run.png, summary.json")
 
 
@@ -90,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     from ..physics.bench import Bench
     from ..physics.calibrate import calibrate_skid
     from ..physics.figure import run_figure
-    from ..physics.laws import bench_controller, time_budget
+    from ..physics.laws import bench_controller, reads_wheels, time_budget
     from ..robot import LimitWarning
     from ..robot.skid import SkidSteerController
 
@@ -119,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
                 noise=noise,
                 seed=args.seed,
                 t_end=time_budget(spec, start, goal, tf, beta),
-                odometry=args.odometry and args.controller in ("tbg", "tbg-robot"),
+                odometry=reads_wheels(args.controller, spec, args.odometry),
             )
     for w in caught:
         print(f"tbg: warning: {w.message}")

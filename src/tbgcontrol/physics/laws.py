@@ -140,6 +140,24 @@ def bench_controller(
     return budgeted(law, start, goal, time_budget(spec, start, goal, tf, beta))
 
 
+#: the laws that take measured wheel speeds (``wheels=``) when the bench gives them
+READS_WHEELS = ("tbg", "tbg-robot", "tbg-skid", "tbg-skid-learn")
+
+
+def reads_wheels(law: str, spec: RobotSpec, odometry: bool = False) -> bool:
+    """Whether the bench gives ``law`` the measured wheel speeds on ``spec``.
+
+    When asked (``odometry``) for the TBG loops; and always for ``"tbg-skid-learn"`` on a
+    robot whose driver servoes its yaw rate: the driver changes the wheel speeds sent, so
+    only the measured ones tell the turn gain (with the sent ones it stays 1: 2 of 16 runs
+    of the yaw-servo Husky were within 2 cm and 2 deg at the planned arrival, 6 of 16 with
+    the measured ones).
+    """
+    if law == "tbg-skid-learn" and spec.yaw_servo is not None:
+        return True
+    return bool(odometry) and law in READS_WHEELS
+
+
 def time_budget(
     spec: RobotSpec, start: ArrayLike, goal: ArrayLike, tf: float, beta: float
 ) -> float:

@@ -22,7 +22,7 @@ from ..robot import LimitWarning
 from .bench import Bench, RunResult
 from .calibrate import calibrate_skid
 from .figure import run_figure
-from .laws import HEADROOM, bench_controller, time_budget
+from .laws import HEADROOM, bench_controller, reads_wheels, time_budget
 from .robots import RobotSpec, diffbot, husky
 
 PI = math.pi
@@ -107,6 +107,7 @@ def run_case(case: Case, spec: RobotSpec, bench: Bench) -> RunResult:
             latency=case.latency,
             noise=case.noise,
             seed=case.seed,
+            odometry=reads_wheels(case.law, spec),
             t_end=time_budget(spec, start, (0.0, 0.0, 0.0), case.tf, 0.75),
         )
 
@@ -165,7 +166,10 @@ def cases(quick: bool) -> list[Case]:
     # calibrated on the same floor (calibrate_skid): every start
     out += [Case(r, s, 8.0, 50.0, 0, "tbg-skid") for r in ("husky", "husky-servo") for s in STARTS]
     # the skid steer told only its geometric radius and track: the model learned on-line
-    out += [Case("husky", s, 8.0, 50.0, 0, "tbg-skid-learn") for s in STARTS]
+    # (the yaw-servo one from its measured wheel speeds: reads_wheels)
+    out += [
+        Case(r, s, 8.0, 50.0, 0, "tbg-skid-learn") for r in ("husky", "husky-servo") for s in STARTS
+    ]
     return out
 
 

@@ -72,15 +72,18 @@ REPLAN_BEFORE = 0.5
 #: learning the model on-line (``offset`` or ``turn_gain`` None): a fit needs the robot to
 #: have turned this much (rad) in the record, over at least ``LEARN_MIN_SAMPLES`` turning
 #: intervals; a second fit (a better one, from more turn) needs ``LEARN_REFIT`` times more
+#: (the bench's 32 Husky runs learned on-line: 21 on target at the planned arrival at 2x,
+#: 17 at 4x; at 4x the second fit from (-2, 1, 0) came 2.5 s before the arrival)
 LEARN_TURN = 0.3
 LEARN_MIN_SAMPLES = 10
-LEARN_REFIT = 4.0
+LEARN_REFIT = 2.0
 #: the model is changed (a new run from where the robot is) only when the fit moves the
 #: turn gain by this fraction or the offset by ``LEARN_OFFSET_STEP`` m
 LEARN_GAIN_STEP = 0.15
 LEARN_OFFSET_STEP = 0.01
-#: the learned turn gain is the median of the record's per-interval ratios of real to
-#: geometric turn (the lag behind a changing command biases the low quantiles)
+#: the learned turn gain is this quantile of the record's per-interval ratios of real to
+#: geometric turn (the plan needs what the robot turns at least; the median made the
+#: Husky from (-2, 1, 0) end 86 mm off against 31 mm)
 LEARN_QUANTILE = 0.1
 #: the record the fit reads: this many seconds back
 LEARN_WINDOW = 60.0
@@ -173,12 +176,15 @@ class SkidSteerController:
         self._turned = 0.0  # |turn| in the record, rad
         self._fit_at = LEARN_TURN  # the record's turn at which the next fit is tried, rad
         self._support = 0.0  # the turn (rad) of the record the current model was fitted on
+        # a model learned too late for its run: (offset, turn gain), for the next start
+        self._pending: tuple[float, float] | None = None
         self._last = (0.0, 0.0)  # the last command returned (v, geometric omega)
 
     def _inner(self, tf: float) -> TBGRobotController:
         """The inner loop on the current model (offset, effective track)."""
         _, beta, limits, kwargs = self._make
         eff = DifferentialDrive(self.robot.wheel_radius, self.robot.track / self.turn_gain)
+        self._inner_offset = self.offset  # the offset the inner loop's goal is built on
         inner = TBGRobotController(
             tf, beta, goal=self._point(self.goal_axle), robot=eff, limits=limits, **kwargs
         )
@@ -200,10 +206,22 @@ class SkidSteerController:
         return x, y, th
 
     def _point(self, pose: Any) -> tuple[float, float, float]:
-        """World pose of the no-slip point of an axle-centre pose."""
+        """The no-slip point of an axle-centre pose, in the inner loop's world.
+
+        That is the point's world pose, moved by ``(offset - o) * (cos, sin)(goal
+        heading)`` when the inner loop's goal was built on an older offset ``o`` (an
+        offset learned in place, :meth:`_learn`): its pose relative to its goal is then
+        the point's relative to the goal of the current offset.
+        """
         x, y, th = self._pose(pose)
         d = self.offset
-        return x - d * math.cos(th), y - d * math.sin(th), th
+        px, py = x - d * math.cos(th), y - d * math.sin(th)
+        shift = d - self._inner_offset
+        if shift != 0.0:
+            gth = self.goal_axle[2]
+            px += shift * math.cos(gth)
+            py += shift * math.sin(gth)
+        return px, py, th
 
     # -- the controller's public face -----------------------------------------------------
     @property
@@ -226,6 +244,12 @@ class SkidSteerController:
         """Absolute arrival time of the inner loop's current run (it may re-trigger)."""
         t0 = self.inner.t0
         return self._arrival if t0 is None else t0 + self.inner.tf
+
+    @property
+    def next_model(self) -> tuple[float, float]:
+        """``(offset [m], turn_gain)`` the next :meth:`start` plans on: the current model,
+        or the one learned too late for its run (kept for the next)."""
+        return (self.offset, self.turn_gain) if self._pending is None else self._pending
 
     @property
     def t0(self) -> float | None:
@@ -275,6 +299,10 @@ class SkidSteerController:
     def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None:
         """Start a run at ``t0`` (s) from the axle-centre pose ``pose0``."""
         t0 = finite_float(t0, "t0")
+        if self._pending is not None:
+            # a model learned too late in the last run: this one plans on it
+            (self.offset, self.turn_gain), self._pending = self._pending, None
+            self.inner = self._inner(self._make[0])
         self._begin(t0, self._point(pose0), tf)
         self._t_first = t0
         self.replans = 0
@@ -377,20 +405,36 @@ class SkidSteerController:
         if fit is None:
             return
         offset, gain, gain_known = fit
+        # against the model the next run would plan on (one learned too late included)
+        now_offset, now_gain = self.next_model
         if not gain_known:
-            gain = self.turn_gain
-        moved = (self.learn_offset and abs(offset - self.offset) > LEARN_OFFSET_STEP) or (
-            self.learn_gain and abs(gain / self.turn_gain - 1.0) > LEARN_GAIN_STEP
-        )
-        if not moved or self._arrival - t < self.replan_min_time:
-            return  # too late for a new run to help (as for re-plans): kept for later runs
+            gain = now_gain
+        gain_moved = self.learn_gain and abs(gain / now_gain - 1.0) > LEARN_GAIN_STEP
+        if not gain_moved and not (
+            self.learn_offset and abs(offset - now_offset) > LEARN_OFFSET_STEP
+        ):
+            return
         self._support = self._turned
-        self._relearn(
-            t,
-            (x, y, th),
-            offset if self.learn_offset else self.offset,
-            gain if self.learn_gain else self.turn_gain,
-        )
+        offset = offset if self.learn_offset else self.offset
+        if gain_moved and self._arrival - t >= self.replan_min_time:
+            # the turn the plan counted on changed: a new run on the new model
+            self._relearn(t, (x, y, th), offset, gain)
+            return
+        # only the offset moved, or it is too late for a new run to help (as for
+        # re-plans): before the arrival the offset is changed in place (the point the
+        # inner loop steers moves, not its run: near the goal heading the step is small,
+        # and the axle centre arrives at the goal, not the old offset's error away from
+        # it), a new turn gain waits for the next start; after the arrival a robot at
+        # rest is left alone, and the whole model waits
+        if t < self._arrival:
+            self.offset = offset
+            if gain_moved:
+                self._pending = (offset, gain)
+            elif self._pending is not None:
+                self._pending = (offset, self._pending[1])
+        else:
+            self._pending = (offset, gain if gain_moved else now_gain)
+        self.model_updates += 1
 
     def _fit(self) -> tuple[float, float, bool] | None:
         """:func:`fit_skid_steer` of the record: the wheel speeds held over each interval
@@ -434,7 +478,7 @@ class SkidSteerController:
         from .limits import LimitWarning
 
         left = max(self._arrival - t, 2.0 * self.inner.feedback_time)
-        self.offset, self.turn_gain = offset, gain
+        self.offset, self.turn_gain, self._pending = offset, gain, None
         self.inner = self._inner(self._make[0])
         v, w = self._last
         self.inner.hand_over(v, w if self.yaw_servo else w * gain)

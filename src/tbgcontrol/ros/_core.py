@@ -283,6 +283,8 @@ class ControllerCore:
         if c.skid:
             assert robot is not None  # controller_config: skid parameters need both
             offset, gain = self.skid_model
+            if c.skid_learn and isinstance(self.ctl, SkidSteerController):
+                offset, gain = self.ctl.next_model  # with a gain learned too late for its run
             return SkidSteerController(
                 c.tf,
                 c.beta,
