@@ -125,6 +125,18 @@ Floats = MutableSequence[float]
 
 #: the terminal and alignment feedback's time constant is at least this many periods
 FEEDBACK_PERIODS = 2.5
+#: while the limits are far (the clamp held fewer than FREE_SATT of the recent commands) and
+#: no noise is declared, the reference tracking's time constant is at least this many
+#: periods ...
+FEEDBACK_PERIODS_FREE = 1.5
+#: ... and at least this fraction of ``feedback_time``: a robot that lags its commands
+#: (inertia, tyre slip under a fast spin) is then held closer to the reference, so the
+#: lateral offset a fast final spin leaves once the robot has almost stopped (which the
+#: feedback can no longer close) stays small
+FEEDBACK_TIME_FREE = 0.75
+#: the fraction of recent commands the clamp held (the governor's average) below which
+#: the faster tracking gain applies
+FREE_SATT = 0.25
 #: the governor stretches the rest of a run at up to this relative rate (1/s)
 GOVERNOR_RATE = 1.0
 #: ... and only while the clamp held more than half of the commands of about the last
@@ -137,6 +149,13 @@ def fb_gain(s: Floats, h: float) -> float:
     """Gain (1/s) of the terminal and alignment feedback for period ``h`` (s)."""
     fb = FEEDBACK_PERIODS * h
     return 1.0 / (s[FBT] if s[FBT] > fb else fb)
+
+
+def fb_gain_free(s: Floats, h: float) -> float:
+    """Gain (1/s) of the reference tracking for period ``h`` (s) while the limits are far."""
+    fb = FEEDBACK_PERIODS_FREE * h
+    fbt = FEEDBACK_TIME_FREE * s[FBT]
+    return 1.0 / (fbt if fbt > fb else fb)
 
 
 def xi_pair(s: Floats, coef: Sequence[float], tau: float) -> tuple[float, float]:
@@ -256,7 +275,8 @@ def terminal(
     if h != s[KH]:
         s[KH] = h
         s[K] = fb_gain(s, h)
-    k = s[K]
+    # tighter while the limits are far (and no noise is declared)
+    k = fb_gain_free(s, h) if s[SATT] < FREE_SATT and s[NOISY] == 0.0 else s[K]
     vv = vr * vr
     v = vr - k * ax
     w = wr - k * ath - 0.25 * k * k * ay * vr / (vv if vv > 0.0025 else 0.0025)
@@ -404,6 +424,7 @@ FAMILY: list[Callable[..., Any]] = [
     _trim,
     record,
     fb_gain,
+    fb_gain_free,
     xi_pair,
     law_sample,
     law19_safe,

@@ -18,7 +18,9 @@ Each tick goes through four stages:
    branch, evaluated on a **reference**: a pose dead-reckoned from the measured start
    along the law's own commands (a consistent state, so its last two arcs arrive
    exactly); the command is the reference's plus a bounded feedback on the estimate's
-   deviation from it (gain ``1 / max(feedback_time, 2.5 periods)``). Tracking the designed
+   deviation from it (gain ``1 / max(feedback_time, 2.5 periods)``; while the limits are
+   far, the clamp holding fewer than a quarter of the recent commands, and no noise is
+   declared, ``1 / max(0.75 feedback_time, 1.5 periods)``). Tracking the designed
    run, rather than re-solving the law from every measured pose, keeps a robot that lags
    its commands (motor torque, slip, inertia) on the design: re-solved from the lagging
    pose, the tight loops of a run (a start behind the goal facing away) asked for ever
@@ -110,7 +112,9 @@ class TBGRobotController(Controller):
     terminal_distance : float
         Designed distance (m) below which the terminal phase runs. Default 0.02.
     feedback_time : float
-        Time constant of the terminal and alignment feedback, s (at least 2.5 periods).
+        Time constant of the terminal and alignment feedback, s (at least 2.5 periods;
+        the reference tracking uses ``0.75 feedback_time``, at least 1.5 periods, while
+        the limits are far and no noise is declared).
     learn_slip : bool
         Learn the effective speed and turn gains on-line. Default True.
     slip_lag : float
