@@ -400,6 +400,53 @@ def test_governor_leaves_a_robot_that_follows_on_time() -> None:
         assert ctl.tf == ctl.timebase.tf  # the arrival is the planned one
 
 
+def run_pushed(
+    ctl: TBGRobotController, start: tuple[float, float, float], t_push: float, push: float
+) -> tuple[np.ndarray, np.ndarray, list[tuple[float, float]]]:
+    """The exact unicycle (limits LIM) pushed ``push`` m back along its heading at
+    ``t_push`` s; also, at each tick, the deviation from the reference and the fraction of
+    recent commands the clamp held (the governor's inputs)."""
+    from tbgcontrol.robot import _slots as sl
+
+    ctl.start(0.0, start)
+    x, y, th = start
+    poses, times, gate = [], [], []
+    k = 0
+    while k * H <= ctl.tf + 1.0 + 1e-9:
+        t = k * H
+        if abs(t - t_push) < H / 2:
+            x, y = x - push * math.cos(th), y - push * math.sin(th)
+        v, w = ctl.sample_command(t, (x, y, th), H)
+        gate.append((float(ctl._st[sl.DEVP]), float(ctl._st[sl.SATT])))
+        poses.append((x, y, th))
+        times.append(t)
+        x, y, th = arc(x, y, th, v, w, H)
+        k += 1
+    return np.array(poses), np.array(times), gate
+
+
+def test_governor_leaves_a_robot_that_leans_on_its_limits_and_catches_up() -> None:
+    # pushed 10 cm back mid-run, the robot is far behind the reference and the clamp holds
+    # most of its commands while the feedback closes the gap: without the governor it meets
+    # the targets on time, so the governor must not make it late (its deviation shrinks)
+    start = (-2.0, 1.0, 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        off = TBGRobotController(4.0, 0.75, robot=ROBOT, limits=LIM, governor=None)
+        p_off, t_off, gate = run_pushed(off, start, 2.0, 0.1)
+        on = TBGRobotController(4.0, 0.75, robot=ROBOT, limits=LIM, governor=0.01)
+        p_on, _t, _g = run_pushed(on, start, 2.0, 0.1)
+    # the premise: held (more than half of the recent commands) while more than the
+    # governor's 1 cm behind, for several ticks
+    assert sum(1 for d, held in gate if d > 0.01 and held > 0.5) >= 5
+    for t in (off.tf + 2 * H, off.tf + 1.0):  # on time and within the targets without it
+        pos, head = errors_at(p_off, t_off, t)
+        assert pos <= 5e-3 and head <= math.radians(0.5)
+    assert on.stats["governed"] == 0
+    assert on.tf == off.tf
+    np.testing.assert_array_equal(p_on, p_off)
+
+
 def test_governor_argument_is_checked() -> None:
     with pytest.raises(TBGInputError, match="governor"):
         TBGRobotController(4.0, 0.75, governor=-1.0)

@@ -21,8 +21,9 @@ from .limits import C_SIZE
     # the phases: reference, feedback gain, holding, previous command, the xi cache
     HASREF, RX, RY, RTH, RTAU, RVC, RWC, KH, K, HOLD, VP, WP,
     # the governor: the longest run it may stretch to (s), the last deviation from the
-    # reference (m), the fraction of recent commands the clamp held
-    GOVX, DEVP, SATT,
+    # reference (m), the one before (m) and their recent average (m), the fraction of
+    # recent commands the clamp held
+    GOVX, DEVP, DEVQ, DEVA, SATT,
     C1T, C1X, C1O, C2T, C2X, C2O,
     # counters (stats)
     N_CALLS, N_FALLBACK, N_SCANNED, N_BOUNDED, N_SAT, N_YIELD, N_TERM, N_ALIGN, N_GOV,
@@ -36,7 +37,7 @@ from .limits import C_SIZE
     H0, NH, HCAP, RS, RN, RCAP,
     # the clamp (HASCL, then C_SIZE parameters from CL, laid out as limits.C_V ..)
     HASCL, CL,
-) = range(91)
+) = range(93)
 # fmt: on
 
 #: length of the state vector

@@ -43,7 +43,9 @@ from ._slots import (
     CH,
     CINV,
     CL,
+    DEVA,
     DEVP,
+    DEVQ,
     ETH,
     EX,
     EY,
@@ -129,7 +131,13 @@ FEEDBACK_PERIODS = 2.5
 GOVERNOR_RATE = 1.0
 #: ... and only while the clamp held more than half of the commands of about the last
 #: this many seconds (an exponential average of the ticks it held a command: a robot that
-#: meets a limit now and then is left to the feedback, on time)
+#: meets a limit now and then is left to the feedback, on time), and only while the
+#: deviation from the reference grows (above the one of the tick before and above its
+#: exponential average over this window): a robot that leans on its limits while it
+#: catches up (its deviation shrinking: after a push, a spin) is left on time. (Waiting
+#: longer than the first held window before governing was measured to come too late:
+#: a weak robot is then at speed, and slowing the reference down there asks for more
+#: braking than it has.)
 GOVERNOR_WINDOW = 0.25
 
 
@@ -208,7 +216,8 @@ def terminal(
     """The reference along the sampled-data law's own arcs, plus bounded feedback.
 
     ``held``: the clamp held most of the commands of the last ``GOVERNOR_WINDOW`` s (the
-    robot may be unable to follow the design: the governor may slow it down).
+    robot may be unable to follow the design: if its deviation from the reference also
+    grows, the governor slows it down).
     """
     rx, ry, rth = s[RX], s[RY], s[RTH]
     # the reference moves on by the time that really passed (a late tick holds the last
@@ -221,12 +230,24 @@ def terminal(
         s[RX], s[RY], s[RTH] = rx, ry, rth
         s[RTAU] = end
     e0 = s[GOVE]
-    if held and dt > 0.0 and e0 > 0.0 and s[DEVP] > e0 and tau + 2.0 * h < tf and tf < s[GOVX]:
+    dev = s[DEVP]
+    if (
+        held
+        and dt > 0.0
+        and e0 > 0.0
+        and dev > e0
+        and dev > s[DEVQ]
+        and dev > s[DEVA]
+        and tau + 2.0 * h < tf
+        and tf < s[GOVX]
+    ):
         # the governor: a robot that cannot follow (motors weaker than declared, its
-        # commands held at a limit) is farther than e0 behind or aside the reference: the
-        # rest of the run is slowed down (its path kept: xi is continuous, tau / tf fixed),
-        # which leaves the feedback more of each limit, and the robot arrives later
-        over = s[DEVP] / e0 - 1.0
+        # commands held at a limit) is farther than e0 behind or aside the
+        # reference and falling farther (a robot that recovers, its deviation shrinking,
+        # is left on time): the rest of the run is slowed down (its path kept: xi is
+        # continuous, tau / tf fixed), which leaves the feedback more of each limit, and
+        # the robot arrives later
+        over = dev / e0 - 1.0
         f = 1.0 + GOVERNOR_RATE * dt * (over if over < 1.0 else 1.0)
         tf2 = tf * f
         if tf2 > s[GOVX]:
@@ -252,7 +273,11 @@ def terminal(
     bx = ax if vr < 0.0 else -ax  # behind the reference, in its direction of motion
     if bx < 0.0:
         bx = 0.0
-    s[DEVP] = math.sqrt(bx * bx + ay * ay)  # behind or aside the reference, m
+    dev = math.sqrt(bx * bx + ay * ay)  # behind or aside the reference, m
+    s[DEVQ] = s[DEVP]
+    s[DEVP] = dev
+    g = h / GOVERNOR_WINDOW
+    s[DEVA] += (dev - s[DEVA]) * (g if g < 1.0 else 1.0)
     if h != s[KH]:
         s[KH] = h
         s[K] = fb_gain(s, h)

@@ -131,11 +131,13 @@ class TBGRobotController(Controller):
     governor : float or None
         Deviation (m) of the estimate behind or aside the reference beyond which, while
         the limits are holding the commands (more than half of those of about the last
-        0.25 s, ``_tick.GOVERNOR_WINDOW``), the rest of the run is slowed down: a robot that
-        cannot follow the design (motors weaker than the declared limits, a disturbance)
-        is not left behind by a reference it cannot catch, it arrives later and
-        accurately; a robot that deviates without hitting a limit is left to the
-        feedback, on time. For a
+        0.25 s, ``_tick.GOVERNOR_WINDOW``) and the deviation grows (above the one of the
+        tick before and above its average over that window), the rest of the run is
+        slowed down: a robot that cannot follow the design (motors weaker than the
+        declared limits, a disturbance) is not left behind by a reference it cannot
+        catch, it arrives later and accurately; a robot that deviates without hitting a
+        limit, or that leans on its limits while catching up (its deviation shrinking),
+        is left to the feedback, on time. For a
         deviation ``d`` the remaining run is stretched at the relative rate
         ``min(d / governor - 1, 1)`` per second (``_tick.GOVERNOR_RATE``), its path
         kept (``tau / tf`` and so ``xi`` continuous: speeds drop, accelerations more),
@@ -389,7 +391,7 @@ class TBGRobotController(Controller):
             self.clock = FastClock(tf, self.beta)
         self._tf = tf
         self._set_clock()  # (also undoes a re-timing of the last run by the governor)
-        st[S.DEVP] = 0.0
+        st[S.DEVP] = st[S.DEVQ] = st[S.DEVA] = 0.0
         st[S.SATT] = 0.0  # no command held yet
         st[S.GOVX] = GOVERNOR_MAX * tf
         self.t0 = t0
