@@ -135,9 +135,8 @@ GOVERNOR_RATE = 1.0
 #: deviation from the reference grows (above the one of the tick before and above its
 #: exponential average over this window): a robot that leans on its limits while it
 #: catches up (its deviation shrinking: after a push, a spin) is left on time. (Waiting
-#: longer than the first held window before governing was measured to come too late:
-#: a weak robot is then at speed, and slowing the reference down there asks for more
-#: braking than it has.)
+#: for a longer hold before governing was measured to come too late for robots that
+#: cannot follow: docs/robot-loop.md, the governor.)
 GOVERNOR_WINDOW = 0.25
 
 
