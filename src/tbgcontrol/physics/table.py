@@ -296,8 +296,10 @@ Husky (as shipped, and with a gyro yaw-rate loop in its motor driver: husky-serv
 the no-slip point and turn gain of a calibration drive on the same floor (`calibrate_skid`);
 its plan stretches `tf` to the turn the robot makes, and its target is 2 cm / 2 deg.
 `tbg-skid-learn` rows: the same controller told only the geometric radius and track, which
-learns the no-slip point and turn gain on-line from the run's poses (each model change a
-new run from where the robot is, to the same arrival unless the limits stretch it). The
+learns the no-slip point and turn gain on-line from the run's poses and wheel speeds (the
+measured ones on husky-servo, whose driver changes the ones sent); a new turn gain is a
+new run from where the robot is, to the same arrival unless the limits stretch it, a new
+offset moves in place. "tf (run)" is the arrival after any corrective run (`retrigger`). The
 motor driver clips wheel speeds at the limit for
 every law; "peak wheel" is what the law commanded. Baselines (Aicardi et al., the polar
 law) get the same time budget: their gains are scaled so that on the ideal unicycle they
