@@ -150,5 +150,6 @@ if __name__ == "__main__":
     for row in rows(quick=False):
         print(
             f"{row['name']:<60} {row['value']:9.2f} {row['unit']:<8} "
-            f"yardstick {row['yardstick_value']:.3f} us  ratio {row['ratio']:8.1f}  {row['target']}"
+            f"yardstick {row['yardstick_value']:.4g} {row['unit']:<8} ratio {row['ratio']:8.1f}  "
+            f"{row['target']}"
         )
