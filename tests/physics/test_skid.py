@@ -36,9 +36,9 @@ HUSKIES = {"husky": {}, "husky-weak": dict(max_torque=25.0, wheel_speed_max=4.0)
 ALL = list(STARTS)
 BEHIND = "0.3 m behind, facing away (-0.3, 0, pi)"
 #: of the 32 skid-steer runs (2 robots x 4 starts x 2 (tf, rate) x 2 frictions), at least
-#: this many are on target at the planned arrival (measured: 26 of 32, 27 with the previous
-#: slip learner; the misses are the half turn on the spot from behind the goal, (0, 2, 0)
-#: at 20 Hz and (1.5, -1, 2) on one floor; the runs are chaotic, a millimetre of
+#: this many are on target at the planned arrival (measured: 25 of 32, 26 before the inner
+#: loop's tighter tracking, 27 with the previous slip learner; the misses are mostly the
+#: half turn on the spot from behind the goal; the runs are chaotic, a millimetre of
 #: calibration moves a miss by centimetres), and every one after the correction
 #: (test_husky_arrives_in_the_end)
 ON_TIME_AT_LEAST = 24
@@ -160,7 +160,7 @@ def test_calibration_is_of_the_robot_not_of_the_floor_alone() -> None:
 #: of the 8 runs learned on-line (the Husky as shipped, 4 starts, 2 floors, 50 Hz), at
 #: least this many are on target at the planned arrival without a corrective run
 #: (measured: 5 of 8; the first metres run on the geometric model until the robot has
-#: turned 0.3 rad, and a model change mid-run is a new run; the calibrated controller:
+#: turned 0.3 rad, and a turn-gain change mid-run is a new run; the calibrated controller:
 #: 7 of these 8); every one ends on target after its corrections
 LEARNED_ON_TIME_AT_LEAST = 4
 

@@ -150,7 +150,7 @@ def reads_wheels(law: str, spec: RobotSpec, odometry: bool = False) -> bool:
     When asked (``odometry``) for the TBG loops; and always for ``"tbg-skid-learn"`` on a
     robot whose driver servoes its yaw rate: the driver changes the wheel speeds sent, so
     only the measured ones tell the turn gain (with the sent ones it stays 1: 2 of 16 runs
-    of the yaw-servo Husky were within 2 cm and 2 deg at the planned arrival, 6 of 16 with
+    of the yaw-servo Husky were within 2 cm and 2 deg at the planned arrival, 8 of 16 with
     the measured ones).
     """
     if law == "tbg-skid-learn" and spec.yaw_servo is not None:

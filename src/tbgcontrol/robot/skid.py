@@ -73,7 +73,8 @@ REPLAN_BEFORE = 0.5
 #: have turned this much (rad) in the record, over at least ``LEARN_MIN_SAMPLES`` turning
 #: intervals; a second fit (a better one, from more turn) needs ``LEARN_REFIT`` times more
 #: (the bench's 32 Husky runs learned on-line: 21 on target at the planned arrival at 2x,
-#: 17 at 4x; at 4x the second fit from (-2, 1, 0) came 2.5 s before the arrival)
+#: 17 at 4x, before the inner loop's tighter tracking (25 at 2x after it); at 4x the second
+#: fit from (-2, 1, 0) came 2.5 s before the arrival)
 LEARN_TURN = 0.3
 LEARN_MIN_SAMPLES = 10
 LEARN_REFIT = 2.0
