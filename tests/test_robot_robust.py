@@ -475,3 +475,36 @@ def test_hand_over_makes_the_rate_limits_step_from_the_robots_motion() -> None:
     assert abs(vf) < 0.1 * v0 < abs(v)
     with pytest.raises(TBGInputError, match="omega"):
         ctl.hand_over(0.0, math.nan)
+
+
+@pytest.mark.parametrize("sanity", [3.0, 10.0])
+def test_no_command_beyond_sanity_times_the_designs_peaks(sanity: float) -> None:
+    # the designed run's peak speeds, from the continuous law (19) on the ideal unicycle
+    # (an independent computation of the design), bound every command by `sanity` times
+    # them, however far off the design the robot is late in the run
+    from tbgcontrol import TBGController, simulate
+
+    tf, start = 4.0, (-1.0, 0.5, 0.3)
+    design = simulate(TBGController(tf=tf, beta=0.75), start, t_end=tf, dt=1e-4)
+    r0 = math.hypot(start[0], start[1])
+    peak_v = max(float(np.max(np.abs(design.v))), r0 / tf)
+    # (the cap is on the motion asked for: without slip learning, since a robot that does
+    # not move as commanded, as this one, is given that motion over its learned gains)
+    ctl = TBGRobotController(tf, 0.75, sanity=sanity, learn_slip=False)
+    ctl.start(0.0, start)
+    h = 0.02
+    v_max = 0.0
+    for k in range(int(0.9 * tf / h), int(tf / h)):
+        # a pose 1 m to the side of the goal, late in the run
+        v, w = ctl.sample_command(k * h, (0.2, 1.0, 0.0), h)
+        assert math.isfinite(v) and math.isfinite(w)
+        v_max = max(v_max, abs(v))
+    assert ctl.stats["bounded"] > 0
+    # the cap, up to the design's peak sampled at 1e-4 s
+    assert v_max <= sanity * peak_v * (1 + 1e-3), (v_max, sanity * peak_v)
+    assert v_max >= 0.5 * sanity * peak_v  # and it is that cap that bounds them
+
+
+def test_sanity_below_one_is_refused() -> None:
+    with pytest.raises(TBGInputError, match="sanity"):
+        TBGRobotController(4.0, 0.75, sanity=0.5)

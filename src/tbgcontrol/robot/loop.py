@@ -148,13 +148,18 @@ class TBGRobotController(Controller):
         up to ``GOVERNOR_MAX`` = 3 times the planned length; :attr:`tf` is then the later
         arrival (``stats["governed"]`` counts the ticks). Under declared noise at least
         ``GOVERNOR_SIGMAS`` = 3 ``sigma_xy``. Default ``GOVERNOR`` = 0.01; None: off.
+    sanity : float
+        No motion asked for exceeds this many times the designed run's peak ``|v|`` and
+        ``|omega|`` (``stats["bounded"]``; the command is that motion over the learned
+        gains ``kv``, ``kw``; the declared limits hold besides). Default
+        ``SANITY`` = 3; :class:`~tbgcontrol.robot.skid.SkidSteerController` uses more.
 
     Attributes
     ----------
     stats : dict
         Counters since :meth:`start`: ``calls``, ``fallback`` (failed inner solve, stop
         sent), ``scanned`` (Newton failed, the scan found the arc), ``bounded`` (a command
-        beyond ``SANITY`` = 3 times the designed run's peak ``|v|`` or ``|omega|``, scaled
+        beyond ``sanity`` (3) times the designed run's peak ``|v|`` or ``|omega|``, scaled
         down with its curvature kept: a pose far off the design late in the run), ``saturated``,
         ``rate_yield``, ``terminal`` (call at which the terminal phase began, 0 if not),
         ``align`` (calls after ``tf``), ``governed`` (ticks on which the reference waited
@@ -195,6 +200,7 @@ class TBGRobotController(Controller):
         headroom: float = 1.0,
         track: bool = True,
         governor: float | None = GOVERNOR,
+        sanity: float = SANITY,
     ) -> None:
         self.clock = FastClock(tf, beta)
         load_tables()  # integrate_path's table: not inside the first tick's start()
@@ -232,6 +238,9 @@ class TBGRobotController(Controller):
             if noise is not None:
                 governor = max(governor, GOVERNOR_SIGMAS * noise[0])
         self.governor = governor
+        self.sanity = positive_float(sanity, "sanity")
+        if self.sanity < 1.0:
+            raise TBGInputError(f"sanity must be >= 1 (times the design's peaks), got {sanity!r}")
         # gains are learned while the law runs; on the reference too when tracking from the
         # start without noise (under declared noise the reference is not learned on)
         self._learn_ref = self.track and noise is None
@@ -410,10 +419,9 @@ class TBGRobotController(Controller):
         # the design late in the run would otherwise ask for hundreds of rad/s)
         pk = unit_peaks((x, y, th), (0.0, 0.0, 0.0), self.beta)
         pv, pw = pk.v / tf, pk.omega / tf
-        st[S.CAPV] = SANITY * max(pv, r / tf) if math.isfinite(pv) else math.inf
-        st[S.CAPW] = (
-            SANITY * max(pw, abs(self.alpha0) / tf, 1.0 / tf) if math.isfinite(pw) else math.inf
-        )
+        k = self.sanity
+        st[S.CAPV] = k * max(pv, r / tf) if math.isfinite(pv) else math.inf
+        st[S.CAPW] = k * max(pw, abs(self.alpha0) / tf, 1.0 / tf) if math.isfinite(pw) else math.inf
         st[S.HASREF] = 0.0  # no reference yet (it starts at the first tick when tracking)
         st[S.RTAU] = 0.0  # the time of the run the reference pose is at, s
         st[S.RVC] = st[S.RWC] = 0.0  # the reference's command since then

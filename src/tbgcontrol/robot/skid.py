@@ -56,6 +56,13 @@ __all__ = ["FEEDBACK_TIME", "SLIP_LAG", "SkidSteerController", "fit_skid_steer"]
 #: 0.2-0.5 s (wheel scrub), and the default 0.1 s made the Husky's last metres overshoot
 #: and swerve on the physics bench (36 mm off from (-2, 1, 0) against 4 mm at 0.4 s)
 FEEDBACK_TIME = 0.4
+#: the inner loop's default ``sanity`` (no command beyond this many times the designed
+#: run's peak speeds; two-wheel robots: 3): a skid steer's no-slip point wanders in a spin
+#: on the spot, and from 0.3 m behind the goal facing away (the point 5 cm from its goal, the
+#: design's peak 1.7 cm/s) the feedback capped at 3x could not bring it back: the calibrated
+#: Husky swung 28 cm aside and ended 39 mm off at the planned arrival; at 10x 8 mm (the
+#: bench's 32 Husky runs on time: learned 26, calibrated 26; at 3x 25 and 25)
+SANITY = 10.0
 #: the inner loop's default ``slip_lag``, s: the calibration has taken out the skid steer's
 #: turn gain, and what is left (a turn that varies with speed and floor) must be learned at
 #: once; with the two-wheel robots' 0.1 s allowance 22 of the bench's 32 runs were on
@@ -165,6 +172,7 @@ class SkidSteerController:
         self.robot = robot
         kwargs.setdefault("feedback_time", FEEDBACK_TIME)
         kwargs.setdefault("slip_lag", SLIP_LAG)
+        kwargs.setdefault("sanity", SANITY)
         # the inner loop's governor off: this controller re-plans a run the robot left on
         # its own (against the run's timing, which the governor would move)
         kwargs.setdefault("governor", None)
