@@ -169,22 +169,39 @@ def test_a_second_goal_pre_empts_the_first(ros_system) -> None:
 # -- safety ----------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_odometry_that_stops_stops_the_robot(ros_system) -> None:
-    from ._probe import STATUS
+    """No moving command is stamped later than a timeout and a tick after the last odometry.
+
+    The times are the node's own stamps (TwistStamped) and the moment the odometry source
+    was frozen, not when the probe received anything: on a loaded machine the probe can
+    miss or receive late, and a stalled node sends nothing at all, which is safe.
+    """
+    from ._probe import STATUS, to_ns
 
     timeout_ns = 300_000_000
-    probe, _, sim = ros_system(node={"odom_timeout": 0.3}, sim={"x": -2.0, "y": 1.0})
+    probe, _, sim = ros_system(node={"odom_timeout": 0.3}, sim={"x": -2.0, "y": 1.0}, stamped=True)
     probe.send_goal(0.0, 0.0, 0.0, probe.node_now() + 4_000_000_000)
     time.sleep(1.5)
     os.kill(sim.popen.pid, signal.SIGSTOP)  # the odometry source freezes mid-run
+    t_stop = probe.node_now()  # no odometry can be stamped after this
     try:
-        t_stop = probe.node_now()
+        deadline = t_stop + timeout_ns + PERIOD_NS
         probe.wait(lambda: _status(probe, STATUS.ABORTED, t_stop), 3.0, "aborted")
-        last_odom = max(s.t for s in probe.odom)
-        cmds = probe.commands()
-        moving_before = [v for t, v, _ in cmds if t < last_odom]
-        assert max(abs(v) for v in moving_before) > 0.1  # it was moving
-        zero = min(t for t, v, w in cmds if t > last_odom and v == 0.0 and w == 0.0)
-        assert zero <= last_odom + timeout_ns + PERIOD_NS + SLACK_NS
+        probe.wait(
+            lambda: any(to_ns(s.msg.header.stamp) > deadline + PERIOD_NS for s in probe.cmd),
+            3.0,
+            "commands after the odometry timed out",
+        )
+        with probe.lock:
+            cmds = [
+                (to_ns(s.msg.header.stamp), s.msg.twist.linear.x, s.msg.twist.angular.z)
+                for s in probe.cmd
+            ]
+            seen = max(to_ns(s.msg.header.stamp) for s in probe.odom)
+        assert max(abs(v) for t, v, _ in cmds if t < seen) > 0.1  # it was moving
+        after = [(v, w) for t, v, w in cmds if t > deadline]
+        assert after, "no command after the odometry timed out"
+        assert all(v == 0.0 and w == 0.0 for v, w in after)
+        zero = min(t for t, v, w in cmds if t > seen and v == 0.0 and w == 0.0)
         assert all(v == 0.0 and w == 0.0 for t, v, w in cmds if t >= zero)
     finally:
         os.kill(sim.popen.pid, signal.SIGCONT)
