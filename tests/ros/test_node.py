@@ -90,8 +90,9 @@ def test_a_zero_stamp_arrives_tf_after_the_goal(ros_system) -> None:
     sent = probe.node_now()
     probe.send_goal(0.0, 0.0, 0.0, 0)
     probe.wait(lambda: _status(probe, STATUS.SUCCEEDED, sent), 8.0, "arrived")
-    ((_, arrival),) = _status(probe, STATUS.EXECUTING, sent)[:1]
-    assert sent + 1_500_000_000 <= arrival <= sent + 1_500_000_000 + 100_000_000
+    ((seen, arrival),) = _status(probe, STATUS.EXECUTING, sent)[:1]
+    # tf after the node received the goal: after it was sent, before its status was seen
+    assert sent + 1_500_000_000 <= arrival <= seen + 1_500_000_000
     x, y, th = probe.pose_at(arrival)
     assert math.hypot(x, y) < 0.01 and abs(th) < math.radians(1.0)
 
@@ -111,10 +112,11 @@ def test_a_stamp_in_the_past_or_too_early_is_stretched_and_reported(
     stamp = sent + int(ahead_s * 1e9)
     probe.send_goal(*goal, stamp)
     probe.wait(lambda: _status(probe, STATUS.EXECUTING, sent), 5.0, "running")
-    arrival = _status(probe, STATUS.EXECUTING, sent)[0][1]
+    seen, arrival = _status(probe, STATUS.EXECUTING, sent)[0]
     earliest = plan(start, goal, 0.75, v_max=0.5, a_max=1.0).tf  # about 3.0 s
     assert arrival > stamp
-    assert sent + earliest * 1e9 <= arrival <= sent + earliest * 1e9 + 100_000_000
+    # the earliest arrival from when the node received the goal (between sent and seen)
+    assert sent + earliest * 1e9 <= arrival <= seen + earliest * 1e9
     probe.wait(lambda: len(probe.plan) > 0, 2.0, "the plan")  # (may come after the status)
     assert to_s(probe.plan[-1].msg.poses[-1].header.stamp) == arrival
     probe.wait(lambda: "stretched" in node.text(), 2.0, "the warning")
