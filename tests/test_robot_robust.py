@@ -7,6 +7,7 @@ commands) and independent of the controller's own estimator.
 
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
 
@@ -387,6 +388,41 @@ def test_governor_brings_a_robot_that_cannot_follow_home_later(start) -> None:  
     assert pos_off > 5e-3  # without it the same robot misses the target
     right, left = ROBOT.wheel_speeds(cmds[:, 0], cmds[:, 1])
     assert np.isfinite(cmds).all() and np.abs([right, left]).max() <= 20.0 + 1e-9
+
+
+@pytest.mark.parametrize("start", [(-2.0, 1.0, 0.0), (0.0, 2.0, 0.0)])
+def test_governor_gives_the_time_back_once_the_robot_follows_again(start) -> None:  # type: ignore[no-untyped-def]
+    # the motors reach half the declared wheel speed for 1.5 s early in the run, then all
+    # of it: the governor stretches the run while the robot cannot follow, and gives most
+    # of that time back once it follows again (the arrival moves back towards the planned
+    # one), arriving within the targets at the arrival it reports
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        ctl = TBGRobotController(2.0, 0.75, robot=ROBOT, limits=WEAK_LIM)
+        planned = ctl.limits.shortest_tf(start, (0, 0, 0), 0.75, ROBOT)  # type: ignore[union-attr]
+        ctl.start(0.0, start)
+        x, y, th = start
+        poses, times, tfs = [], [], []
+        k = 0
+        while k * H <= ctl.tf + 1.0 + 1e-9:
+            t = k * H
+            v, w = ctl.sample_command(t, (x, y, th), H)
+            poses.append((x, y, th))
+            times.append(t)
+            tfs.append(ctl.tf)
+            right, left = ROBOT.wheel_speeds(v, w)
+            if 1.0 <= t < 2.5:
+                right, left = np.clip((right, left), -10.0, 10.0)
+            x, y, th = arc(x, y, th, 0.05 * (right + left) / 2.0, 0.05 * (right - left) / 0.3, H)
+            k += 1
+    longest = max(tfs)
+    assert ctl.stats["governed"] > 0 and longest > planned + 0.5
+    assert planned <= ctl.tf < planned + 0.5 * (longest - planned)  # most of it given back
+    after = tfs[tfs.index(longest) :]
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(after))  # not governed again
+    for t in (ctl.tf + 2 * H, ctl.tf + 1.0):
+        pos, head = errors_at(np.array(poses), np.array(times), t)
+        assert pos <= 5e-3 and head <= math.radians(0.5)
 
 
 def test_governor_leaves_a_robot_that_follows_on_time() -> None:

@@ -214,6 +214,7 @@ class Bench:
         self.odom_dt = odom_dt
         self.t_odom = -math.inf
         self.odom_on = True
+        self.stuck = False  # the motors ignore the commands
         self.logs: list[tuple[str, str]] = []
         self.cmds: list[tuple[float, float, float]] = []
         self.next = 0.0
@@ -226,11 +227,14 @@ class Bench:
             if not self.odom_on or t_o > t:
                 break
             t_o = max(t_o, self.t)
-            self.pose = exact_arc(*self.pose, *self.cmd, t_o - self.t)
+            self.pose = exact_arc(*self.pose, *self.acts(), t_o - self.t)
             self.t = self.t_odom = t_o
-            self.logs += self.core.on_odom(self.t, self.t, self.pose, "odom", self.cmd)
-        self.pose = exact_arc(*self.pose, *self.cmd, t - self.t)
+            self.logs += self.core.on_odom(self.t, self.t, self.pose, "odom", self.acts())
+        self.pose = exact_arc(*self.pose, *self.acts(), t - self.t)
         self.t = t
+
+    def acts(self) -> tuple[float, float]:
+        return (0.0, 0.0) if self.stuck else self.cmd
 
     def tick(self, t: float) -> None:
         self.advance(t)
@@ -373,6 +377,26 @@ def test_a_push_after_arrival_retriggers() -> None:
     assert b.core.state == RUNNING and b.core.run is not None and b.core.run.retriggered
     b.run_until(b.core.run.arrival + 0.1)
     assert b.core.state == ARRIVED and math.hypot(*b.pose[:2]) < 1e-3
+
+
+def test_a_robot_that_cannot_reach_the_goal_is_corrected_then_held() -> None:
+    b = Bench()
+    b.goal((0.0, 0.0, 0.0), 3.0)
+    b.run_until(3.2)
+    assert b.core.state == ARRIVED
+    b.pose, b.stuck = (0.1, 0.05, 0.2), True  # pushed, and its motors give out
+    b.run_until(60.0)
+    assert b.core.ctl is not None and b.core.ctl.runs == 1 + 3
+    warn = [text for level, text in b.logs if "corrective runs stopped" in text]
+    assert len(warn) == 1 and b.logs[[t for _, t in b.logs].index(warn[0])][0] == "warn"
+    assert warn[0].startswith("corrective runs stopped after 3 in a row")
+    assert "(max_corrections 3)" in warn[0] and "holding at (0.09" in warn[0]
+    assert all(v == w == 0.0 for t, v, w in b.cmds if t > 55.0)  # it holds still
+    # a new goal starts afresh
+    b.stuck = False
+    b.goal((0.1, 0.0, 0.0), b.t + 3.0)
+    b.run_until(b.t + 3.2)
+    assert b.core.state == ARRIVED and math.hypot(b.pose[0] - 0.1, b.pose[1]) < 1e-3
 
 
 def test_goals_in_another_frame_and_odometry_in_another_frame_are_refused() -> None:

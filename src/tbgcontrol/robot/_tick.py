@@ -150,6 +150,30 @@ GOVERNOR_RATE = 1.0
 #: for a longer hold before governing was measured to come too late for robots that
 #: cannot follow: docs/robot-loop.md, the governor.)
 GOVERNOR_WINDOW = 0.25
+#: the governor stretches a run to at most this many times its planned length
+GOVERNOR_MAX = 3.0
+#: a governed run gives its time back (its rest sped up at up to this relative rate, 1/s,
+#: until it is as long as planned) while the robot is back within ``GIVEBACK_DEV`` of the
+#: governor's deviation behind or aside the reference, that deviation not growing, the
+#: clamp holding fewer than FREE_SATT of the recent commands, and the run is not yet in its
+#: last ``1 - GIVEBACK_BEFORE`` (the turn onto the goal is left as it is)
+GIVEBACK_RATE = 0.5
+GIVEBACK_DEV = 0.5
+GIVEBACK_BEFORE = 0.6
+
+
+def retime(s: Floats, tau: float, f: float) -> tuple[float, float]:
+    """The rest of the run ``f`` times as long, its path kept (``tau / tf`` fixed, so ``xi``
+    continuous): returns the new ``(tau, tf)`` (s) at the time of the run ``tau`` (s)."""
+    tau_new = tau * f
+    s[T0] += tau - tau_new
+    s[RTAU] *= f
+    tf = s[TF] * f
+    s[TF] = tf
+    s[CGAM] /= f
+    s[TIE] *= f
+    s[C1T] = s[C2T] = -1.0  # the xi cache is of the old clock
+    return tau_new, tf
 
 
 def fb_gain(s: Floats, h: float) -> float:
@@ -267,19 +291,26 @@ def terminal(
         # the robot arrives later
         over = dev / e0 - 1.0
         f = 1.0 + GOVERNOR_RATE * dt * (over if over < 1.0 else 1.0)
-        tf2 = tf * f
-        if tf2 > s[GOVX]:
-            tf2 = s[GOVX]
-            f = tf2 / tf
-        tau_new = tau * f
-        s[T0] += tau - tau_new
-        s[RTAU] *= f
-        tau = tau_new
-        s[TF] = tf = tf2
-        s[CGAM] /= f
-        s[TIE] *= f
-        s[C1T] = s[C2T] = -1.0  # the xi cache is of the old clock
+        if tf * f > s[GOVX]:
+            f = s[GOVX] / tf
+        tau, tf = retime(s, tau, f)
         s[N_GOV] += 1.0
+    elif (
+        e0 > 0.0
+        and dt > 0.0
+        and s[SATT] < FREE_SATT
+        and dev < GIVEBACK_DEV * e0
+        and dev <= s[DEVA]
+        and tau < GIVEBACK_BEFORE * tf
+        and tf * GOVERNOR_MAX > s[GOVX] * (1.0 + 1e-12)
+    ):
+        # a governed robot that caught up, its limits free again: the time the governor
+        # took is given back (the arrival moves back towards the planned one)
+        f = 1.0 - GIVEBACK_RATE * dt
+        planned = s[GOVX] / GOVERNOR_MAX
+        if tf * f < planned:
+            f = planned / tf
+        tau, tf = retime(s, tau, f)
     vr, wr = law_sample(s, coef, tau, rx, ry, rth, h)
     dx, dy = ex - rx, ey - ry
     c, sn = math.cos(rth), math.sin(rth)
@@ -447,6 +478,7 @@ FAMILY: list[Callable[..., Any]] = [
     update,
     _trim,
     record,
+    retime,
     fb_gain,
     fb_gain_free,
     xi_pair,

@@ -56,7 +56,7 @@ from ..plant import DifferentialDrive, arc
 from ..timebase import TimeBaseGenerator
 from . import _slots as S
 from . import estimator
-from ._tick import FEEDBACK_PERIODS, compiled_tick
+from ._tick import FEEDBACK_PERIODS, GOVERNOR_MAX, compiled_tick
 from .limits import C_SIZE, Clamp, Limits, LimitWarning
 from .planning import unit_peaks
 from .sampled_law import PI
@@ -67,13 +67,17 @@ __all__ = ["FEEDBACK_PERIODS", "LimitWarning", "TBGRobotController", "arc"]
 _EPS = B1_TIE_TOL
 #: no command exceeds this many times the designed run's peak speeds (``stats["bounded"]``)
 SANITY = 3.0
+#: after ``tf``, at most this many corrective runs in a row that end off target
+#: (``max_corrections``): the bench's Husky from (-2, 1, 0) on the slippery floor ran 62
+#: of them over 1056 s, each from 1.5-19 cm off its 1.5 cm tolerance ending anywhere in
+#: 1.5-19 cm; over the bench's 32 Husky runs, 3 in a row leave the six that need them
+#: 0.1-4.3 cm off (stopping after the first that did not improve: 0.1-7.2 cm)
+MAX_CORRECTIONS = 3
 #: the governor's default deviation (m): a robot farther than this behind or aside the
 #: reference makes it wait (see ``governor``)
 GOVERNOR = 0.01
 #: under declared noise the governor's deviation is at least this many ``sigma_xy``
 GOVERNOR_SIGMAS = 3.0
-#: the governor stretches a run to at most this many times its planned length
-GOVERNOR_MAX = 3.0
 
 
 @register
@@ -107,6 +111,13 @@ class TBGRobotController(Controller):
     retrigger : (float, float), optional
         ``(position [m], heading [rad])``: after ``tf``, a pose pushed farther than either
         from the goal starts a new run (``tf`` from :func:`plan` with ``limits``).
+    max_corrections : int
+        With ``retrigger``: at most this many corrective runs in a row that each end
+        beyond the tolerance (a plant the model misses: it would correct for ever); then
+        the robot holds where it
+        is (``stats["corrections_stopped"]``) until it is found within the tolerance,
+        pushed more than twice as far as where it stopped, or started again. Default
+        ``MAX_CORRECTIONS`` = 3.
     latency : float
         Known delay from sending a command to the robot acting on it, s (>= 0).
     terminal_distance : float
@@ -163,7 +174,8 @@ class TBGRobotController(Controller):
         down with its curvature kept: a pose far off the design late in the run), ``saturated``,
         ``rate_yield``, ``terminal`` (call at which the terminal phase began, 0 if not),
         ``align`` (calls after ``tf``), ``governed`` (ticks on which the reference waited
-        for the robot, see ``governor``).
+        for the robot, see ``governor``), ``corrections_stopped`` (times correcting was
+        given up, see ``max_corrections``).
     kv, kw : float
         Learned effective speed and turn gains (1 on the nominal model).
 
@@ -191,6 +203,7 @@ class TBGRobotController(Controller):
         filter_gain: float = 0.2,
         terminal_factor: float = 10.0,
         retrigger: tuple[float, float] | None = None,
+        max_corrections: int = MAX_CORRECTIONS,
         latency: float = 0.0,
         terminal_distance: float = 0.02,
         feedback_time: float = 0.1,
@@ -250,6 +263,14 @@ class TBGRobotController(Controller):
                 positive_float(retrigger[1], "retrigger heading tolerance"),
             )
         self.retrigger = retrigger
+        if isinstance(max_corrections, bool) or not isinstance(max_corrections, int):
+            raise TBGInputError(f"max_corrections must be an integer, got {max_corrections!r}")
+        if max_corrections < 1:
+            raise TBGInputError(f"max_corrections must be >= 1, got {max_corrections!r}")
+        self.max_corrections = max_corrections
+        self._corrections = 0  # corrective runs in a row, none of them found on target
+        self._stopped_at = math.nan  # the scaled error at which correcting stopped
+        self._n_stopped = 0
         self.b1_floor = positive_float(b1_floor, "b1_floor")
         super().__init__(goal)
         g = self.goal
@@ -367,7 +388,15 @@ class TBGRobotController(Controller):
         if self.t0 is None:
             return {}
         st = self._st
-        return {name: int(st[slot]) for name, slot in S.COUNTERS}
+        out = {name: int(st[slot]) for name, slot in S.COUNTERS}
+        out["corrections_stopped"] = self._n_stopped
+        return out
+
+    @property
+    def corrections(self) -> int:
+        """Corrective runs (``retrigger``) since the pose was last found within the
+        tolerance after a run (or since :meth:`start`)."""
+        return self._corrections
 
     # -- a run ----------------------------------------------------------------------------
     def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None:
@@ -395,6 +424,7 @@ class TBGRobotController(Controller):
         st = self._st
         for _, slot in S.COUNTERS:
             st[slot] = 0.0
+        self._corrections, self._stopped_at, self._n_stopped = 0, math.nan, 0
         self._est_ready = False
         self._begin(t0, x, y, th, want)
 
@@ -569,7 +599,7 @@ class TBGRobotController(Controller):
             tf = self.tf
             if t - self.t0 + self.latency >= tf - 1e-9 * tf:
                 m = self._local((x, y, th))
-                if self._pushed(m):
+                if self._correct(m):
                     self._restart(t, m, h)
                     restarted = True
         v, w, code = self._tick(
@@ -637,9 +667,28 @@ class TBGRobotController(Controller):
         return v, w
 
     # -- after tf: re-trigger on a push ---------------------------------------------------
-    def _pushed(self, m: tuple[float, float, float]) -> bool:
+    def _correct(self, m: tuple[float, float, float]) -> bool:
+        """Whether the pose ``m`` (goal frame) after ``tf`` starts a corrective run.
+
+        Beyond the tolerance, unless ``max_corrections`` runs in a row have ended beyond it
+        (then not until the pose is within
+        it, or more than twice as far off as where correcting stopped: a push). The error
+        is scaled by the tolerance (the larger of position and heading)."""
         assert self.retrigger is not None
-        return math.hypot(m[0], m[1]) > self.retrigger[0] or abs(wrap(m[2])) > self.retrigger[1]
+        e = max(math.hypot(m[0], m[1]) / self.retrigger[0], abs(wrap(m[2])) / self.retrigger[1])
+        if e <= 1.0:
+            self._corrections, self._stopped_at = 0, math.nan
+            return False
+        if self._stopped_at == self._stopped_at:  # stopped: only a push re-starts
+            if e <= 2.0 * self._stopped_at:
+                return False
+            self._corrections, self._stopped_at = 0, math.nan
+        if self._corrections >= self.max_corrections:
+            self._stopped_at = e
+            self._n_stopped += 1
+            return False
+        self._corrections += 1
+        return True
 
     def _restart(self, t: float, m: tuple[float, float, float], h: float) -> None:
         """A new run from a pushed pose, its ``tf`` a whole number of samples."""

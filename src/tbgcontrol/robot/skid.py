@@ -293,6 +293,16 @@ class SkidSteerController:
         return st
 
     @property
+    def max_corrections(self) -> int:
+        """The inner loop's ``max_corrections`` (corrective runs in a row off target)."""
+        return self.inner.max_corrections
+
+    @property
+    def corrections(self) -> int:
+        """The inner loop's :attr:`~tbgcontrol.TBGRobotController.corrections`."""
+        return self.inner.corrections
+
+    @property
     def kv(self) -> float:
         return self.inner.kv
 

@@ -250,6 +250,7 @@ class ControllerCore:
         self.odom_frame: str | None = None
         self.goal_seq = 0
         self._runs_seen = (0, 0, 0)  # _run_key of the controller after the last tick
+        self._stops_seen = 0  # the controller's corrections_stopped already logged
         self._odom: tuple[float, Pose, float, float] | None = None  # (t, pose, v, omega)
         self._cmd_t: list[float] = []  # when each command took effect (sent + latency), s
         self._cmd_vw: list[tuple[float, float]] = []
@@ -277,6 +278,7 @@ class ControllerCore:
             "limits": Limits(**lim) if lim else None,
             "noise": noise,
             "retrigger": (c.goal_tolerance_xy, c.goal_tolerance_theta),
+            "max_corrections": c.max_corrections,
         }
         if c.latency > 0.0:
             common["latency"] = c.latency
@@ -640,6 +642,23 @@ class ControllerCore:
                     f"error {abs(wrap(pose[2] - gth)):.4f} rad",
                 )
             )
+        if self.state == ARRIVED:
+            # (a controller a test or a user wrote may have no such counter)
+            stops = getattr(self.ctl, "stats", {}).get("corrections_stopped", 0)
+            if stops > self._stops_seen:
+                self._stops_seen = stops
+                gx, gy, gth = self.run.goal
+                out.logs.append(
+                    (
+                        "warn",
+                        f"corrective runs stopped after {getattr(self.ctl, 'corrections', '?')} "
+                        "in a row that ended beyond the goal tolerance (max_corrections "
+                        f"{self.cfg.max_corrections}): holding at {_fmt(pose)}, "
+                        f"{math.hypot(pose[0] - gx, pose[1] - gy):.4f} m and "
+                        f"{abs(wrap(pose[2] - gth)):.4f} rad from the goal, until pushed "
+                        "farther or a new goal",
+                    )
+                )
         return self._emit(now, (v, w), out)
 
     def _emit(self, now: float, cmd: tuple[float, float], out: TickResult) -> TickResult:
@@ -744,6 +763,7 @@ class ControllerCore:
     def _adopt(self, ctl: RobotLoop) -> None:
         self.ctl = ctl
         self._runs_seen = _run_key(ctl)
+        self._stops_seen = 0
 
 
 def _arrival(ctl: RobotLoop, now: float) -> float:

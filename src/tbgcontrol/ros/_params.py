@@ -121,6 +121,13 @@ CONTROLLER_PARAMS: tuple[Param, ...] = (
     ),
     Param("goal_tolerance_theta", 0.05, "rad", "a turn by more than this re-triggers", "positive"),
     Param(
+        "max_corrections",
+        3,
+        "",
+        "corrective runs in a row that may end beyond the goal tolerance before the robot holds",
+        "int",
+    ),
+    Param(
         "odom_timeout",
         0.5,
         "s",
@@ -261,6 +268,7 @@ class ControllerConfig:
     noise_theta: float
     goal_tolerance_xy: float
     goal_tolerance_theta: float
+    max_corrections: int
     odom_timeout: float
     stamped: bool
 
@@ -345,6 +353,8 @@ def controller_config(values: Mapping[str, Any]) -> ControllerConfig:
             "parameters wheel_radius and track (m) go together: set both or neither, got "
             f"wheel_radius={cfg.wheel_radius!r}, track={cfg.track!r}"
         )
+    if cfg.max_corrections < 1:
+        raise TBGInputError(f"parameter max_corrections must be >= 1, got {cfg.max_corrections!r}")
     if cfg.odom_timeout < cfg.period:
         raise TBGInputError(
             f"parameter odom_timeout (s) must be at least one control period 1/rate = "
