@@ -415,6 +415,11 @@ def tick(
             if begin:  # the reference starts here (from the start when tracking)
                 s[HASREF] = 1.0
                 s[RX], s[RY], s[RTH] = ex, ey, eth
+                if s[R0] == 0.0:
+                    # a turn on the spot: its reference turns on the goal (from a position
+                    # off it by noise the law would design a loop of that size, its turns
+                    # set by the noise's direction)
+                    s[RX] = s[RY] = 0.0
                 s[RTAU] = tau
                 s[RVC], s[RWC] = 0.0, 0.0
                 s[N_TERM] = s[N_CALLS]

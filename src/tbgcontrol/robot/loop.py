@@ -73,6 +73,9 @@ SANITY = 3.0
 #: 1.5-19 cm; over the bench's 32 Husky runs, 3 in a row leave the six that need them
 #: 0.1-4.3 cm off (stopping after the first that did not improve: 0.1-7.2 cm)
 MAX_CORRECTIONS = 3
+#: under declared noise, a start closer than this many ``sigma_xy`` to the goal position is
+#: a turn on the spot (the position error is left to the terminal feedback)
+SPOT_SIGMAS = 3.0
 #: the governor's default deviation (m): a robot farther than this behind or aside the
 #: reference makes it wait (see ``governor``)
 GOVERNOR = 0.01
@@ -440,6 +443,10 @@ class TBGRobotController(Controller):
         self.t0 = t0
         st[S.T0] = t0
         r = math.hypot(x, y)
+        if self.noise is not None and r < SPOT_SIGMAS * self.noise[0]:
+            # within the noise of the goal position: a turn on the spot (the direction of
+            # a position error this small is noise, and the law's turns follow it)
+            x = y = r = 0.0
         self.r0 = r
         phi = math.atan2(y, x)
         self.alpha0 = wrap(th - 2.0 * phi) if r > 0.0 else wrap(th)
@@ -450,7 +457,9 @@ class TBGRobotController(Controller):
         pk = unit_peaks((x, y, th), (0.0, 0.0, 0.0), self.beta)
         pv, pw = pk.v / tf, pk.omega / tf
         k = self.sanity
-        st[S.CAPV] = k * max(pv, r / tf) if math.isfinite(pv) else math.inf
+        # (at least the terminal distance over tf: a turn on the spot plans no speed at all,
+        # and the feedback on a measured position off by noise must still be able to act)
+        st[S.CAPV] = k * max(pv, r / tf, st[S.RTERM] / tf) if math.isfinite(pv) else math.inf
         st[S.CAPW] = k * max(pw, abs(self.alpha0) / tf, 1.0 / tf) if math.isfinite(pw) else math.inf
         st[S.HASREF] = 0.0  # no reference yet (it starts at the first tick when tracking)
         st[S.RTAU] = 0.0  # the time of the run the reference pose is at, s
