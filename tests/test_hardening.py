@@ -656,6 +656,8 @@ ERROR_CASES = [
     ([*SIM, "--start", "1", "2", "0", "--rate", "-5"], "--rate", "rate"),
     ([*SIM, "--start", "1", "2", "0", "--seed", "3"], "--noise", "noise"),
     ([*SIM, "--start", "1", "2", "0", "--rate", "50", "--noise", "-1", "0"], "--noise", "sigma_xy"),
+    ([*SIM, "--start", "1", "2", "0", "--rate", "50", "--noise", "0.01", "0.01", "--seed", "-1"],
+     "--seed", "expected non-negative"),
     (["simulate", "--start", "1", "2", "0", "--controller", "canudas"], "--t-end", "t_end"),
     (["compare", "--tf", "-1", "--out", "X"], "--tf", "tf"),
     (["compare", "--horizon", "-1", "--out", "X"], "--horizon", "horizon"),

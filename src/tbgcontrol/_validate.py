@@ -40,6 +40,18 @@ def nonnegative_float(value: Any, name: str) -> float:
     return out
 
 
+def seed_value(value: Any, name: str = "seed") -> int | None:
+    """Return ``value`` as a random seed (``None``, or an integer >= 0) or raise naming
+    ``name``."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise TBGInputError(f"{name} must be an integer >= 0, got {value!r}")
+    if value < 0:
+        raise TBGInputError(f"{name} must be >= 0, got {int(value)!r}")
+    return int(value)
+
+
 def open_unit(value: Any, name: str) -> float:
     """Return ``value`` as a float in the open interval (0, 1) or raise naming ``name``."""
     out = finite_float(value, name)

@@ -150,17 +150,46 @@ def test_cli_physics_bad_input(tmp_path, capsys) -> None:  # type: ignore[no-unt
         (["--rate", "33"], "--rate"),
         (["--beta", "1.5"], "--beta"),
         (["--latency", "-1"], "--latency"),
+        (["--rate", "1e-300"], "--rate"),  # (it divides 1000: 1e303 steps a tick)
+        (["--rate", "2000"], "--rate"),
+        (["--tf", "1e6"], "--max-time"),  # a run of 1e6 s: over the time budget
+        (["--start", "1e6", "0", "0"], "--max-time"),  # stretched by the limits to 1.9e6 s
+        (["--noise", "0.01", "0.01", "--seed", "-3"], "--seed"),
+        (["--start", "0", "0", "0"], "--goal"),  # the start is the goal
+        (["--out", "/proc/tbg-no-such-folder"], "--out"),  # not writable (even by root)
     ]:
         args = [*argv, "--beta", "0.75", "--rate", "50", "--out", str(out)]
-        for i in range(0, len(bad), 2):
-            k = args.index(bad[i]) if bad[i] in args else None
-            if k is None:
-                args += bad[i : i + 2]
+        i = 0
+        while i < len(bad):  # each flag with its values (up to the next flag)
+            j = i + 1
+            while j < len(bad) and not bad[j].startswith("--"):
+                j += 1
+            if bad[i] in args:
+                k = args.index(bad[i])
+                args[k + 1 : k + j - i] = bad[i + 1 : j]
             else:
-                args[k + 1] = bad[i + 1]
+                args += bad[i:j]
+            i = j
         assert main(args) == 2
-        err = capsys.readouterr().err.strip().splitlines()
+        cap = capsys.readouterr()
+        err = cap.err.strip().splitlines()
         assert len(err) == 1 and flag in err[0], err
+        assert cap.out == ""
+    assert not out.exists()  # refused before any work: nothing written
+
+
+@pytest.mark.slow
+def test_cli_physics_prints_one_line_and_warnings_on_stderr(tmp_path, capfd) -> None:  # type: ignore[no-untyped-def]
+    # the Husky (PyBullet prints a line per link without inertia while loading it, and its
+    # build time on import) with a tf its limits stretch: the result on stdout, one line;
+    # the warning on stderr, one line; nothing of PyBullet's
+    argv = ["physics", "--robot", "husky", "--controller", "tbg-skid", "--start", "-0.5"]
+    argv += ["0.2", "0", "--tf", "1", "--beta", "0.75", "--rate", "50"]
+    assert main([*argv, "--out", str(tmp_path / "h")]) == 0
+    cap = capfd.readouterr()
+    out, err = cap.out.strip().splitlines(), cap.err.strip().splitlines()
+    assert len(out) == 1 and out[0].startswith("husky tbg-skid: arrival"), out
+    assert len(err) == 1 and err[0].startswith("tbg: warning: tf = 1 s violates"), err
 
 
 @pytest.mark.slow

@@ -5,13 +5,19 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from pathlib import Path
+import sys
 from typing import Any
 
-from .._validate import finite_float, nonnegative_float, open_unit, positive_float
+from .._validate import finite_float, nonnegative_float, open_unit, positive_float, seed_value
 from ..errors import TBGInputError
 from ..io import write_text
-from ._common import pose_arg
+from ._common import add_budget_options, check_budget, output_folder, pose_arg
+
+#: wall-clock seconds per simulated second, for the --max-time estimate (1 kHz physics; the
+#: Husky, the slower of the robots, ran at about 0.25 on a 2-core machine)
+SECONDS_PER_SIM_SECOND = 0.5
+#: the figure's and summary's files in --out
+NAMES = ("run.csv", "run.png", "summary.json")
 
 NAME = "physics"
 HELP = "one closed-loop run on the physics bench (PyBullet): CSV, figure, summary"
@@ -51,6 +57,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "(tbg-skid-learn on a yaw-servo robot always gets them)",
     )
     p.add_argument("--out", required=True, help="output folder: run.csv, run.png, summary.json")
+    add_budget_options(p, rows=False)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,8 +76,11 @@ def run(args: argparse.Namespace) -> int:
     tf = positive_float(args.tf, "--tf")
     beta = open_unit(args.beta, "--beta")
     rate = positive_float(args.rate, "--rate")
-    if abs(1000.0 / rate - round(1000.0 / rate)) > 1e-9:
-        raise TBGInputError(f"--rate must divide the 1000 Hz physics rate, got {args.rate!r}")
+    if not 1.0 <= rate <= 1000.0 or abs(1000.0 / rate - round(1000.0 / rate)) > 1e-9:
+        raise TBGInputError(
+            f"--rate must lie in [1, 1000] Hz and divide the 1000 Hz physics rate, got "
+            f"{args.rate!r}"
+        )
     if args.latency < 0:
         raise TBGInputError(f"--latency must be >= 0 ticks, got {args.latency!r}")
     noise = None
@@ -79,34 +89,46 @@ def run(args: argparse.Namespace) -> int:
             nonnegative_float(args.noise[0], "--noise SIGMA_XY"),
             nonnegative_float(args.noise[1], "--noise SIGMA_THETA"),
         )
+    seed_value(args.seed, "--seed")
     if args.seed is not None and noise is None:
         raise TBGInputError("--seed needs --noise")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise TBGInputError(f"--out {args.out!r} is a file, not a folder")
-    if not out.parent.is_dir():
-        raise TBGInputError(f"--out {args.out!r}: its folder {str(out.parent)!r} does not exist")
+    if math.hypot(start[0] - goal[0], start[1] - goal[1]) == 0.0 and (
+        math.remainder(start[2] - goal[2], 2.0 * math.pi) == 0.0
+    ):
+        raise TBGInputError(
+            f"--start {' '.join(map(str, args.start))} is the --goal: nothing to drive"
+        )
+    out = output_folder(args, "--out", names=NAMES)
     import importlib.util
-    import warnings
 
     if importlib.util.find_spec("pybullet") is None:  # the core never imports the extra
         raise TBGInputError("tbg physics needs PyBullet: pip install 'tbgcontrol[physics]'")
+    from ..physics.laws import time_budget
+    from ..physics.robots import robot_spec
+
+    spec = robot_spec(args.robot)
+    sim_s = time_budget(spec, start, goal, tf, beta) + 1.0  # and the second after
+    check_budget(
+        args,
+        f"--tf {args.tf:g} from --start to --goal (with the robot's limits {sim_s:.4g} s of "
+        "physics)",
+        seconds=sim_s * SECONDS_PER_SIM_SECOND,
+    )
+    import warnings
 
     from ..physics.bench import Bench
     from ..physics.calibrate import calibrate_skid
     from ..physics.figure import run_figure
-    from ..physics.laws import bench_controller, reads_wheels, time_budget
+    from ..physics.laws import bench_controller, reads_wheels
     from ..robot import LimitWarning
     from ..robot.skid import SkidSteerController
 
-    spec = ROBOTS[args.robot]()
     skid = args.controller == "tbg-skid"
     if not skid:
         ctl = bench_controller(
             args.controller, spec, start, goal, tf, beta, rate=rate, latency=args.latency,
             noise=noise,
         )  # fmt: skip
-    out.mkdir(exist_ok=True)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", LimitWarning)
         with Bench(spec) as bench:
@@ -127,7 +149,8 @@ def run(args: argparse.Namespace) -> int:
                 odometry=reads_wheels(args.controller, spec, args.odometry),
             )
     for w in caught:
-        print(f"tbg: warning: {w.message}")
+        print(f"tbg: warning: {w.message}", file=sys.stderr)
+    out.mkdir(exist_ok=True)
     res.write_csv(out / "run.csv")
     fig = run_figure(res, spec.track, f"{args.controller} on {spec.name}, {rate:g} Hz")
     tmp = out / ".run.png.tmp.png"
@@ -147,6 +170,16 @@ def run(args: argparse.Namespace) -> int:
             }
         }
     info = {
+        "units": {
+            "start, goal": "m, m, rad",
+            "tf, tf_planned, arrival": "s",
+            "rate": "Hz",
+            "latency": "ticks",
+            "pos_*": "mm",
+            "head_*": "deg",
+            "peak_wheel": "rad/s",
+            "tip": "deg",
+        },
         "robot": spec.name,
         "controller": args.controller,
         "start": start,

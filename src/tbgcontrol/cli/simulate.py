@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 
-from .._validate import nonnegative_float
+from .._validate import nonnegative_float, seed_value
 from ..errors import TBGInputError
 from ..io import Outputs
 from ._common import (
@@ -71,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
     start = start_of(args)
     dt = positive(args, "dt")
     rate = positive(args, "rate")
+    seed_value(args.seed, "--seed")
     if args.seed is not None and args.noise is None:
         raise TBGInputError("--seed needs --noise")
     if rate is None:

@@ -17,15 +17,18 @@ every tick.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import sys
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._validate import FloatArray, nonnegative_float, positive_float, single_pose
+from .._validate import FloatArray, nonnegative_float, positive_float, seed_value, single_pose
 from ..errors import TBGInputError
 from ..io import write_csv
 from .robots import RobotSpec
@@ -38,10 +41,38 @@ COLUMNS = (
 )  # fmt: skip
 
 
+@contextlib.contextmanager
+def quiet_c_output() -> Iterator[None]:
+    """Send what C code prints on file descriptors 1 and 2 to the null device meanwhile.
+
+    PyBullet prints its build time on stderr when imported and a line per link without
+    inertia on stdout when loading the Husky; a command's output (and its one-line errors)
+    must not carry them. Python's own streams are flushed first.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    try:
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:  # no such descriptors (an embedded interpreter): nothing to hide
+        yield
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
 def require_pybullet() -> Any:
     """Import pybullet, or raise ImportError saying how to get it."""
     try:
-        import pybullet  # type: ignore[import-not-found,import-untyped,unused-ignore]
+        with quiet_c_output():
+            import pybullet  # type: ignore[import-not-found,import-untyped,unused-ignore]
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError(
             "the physics bench needs PyBullet: pip install 'tbgcontrol[physics]'"
@@ -204,10 +235,11 @@ class Bench:
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         p.setTimeStep(1.0 / self.physics_hz, physicsClientId=c)
-        plane = p.loadURDF(os.path.join(self._data, "plane.urdf"), physicsClientId=c)
+        with quiet_c_output():
+            plane = p.loadURDF(os.path.join(self._data, "plane.urdf"), physicsClientId=c)
+            q = p.getQuaternionFromEuler((0.0, 0.0, start[2]))
+            b = p.loadURDF(s.urdf, (start[0], start[1], s.spawn_z), q, physicsClientId=c)
         p.changeDynamics(plane, -1, lateralFriction=self.lateral_friction, physicsClientId=c)
-        q = p.getQuaternionFromEuler((0.0, 0.0, start[2]))
-        b = p.loadURDF(s.urdf, (start[0], start[1], s.spawn_z), q, physicsClientId=c)
         self.body = b
         joints: dict[str, int] = {}
         links: dict[str, int] = {}
@@ -381,6 +413,10 @@ class Bench:
                 nonnegative_float(noise[0], "sigma_xy"),
                 nonnegative_float(noise[1], "sigma_theta"),
             )
+        if not 1.0 <= rate <= self.physics_hz:
+            raise TBGInputError(
+                f"rate must lie in [1, {self.physics_hz:g}] Hz (the physics rate), got {rate!r}"
+            )
         h = 1.0 / rate
         sub = round(self.physics_hz * h)
         if sub < 1 or abs(sub - self.physics_hz * h) > 1e-6 * sub:
@@ -388,7 +424,7 @@ class Bench:
                 f"rate {rate:g} Hz must divide the physics rate {self.physics_hz:g} Hz"
             )
         self.reset((float(s0[0]), float(s0[1]), float(s0[2])))
-        rng = np.random.default_rng(seed)
+        rng = np.random.default_rng(seed_value(seed))
         pose0 = self.state()[0]
         m0 = self._measure(pose0, noise, rng)
         starter = getattr(controller, "start", None) or getattr(controller, "reset", None)

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, nonnegative_float, positive_float, single_pose
+from .._validate import FloatArray, nonnegative_float, positive_float, seed_value, single_pose
 from ..controllers.base import Controller
 from ..controllers.tbg import TBGController
 from ..errors import TBGInputError
@@ -338,7 +338,7 @@ def _simulate_sampled(
             raise TBGInputError(f"noise must be (sigma_xy, sigma_theta), got {noise!r}") from None
         sxy = nonnegative_float(sx, "sigma_xy")
         sth = nonnegative_float(st, "sigma_theta")
-        rng = np.random.default_rng(seed)
+        rng = np.random.default_rng(seed_value(seed))
 
         def measure(world: FloatArray) -> FloatArray:
             noisy: FloatArray = world + rng.normal(0.0, 1.0, 3) * np.array([sxy, sxy, sth])
