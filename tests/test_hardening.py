@@ -72,6 +72,20 @@ def test_simulate_huge_heading_ends_at_goal(theta: str) -> None:
     assert_at_goal((3.0, 4.0, float(theta)), last[1:4])
 
 
+@pytest.mark.parametrize("law", ["tbg-robot", "dock"])
+@pytest.mark.parametrize("rate", [[], ["--rate", "50"]])
+def test_simulate_every_timed_law_of_the_registry(law: str, rate: list[str]) -> None:
+    # every law --controller lists that takes --tf and --beta runs and arrives at --tf
+    res = run_cli(["simulate", "--controller", law, "--tf", "4", "--beta", "0.75", *rate,
+                   "--start", "-1", "0.5", "0.3"])  # fmt: skip
+    assert res.rc == OK, res.err
+    last = final_row(res.out)
+    assert last[0] == 4.0
+    assert math.hypot(last[1], last[2]) < 1e-6 and abs(last[3]) < 1e-6
+    res = run_cli(["simulate", "--controller", law, "--t-end", "4", "--start", "1", "2", "0"])
+    assert_usage_error(res, "--tf")
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("theta", ["1e10", "1e15", "1e16", "1e17", "1e18", "-1e300"])
 def test_simulate_huge_heading_ends_at_goal_subprocess(theta: str) -> None:

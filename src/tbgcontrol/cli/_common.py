@@ -56,6 +56,8 @@ from .._validate import finite_float, positive_float
 from ..controllers import CONTROLLERS, Controller, TBGController, make_controller
 from ..errors import SteepTimeBaseWarning, TBGInputError
 from ..io import check_output_file, check_output_folder, open_text
+from ..robot import docking as _docking  # noqa: F401  (registers "dock")
+from ..robot import loop as _loop  # noqa: F401  (registers "tbg-robot")
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -193,11 +195,25 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     """Options shared by ``simulate`` and ``animate``."""
     pose_arg(p, "--start", True, "start pose: x [m], y [m], theta [rad]")
     pose_arg(p, "--goal", False, "goal pose (default 0 0 0)")
+    timed = ", ".join(timed_controllers())
     p.add_argument("--controller", default="tbg", help="law: " + ", ".join(sorted(CONTROLLERS)))
-    p.add_argument("--tf", type=float, help="arrival time [s] (tbg)")
-    p.add_argument("--beta", type=float, help="TBG power parameter in (0, 1) (tbg)")
+    p.add_argument("--tf", type=float, help=f"arrival time [s] ({timed})")
+    p.add_argument("--beta", type=float, help=f"TBG power parameter in (0, 1) ({timed})")
     p.add_argument("--dt", type=float, help="output step [s] (default tf/1000)")
     p.add_argument("--t-end", type=float, dest="t_end", help="last output time [s] (default tf)")
+
+
+def timed_controllers() -> list[str]:
+    """The registered laws that arrive at a given ``tf`` (their constructor takes ``tf`` and
+    ``beta``): ``tbg``, ``tbg-robot`` (the robot loop), ``dock``."""
+    import inspect
+
+    out = []
+    for name, cls in CONTROLLERS.items():
+        params = inspect.signature(cls.__init__).parameters
+        if "tf" in params and "beta" in params:
+            out.append(name)
+    return sorted(out)
 
 
 def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
@@ -206,16 +222,20 @@ def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
     if args.controller not in CONTROLLERS:
         known = ", ".join(sorted(CONTROLLERS))
         raise TBGInputError(f"--controller {args.controller!r} is unknown; choose one of: {known}")
-    if args.controller == "tbg":
+    if args.controller in timed_controllers():
         if args.tf is None or args.beta is None:
-            raise TBGInputError("--controller tbg needs --tf and --beta")
+            raise TBGInputError(f"--controller {args.controller} needs --tf and --beta")
         tf = tf_of(args)
         beta = finite_float(args.beta, "--beta")
         if not 0.0 < beta < 1.0:
             raise TBGInputError(f"--beta must lie in the open interval (0, 1), got {beta!r}")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", SteepTimeBaseWarning)
-            ctrl: Controller = TBGController(tf=tf, beta=beta, goal=goal)
+            ctrl: Controller = (
+                TBGController(tf=tf, beta=beta, goal=goal)
+                if args.controller == "tbg"
+                else make_controller(args.controller, tf=tf, beta=beta, goal=goal)
+            )
         for w in caught:  # the library's own warning, naming the flag the user typed
             if issubclass(w.category, SteepTimeBaseWarning):
                 warn(str(w.message).replace(f"beta = {beta!r}", f"--beta {beta:g}"))
