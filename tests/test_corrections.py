@@ -100,3 +100,24 @@ def test_the_count_is_per_start() -> None:
 def test_max_corrections_must_be_a_positive_integer(bad: object) -> None:
     with pytest.raises(TBGInputError, match="max_corrections"):
         TBGRobotController(1.0, 0.75, retrigger=TOL, max_corrections=bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("bad_t", [None, [0.0], float("nan"), "x", float("inf")])
+def test_sample_command_names_a_bad_time(bad_t: object) -> None:
+    loop = TBGRobotController(1.0, 0.75)
+    loop.start(0.0, (-0.3, 0.0, 0.0))
+    with pytest.raises(TBGInputError, match=r"^t must"):
+        loop.sample_command(bad_t, (-0.3, 0.0, 0.0), H)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"robot": "x"}, "robot"),
+        ({"retrigger": (1.0,)}, "retrigger"),
+        ({"retrigger": 5}, "retrigger"),
+    ],
+)
+def test_constructor_names_a_bad_argument(kwargs: dict, name: str) -> None:  # type: ignore[type-arg]
+    with pytest.raises(TBGInputError, match=name):
+        TBGRobotController(1.0, 0.75, **kwargs)

@@ -225,6 +225,8 @@ class TBGRobotController(Controller):
         self.beta = self.clock.beta
         if limits is not None and not isinstance(limits, Limits):
             raise TBGInputError(f"limits must be a Limits, got {limits!r}")
+        if robot is not None and not isinstance(robot, DifferentialDrive):
+            raise TBGInputError(f"robot must be a DifferentialDrive, got {robot!r}")
         self.limits = limits
         if limits is not None and limits.needs_wheels and robot is None:
             raise TBGInputError("a wheel_speed_max limit needs robot=DifferentialDrive(...)")
@@ -261,6 +263,10 @@ class TBGRobotController(Controller):
         # start without noise (under declared noise the reference is not learned on)
         self._learn_ref = self.track and noise is None
         if retrigger is not None:
+            if not isinstance(retrigger, tuple | list) or len(retrigger) != 2:
+                raise TBGInputError(
+                    f"retrigger must be (position [m], heading [rad]), got {retrigger!r}"
+                )
             retrigger = (
                 positive_float(retrigger[0], "retrigger position tolerance"),
                 positive_float(retrigger[1], "retrigger heading tolerance"),
@@ -595,7 +601,8 @@ class TBGRobotController(Controller):
             x, y, th = float(px), float(py), float(pth)
         except (TypeError, ValueError):
             raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None
-        t = float(t)
+        if type(t) is not float or not -math.inf < t < math.inf:
+            t = finite_float(t, "t")
         st = self._st
         if not self._est_ready:
             self._setup_estimator(h)

@@ -379,7 +379,7 @@ class SkidSteerController:
         axle centre's; ``wheels`` (odometry) are read through the effective track (a
         skid steer's wheel odometry misreads its turn: prefer ``yaw_rate``, a gyro).
         """
-        t = float(t)
+        t = finite_float(t, "t")
         if (self.learn_offset or self.learn_gain) and self._t_first is not None:
             self._learn(t, pose, wheels)
         p = self._point(pose)
