@@ -47,3 +47,18 @@ def test_a_start_within_the_noise_of_the_goal_is_a_turn_on_the_spot() -> None:
     assert loop.r0 == pytest.approx(0.001)
     pos, head = res.pose_error()
     assert pos < 1e-9 and head < 1e-9
+
+
+def test_fewer_than_two_samples_over_tf_warn_and_two_arrive() -> None:
+    import warnings
+
+    from tbgcontrol import TBGController, TBGWarning
+
+    with pytest.warns(TBGWarning, match="samples over tf"):
+        res = simulate(TBGController(tf=2.0, beta=0.75), (4.0, -1.0, 2.0), rate=0.5)
+    assert res.pose_error()[1] > 1.0  # one arc: the position, not the heading
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = simulate(TBGController(tf=2.0, beta=0.75), (4.0, -1.0, 2.0), rate=1.0)
+    pos, head = res.pose_error()
+    assert pos < 1e-9 and head < 1e-9

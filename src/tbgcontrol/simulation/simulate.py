@@ -9,6 +9,7 @@ disturbances and a push. The result holds the controller that ran.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -18,7 +19,7 @@ from numpy.typing import ArrayLike
 from .._validate import FloatArray, nonnegative_float, positive_float, seed_value, single_pose
 from ..controllers.base import Controller
 from ..controllers.tbg import TBGController
-from ..errors import TBGInputError
+from ..errors import TBGInputError, TBGWarning
 from ..geometry import from_goal_frame, to_goal_frame, wrap
 from ..law import law19
 from ..robot.loop import TBGRobotController
@@ -27,6 +28,9 @@ from .result import SimulationResult, _output_times
 from .sampled import Disturbance, disturbance_fn, push_spec, sample_bounds, zero_order_hold
 
 SAMPLED_LAWS = ("exact", "naive")
+#: fewer samples than this over ``tf`` warn: one held command (one arc) can reach the goal
+#: position but not its heading too (the exact sampled-data law arrives exactly from two)
+MIN_SAMPLES = 2
 #: Start headings up to this (rad) keep their turns in the theta column (its resolution there
 #: is 1e-10 rad); beyond, the column starts from the heading reduced modulo 2 pi.
 _TURNS_KEPT = 1e6
@@ -322,6 +326,13 @@ def _simulate_sampled(
         runner.start(0.0, p0)
     tf_run = runner.timebase.tf if runner.timebase is not None else getattr(runner, "tf", None)
     tf_run = tf_run if isinstance(tf_run, float) else None
+    if tf_run is not None and tf_run * rate < MIN_SAMPLES:
+        warnings.warn(
+            f"rate {rate:g} Hz gives {tf_run * rate:.3g} samples over tf = {tf_run:g} s: "
+            f"below {MIN_SAMPLES} one held arc cannot reach the goal heading as well",
+            TBGWarning,
+            stacklevel=3,
+        )
     bounds = sample_bounds(t_end, h, tf_run)
     if t_eval is not None:
         rows_t = np.union1d(bounds, t_eval)
