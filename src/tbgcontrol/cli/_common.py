@@ -78,7 +78,9 @@ class Parser(argparse.ArgumentParser):
         self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> NoReturn:
-        raise TBGInputError(f"{self.prog}: {message}")
+        # "tbg physics" -> "physics: ...": the caller's line starts "tbg: error: " already
+        sub = self.prog.split(" ", 1)[1] if " " in self.prog else ""
+        raise TBGInputError(f"{sub}: {message}" if sub else message)
 
 
 def add_common_options(p: argparse.ArgumentParser) -> None:
