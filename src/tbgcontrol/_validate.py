@@ -71,7 +71,7 @@ def poses(value: ArrayLike, name: str = "pose") -> FloatArray:
             f"{name} must have shape (3,) or (N, 3) as (x, y, theta), got shape {arr.shape}"
         )
     if not np.all(np.isfinite(arr)):
-        bad = arr[~np.isfinite(arr)].ravel()[0]
+        bad = float(arr[~np.isfinite(arr)].ravel()[0])
         raise TBGInputError(f"{name} must be finite, got {bad!r} in {value!r}")
     return arr
 
