@@ -70,8 +70,10 @@ SANITY = 3.0
 #: after ``tf``, at most this many corrective runs in a row that end off target
 #: (``max_corrections``): the bench's Husky from (-2, 1, 0) on the slippery floor ran 62
 #: of them over 1056 s, each from 1.5-19 cm off its 1.5 cm tolerance ending anywhere in
-#: 1.5-19 cm; over the bench's 32 Husky runs, 3 in a row leave the six that need them
-#: 0.1-4.3 cm off (stopping after the first that did not improve: 0.1-7.2 cm)
+#: 1.5-19 cm. Stopping after 3 in a row whatever their ends left three of the bench's 64
+#: Husky runs (learned and calibrated) 3.4-13 cm off, after the first that did not improve
+#: 3-7 cm; so past 3, correcting stops at the first end closer than all before it (at most
+#: 9 in a row)
 MAX_CORRECTIONS = 3
 #: under declared noise, a start closer than this many ``sigma_xy`` to the goal position is
 #: a turn on the spot (the position error is left to the terminal feedback)
@@ -115,9 +117,10 @@ class TBGRobotController(Controller):
         ``(position [m], heading [rad])``: after ``tf``, a pose pushed farther than either
         from the goal starts a new run (``tf`` from :func:`plan` with ``limits``).
     max_corrections : int
-        With ``retrigger``: at most this many corrective runs in a row that each end
-        beyond the tolerance (a plant the model misses: it would correct for ever); then
-        the robot holds where it
+        With ``retrigger``: after this many corrective runs in a row that each end beyond
+        the tolerance (a plant the model misses: it would correct for ever), no more once
+        one ends closer than the run and every correction before it did, and none after
+        ``3 max_corrections``; then the robot holds where it
         is (``stats["corrections_stopped"]``) until it is found within the tolerance,
         pushed more than twice as far as where it stopped, or started again. Default
         ``MAX_CORRECTIONS`` = 3.
@@ -160,8 +163,11 @@ class TBGRobotController(Controller):
         ``min(d / governor - 1, 1)`` per second (``_tick.GOVERNOR_RATE``), its path
         kept (``tau / tf`` and so ``xi`` continuous: speeds drop, accelerations more),
         up to ``GOVERNOR_MAX`` = 3 times the planned length; :attr:`tf` is then the later
-        arrival (``stats["governed"]`` counts the ticks). Under declared noise at least
-        ``GOVERNOR_SIGMAS`` = 3 ``sigma_xy``. Default ``GOVERNOR`` = 0.01; None: off.
+        arrival (``stats["governed"]`` counts the ticks). A governed robot that follows
+        again (within half of ``governor``, the limits free, in the first 60 % of the run)
+        is given the time back, at up to ``_tick.GIVEBACK_RATE`` = 0.5 s per second.
+        Under declared noise at least ``GOVERNOR_SIGMAS`` = 3 ``sigma_xy``. Default
+        ``GOVERNOR`` = 0.01; None: off.
     sanity : float
         No motion asked for exceeds this many times the designed run's peak ``|v|`` and
         ``|omega|`` (``stats["bounded"]``; the command is that motion over the learned
@@ -279,6 +285,7 @@ class TBGRobotController(Controller):
         self.max_corrections = max_corrections
         self._corrections = 0  # corrective runs in a row, none of them found on target
         self._stopped_at = math.nan  # the scaled error at which correcting stopped
+        self._best_end = math.inf  # the closest end of the run and its corrections (scaled)
         self._n_stopped = 0
         self.b1_floor = positive_float(b1_floor, "b1_floor")
         super().__init__(goal)
@@ -434,6 +441,7 @@ class TBGRobotController(Controller):
         for _, slot in S.COUNTERS:
             st[slot] = 0.0
         self._corrections, self._stopped_at, self._n_stopped = 0, math.nan, 0
+        self._best_end = math.inf
         self._est_ready = False
         self._begin(t0, x, y, th, want)
 
@@ -687,19 +695,23 @@ class TBGRobotController(Controller):
         """Whether the pose ``m`` (goal frame) after ``tf`` starts a corrective run.
 
         Beyond the tolerance, unless ``max_corrections`` runs in a row have ended beyond it
-        (then not until the pose is within
-        it, or more than twice as far off as where correcting stopped: a push). The error
-        is scaled by the tolerance (the larger of position and heading)."""
+        and this end is the closest of the run's and theirs, or ``3 max_corrections`` have
+        (then not until the pose is within it, or more than twice as far off as where
+        correcting stopped: a push). The error is scaled by the tolerance (the larger of
+        position and heading)."""
         assert self.retrigger is not None
         e = max(math.hypot(m[0], m[1]) / self.retrigger[0], abs(wrap(m[2])) / self.retrigger[1])
         if e <= 1.0:
-            self._corrections, self._stopped_at = 0, math.nan
+            self._corrections, self._stopped_at, self._best_end = 0, math.nan, math.inf
             return False
         if self._stopped_at == self._stopped_at:  # stopped: only a push re-starts
             if e <= 2.0 * self._stopped_at:
                 return False
-            self._corrections, self._stopped_at = 0, math.nan
-        if self._corrections >= self.max_corrections:
+            self._corrections, self._stopped_at, self._best_end = 0, math.nan, math.inf
+        n = self._corrections
+        closest = e <= self._best_end  # (a run or corrective run has just ended here)
+        self._best_end = min(self._best_end, e)
+        if (n >= self.max_corrections and closest) or n >= 3 * self.max_corrections:
             self._stopped_at = e
             self._n_stopped += 1
             return False

@@ -124,7 +124,9 @@ CONTROLLER_PARAMS: tuple[Param, ...] = (
         "max_corrections",
         3,
         "",
-        "corrective runs in a row that may end beyond the goal tolerance before the robot holds",
+        "corrective runs in a row that may end beyond the goal tolerance; past them "
+        "correcting stops at the first end closer than all before it (at most 3x as many), "
+        "and the robot holds",
         "int",
     ),
     Param(
