@@ -359,7 +359,7 @@ def plan(
                 "on the spot (v = 0), which v_max and a_max do not bound; give omega_max, "
                 "alpha_max or wheel_speed_max"
             )
-        raise TBGInputError("the start is the goal: nothing to plan")
+        raise TBGInputError("start is the goal: nothing to plan")
     if not math.isfinite(tf):
         raise TBGInputError(f"{binding}: the limits need an infinite tf; no run respects them")
     return Plan(tf=tf, binding=binding, bounds=bounds, peaks=unit.at(tf), beta=beta, method=method)
