@@ -14,7 +14,9 @@ FloatArray = NDArray[np.float64]
 
 
 def finite_float(value: Any, name: str) -> float:
-    """Return ``value`` as a finite float or raise naming ``name``."""
+    """Return ``value`` as a finite float or raise naming ``name`` (a bool is not a number)."""
+    if isinstance(value, bool | np.bool_):
+        raise TBGInputError(f"{name} must be a number, got {value!r}")
     try:
         out = float(value)
     except (TypeError, ValueError):

@@ -97,7 +97,20 @@ def to_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
 
 
 def from_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
-    """Inverse of :func:`to_goal_frame`: goal-frame poses back to the world frame."""
+    """Inverse of :func:`to_goal_frame`: goal-frame poses back to the world frame.
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,) or (..., 3)
+        Poses in the frame of ``goal``, ``(x [m], y [m], theta [rad])``.
+    goal : array_like, shape (3,)
+        Goal pose in the world frame (m, m, rad).
+
+    Returns
+    -------
+    ndarray
+        World poses (m, m, rad); theta is not wrapped.
+    """
     p = np.asarray(pose, dtype=np.float64)
     g = np.asarray(goal, dtype=np.float64)
     c, s = np.cos(g[2]), np.sin(g[2])

@@ -468,11 +468,13 @@ class Bench:
             rec["r"].append(roll)
             rec["pi"].append(pitch)
             self.advance(sub)
-            if tbg:  # a controller that re-plans may arrive later: run until then
+            if tbg:
+                # a controller that re-plans may arrive later (a governed run that follows
+                # again, earlier again): run until the arrival it reports now
                 tf_now = float(getattr(controller, "tf", tf))
-                if tf_now > tf:
+                if tf_now != tf:
                     tf = tf_now
-                    n = math.floor((tf + t_after) * rate + 1e-9) + 1
+                    n = max(math.floor((tf + t_after) * rate + 1e-9) + 1, k + 2)
         res = RunResult(
             t=np.array(rec["t"]),
             pose=np.array(rec["p"]),

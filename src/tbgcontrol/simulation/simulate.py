@@ -199,12 +199,15 @@ def simulate(
             raise TBGInputError("rtol is for continuous runs; a sampled run has no integrator")
         if method is not None:
             raise TBGInputError("method is for continuous runs of law (19), not with rate")
+        hz = positive_float(rate, "rate")
+        if not math.isfinite(1.0 / hz):
+            raise TBGInputError(f"rate is too small: its period 1/rate overflows, got {rate!r}")
         return _simulate_sampled(
             controller,
             p_in,
             p0,
             t_end,
-            positive_float(rate, "rate"),
+            hz,
             sampled_law,
             step,
             None if t_eval is None else times,
