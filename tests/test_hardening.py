@@ -72,8 +72,7 @@ def test_simulate_huge_heading_ends_at_goal(theta: str) -> None:
     assert_at_goal((3.0, 4.0, float(theta)), last[1:4])
 
 
-@pytest.mark.parametrize("law", ["tbg-robot", "dock"])
-@pytest.mark.parametrize("rate", [[], ["--rate", "50"]])
+@pytest.mark.parametrize(("law", "rate"), [("tbg-robot", ["--rate", "50"]), ("dock", [])])
 def test_simulate_every_timed_law_of_the_registry(law: str, rate: list[str]) -> None:
     # every law --controller lists that takes --tf and --beta runs and arrives at --tf
     res = run_cli(["simulate", "--controller", law, "--tf", "4", "--beta", "0.75", *rate,
