@@ -38,6 +38,7 @@ def test_metric_helpers() -> None:
     assert settle_time(t, np.array([-1.0, 1.0, -1.0, 1.0])) == math.inf
 
 
+@pytest.mark.slow  # (4-6 s: the default run stays under 3 minutes with a cold numba cache)
 def test_compare_tables_are_consistent(tmp_path: Path) -> None:
     starts = standard_starts()[::9]
     res = compare(starts, tf=1.5, beta=0.75, horizon=8.0, workers=1)

@@ -331,6 +331,7 @@ def _run_on_pty(argv: list[str], timeout: float = 60.0) -> tuple[int, str]:
     return p.wait(timeout=10), got.decode("utf-8", "replace")
 
 
+@pytest.mark.slow  # (4-6 s: the default run stays under 3 minutes with a cold numba cache)
 def test_progress_bar_on_a_terminal(tmp_path: Path) -> None:
     """40 frames of about 50 ms: past the bar's half-second delay."""
     rc, tty = _run_on_pty(["animate", *SIM[1:], "--start", "3", "4", "2", "--fps", "20",
@@ -397,6 +398,7 @@ def _interrupt(argv: list[str], cwd: Path, after: float) -> tuple[int, str]:
     return p.returncode, err
 
 
+@pytest.mark.slow  # (4-6 s: the default run stays under 3 minutes with a cold numba cache)
 def test_ctrl_c_compare_one_line_130_no_outputs(tmp_path: Path) -> None:
     argv = ["compare", "--set", "paper", "--horizon", "20", "--workers", "2", "--out", "cmp"]
     rc, err = _interrupt(argv, tmp_path, after=4.0)
