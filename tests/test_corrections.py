@@ -123,21 +123,27 @@ def test_constructor_names_a_bad_argument(kwargs: dict, name: str) -> None:  # t
         TBGRobotController(1.0, 0.75, **kwargs)
 
 
+def run_scripted(loop, pose, ends, t_end: float = 60.0):  # type: ignore[no-untyped-def]
+    """A robot that stays where it is put: each corrective run "ends" at the next of
+    ``ends`` (m behind the goal); returns the last pose."""
+    loop.start(0.0, pose)
+    t, runs = 0.0, loop.runs
+    while t < t_end:
+        loop.sample_command(t, pose, H)
+        if loop.runs != runs:  # a corrective run began: where it will end
+            runs = loop.runs
+            pose = (-next(ends), 0.0, 0.0)
+        t += H
+    return pose
+
+
 def test_past_max_corrections_it_stops_at_the_closest_end() -> None:
     # a robot that stays where it is put; each run "ends" where the test puts it: the run
     # at 5 cm, then its corrections at 6, 4, 7, 3, 8 cm. After 3 (6, 4, 7) the end is not
     # the closest so far (4): one more, which ends at 3 cm, the closest: it stops there
     ends = iter([0.06, 0.04, 0.07, 0.03, 0.08, 0.02])
     loop = TBGRobotController(1.0, 0.75, retrigger=TOL, learn_slip=False)
-    pose = (-0.05, 0.0, 0.0)
-    loop.start(0.0, pose)
-    t, runs = 0.0, 1
-    while t < 60.0:
-        loop.sample_command(t, pose, H)
-        if loop.runs != runs:  # a corrective run began: where it will end
-            runs = loop.runs
-            pose = (-next(ends), 0.0, 0.0)
-        t += H
+    pose = run_scripted(loop, (-0.05, 0.0, 0.0), ends)
     assert loop.runs == 1 + 4 and loop.stats["corrections_stopped"] == 1
     assert pose == (-0.03, 0.0, 0.0)
 
@@ -146,13 +152,5 @@ def test_corrections_stop_after_three_times_max_corrections() -> None:
     # every end farther than the one before: never the closest, so at most 3 x 2 of them
     ends = iter(0.05 + 0.01 * k for k in range(1, 20))
     loop = TBGRobotController(1.0, 0.75, retrigger=TOL, max_corrections=2, learn_slip=False)
-    pose = (-0.05, 0.0, 0.0)
-    loop.start(0.0, pose)
-    t, runs = 0.0, 1
-    while t < 60.0:
-        loop.sample_command(t, pose, H)
-        if loop.runs != runs:
-            runs = loop.runs
-            pose = (-next(ends), 0.0, 0.0)
-        t += H
+    run_scripted(loop, (-0.05, 0.0, 0.0), ends)
     assert loop.runs == 1 + 6 and loop.stats["corrections_stopped"] == 1

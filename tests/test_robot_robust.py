@@ -341,10 +341,13 @@ def run_weak_plant(
     start: tuple[float, float, float],
     wheel_top: float,
     t_after: float = 1.0,
+    weak: tuple[float, float] = (0.0, math.inf),
+    tfs: list[float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A unicycle whose motors reach only ``wheel_top`` rad/s (each wheel clipped there,
-    below what the controller was told): run until ``ctl.tf + t_after``, read every tick
-    (a governed run arrives later)."""
+    below what the controller was told) from ``weak[0]`` to ``weak[1]`` s: run until
+    ``ctl.tf + t_after``, read every tick (a governed run arrives later); ``tfs`` gets the
+    arrival the controller reports at each tick."""
     ctl.start(0.0, start)
     x, y, th = start
     poses, cmds, times = [], [], []
@@ -355,8 +358,11 @@ def run_weak_plant(
         poses.append((x, y, th))
         cmds.append((v, w))
         times.append(t)
+        if tfs is not None:
+            tfs.append(ctl.tf)
         right, left = ROBOT.wheel_speeds(v, w)
-        right, left = np.clip((right, left), -wheel_top, wheel_top)
+        if weak[0] <= t < weak[1]:
+            right, left = np.clip((right, left), -wheel_top, wheel_top)
         va, wa = 0.05 * (right + left) / 2.0, 0.05 * (right - left) / 0.3
         x, y, th = arc(x, y, th, va, wa, H)
         k += 1
@@ -400,28 +406,15 @@ def test_governor_gives_the_time_back_once_the_robot_follows_again(start) -> Non
         warnings.simplefilter("ignore", LimitWarning)
         ctl = TBGRobotController(2.0, 0.75, robot=ROBOT, limits=WEAK_LIM)
         planned = ctl.limits.shortest_tf(start, (0, 0, 0), 0.75, ROBOT)  # type: ignore[union-attr]
-        ctl.start(0.0, start)
-        x, y, th = start
-        poses, times, tfs = [], [], []
-        k = 0
-        while k * H <= ctl.tf + 1.0 + 1e-9:
-            t = k * H
-            v, w = ctl.sample_command(t, (x, y, th), H)
-            poses.append((x, y, th))
-            times.append(t)
-            tfs.append(ctl.tf)
-            right, left = ROBOT.wheel_speeds(v, w)
-            if 1.0 <= t < 2.5:
-                right, left = np.clip((right, left), -10.0, 10.0)
-            x, y, th = arc(x, y, th, 0.05 * (right + left) / 2.0, 0.05 * (right - left) / 0.3, H)
-            k += 1
+        tfs: list[float] = []
+        poses, _cmds, times = run_weak_plant(ctl, start, 10.0, weak=(1.0, 2.5), tfs=tfs)
     longest = max(tfs)
     assert ctl.stats["governed"] > 0 and longest > planned + 0.5
     assert planned <= ctl.tf < planned + 0.5 * (longest - planned)  # most of it given back
     after = tfs[tfs.index(longest) :]
     assert all(b <= a + 1e-12 for a, b in itertools.pairwise(after))  # not governed again
     for t in (ctl.tf + 2 * H, ctl.tf + 1.0):
-        pos, head = errors_at(np.array(poses), np.array(times), t)
+        pos, head = errors_at(poses, times, t)
         assert pos <= 5e-3 and head <= math.radians(0.5)
 
 

@@ -283,10 +283,8 @@ class TBGRobotController(Controller):
         if max_corrections < 1:
             raise TBGInputError(f"max_corrections must be >= 1, got {max_corrections!r}")
         self.max_corrections = max_corrections
-        self._corrections = 0  # corrective runs in a row, none of them found on target
-        self._stopped_at = math.nan  # the scaled error at which correcting stopped
-        self._best_end = math.inf  # the closest end of the run and its corrections (scaled)
-        self._n_stopped = 0
+        self._n_stopped = 0  # times correcting stopped since start
+        self._corrections_afresh()
         self.b1_floor = positive_float(b1_floor, "b1_floor")
         super().__init__(goal)
         g = self.goal
@@ -440,8 +438,8 @@ class TBGRobotController(Controller):
         st = self._st
         for _, slot in S.COUNTERS:
             st[slot] = 0.0
-        self._corrections, self._stopped_at, self._n_stopped = 0, math.nan, 0
-        self._best_end = math.inf
+        self._n_stopped = 0
+        self._corrections_afresh()
         self._est_ready = False
         self._begin(t0, x, y, th, want)
 
@@ -691,6 +689,12 @@ class TBGRobotController(Controller):
         return v, w
 
     # -- after tf: re-trigger on a push ---------------------------------------------------
+    def _corrections_afresh(self) -> None:
+        """No corrective run in a row yet (on target, pushed anew, or a start)."""
+        self._corrections = 0  # corrective runs in a row, none of them found on target
+        self._stopped_at = math.nan  # the scaled error at which correcting stopped
+        self._best_end = math.inf  # the closest end of the run and its corrections (scaled)
+
     def _correct(self, m: tuple[float, float, float]) -> bool:
         """Whether the pose ``m`` (goal frame) after ``tf`` starts a corrective run.
 
@@ -702,12 +706,12 @@ class TBGRobotController(Controller):
         assert self.retrigger is not None
         e = max(math.hypot(m[0], m[1]) / self.retrigger[0], abs(wrap(m[2])) / self.retrigger[1])
         if e <= 1.0:
-            self._corrections, self._stopped_at, self._best_end = 0, math.nan, math.inf
+            self._corrections_afresh()
             return False
         if self._stopped_at == self._stopped_at:  # stopped: only a push re-starts
             if e <= 2.0 * self._stopped_at:
                 return False
-            self._corrections, self._stopped_at, self._best_end = 0, math.nan, math.inf
+            self._corrections_afresh()
         n = self._corrections
         closest = e <= self._best_end  # (a run or corrective run has just ended here)
         self._best_end = min(self._best_end, e)
