@@ -382,7 +382,11 @@ def test_governor_brings_a_robot_that_cannot_follow_home_later(start) -> None:  
         ctl = TBGRobotController(2.0, 0.75, robot=ROBOT, limits=WEAK_LIM)
         poses, cmds, times = run_weak_plant(ctl, start, 10.0)
         planned = ctl.limits.shortest_tf(start, (0, 0, 0), 0.75, ROBOT)  # type: ignore[union-attr]
-        off = TBGRobotController(2.0, 0.75, robot=ROBOT, limits=WEAK_LIM, governor=None)
+        # (and without the re-plan: its heading falls more than 1 rad behind the
+        # reference's, and a new run from there, stretched to the limits, arrives later)
+        off = TBGRobotController(
+            2.0, 0.75, robot=ROBOT, limits=WEAK_LIM, governor=None, replan=None
+        )
         p_off, _c, t_off = run_weak_plant(off, start, 10.0)
     assert ctl.stats["governed"] > 0 and off.stats["governed"] == 0
     assert off.tf == pytest.approx(planned)

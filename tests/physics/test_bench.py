@@ -122,17 +122,22 @@ def test_cli_physics_run(tmp_path) -> None:  # type: ignore[no-untyped-def]
     assert table["t"][-1] == pytest.approx(3.0)
     assert abs(table["pos_error"][-1]) <= 5e-3
     assert (out / "run.png").stat().st_size > 0 and (out / "summary.json").exists()
+    import json
+
+    assert json.loads((out / "summary.json").read_text())["controller"] == "tbg"  # the default
 
 
 @pytest.mark.slow
 def test_cli_physics_skid_steer_learned_on_line(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     import json
 
+    # no --controller: on a skid steer the default is the skid loop learning on-line
     out = tmp_path / "husky"
-    argv = ["physics", "--robot", "husky", "--controller", "tbg-skid-learn", "--start", "-2"]
+    argv = ["physics", "--robot", "husky", "--start", "-2"]
     argv += ["1", "0", "--tf", "6", "--beta", "0.75", "--rate", "50", "--out", str(out)]
     assert main(argv) == 0
     info = json.loads((out / "summary.json").read_text())
+    assert info["controller"] == "tbg-skid-learn"
     m = info["skid_model"]
     assert m["learned"] and m["model_updates"] >= 1
     assert 0.0 < m["offset"] < 0.256 and 0.0 < m["turn_gain"] < 1.0  # inside the wheelbase
@@ -202,3 +207,95 @@ def test_quick_table_is_written(tmp_path) -> None:  # type: ignore[no-untyped-de
     assert res["runs"] == 3 and text.count("\n| diffbot |") == 3
     assert res["tbg_met"] == res["tbg_runs"] == 2  # the issue's targets, checked per row
     assert "| aicardi |" in text and (tmp_path / "img" / "physics-quick.png").exists()
+
+
+def _engine_dynamics(spec):  # type: ignore[no-untyped-def]
+    """Mass, centre of mass (ahead of the axle centre, height above the floor) and yaw
+    inertia about the axle centre's vertical of the robot as PyBullet loaded it."""
+    with Bench(spec) as bench:  # the robot as loaded, level, its axle centre at the origin
+        p, c = bench.p, bench.cid
+        p.resetSimulation(physicsClientId=c)
+        b = p.loadURDF(spec.urdf, (0.0, 0.0, 0.0), physicsClientId=c)
+        pos, orn = p.getBasePositionAndOrientation(b, physicsClientId=c)
+        local = p.getDynamicsInfo(b, -1, physicsClientId=c)[3]
+        rot = np.asarray(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        axle = np.asarray(pos) - rot @ np.asarray(local)  # the base frame: the axle centre
+        parts = []
+        for link in range(-1, p.getNumJoints(b, physicsClientId=c)):
+            info = p.getDynamicsInfo(b, link, physicsClientId=c)
+            if link < 0:
+                com, q = pos, orn
+            else:
+                st = p.getLinkState(b, link, physicsClientId=c)
+                com, q = st[0], st[1]
+            r = np.asarray(p.getMatrixFromQuaternion(q)).reshape(3, 3)
+            izz = (r @ np.diag(info[2]) @ r.T)[2, 2]
+            parts.append((info[0], np.asarray(com) - axle, izz))
+    m = sum(pm for pm, _, _ in parts)
+    com = sum(pm * pc for pm, pc, _ in parts) / m
+    yaw = sum(iz + pm * (pc[0] ** 2 + pc[1] ** 2) for pm, pc, iz in parts)
+    return m, float(com[0]), float(com[2] + spec.wheel_radius), float(yaw)
+
+
+@pytest.mark.parametrize(
+    "geometry",
+    [{}, {"mass": 15.0, "wheel_radius": 0.08, "track": 0.22, "com_offset": -0.07, "height": 0.2}],
+)
+def test_robot_spec_dynamics_are_the_engines(geometry) -> None:  # type: ignore[no-untyped-def]
+    # the spec's mass, yaw inertia and tipping accelerations against what PyBullet made of
+    # the URDF (the support: the wheels' contact line and the caster's contact point)
+    spec = diffbot(**geometry)
+    m, x, z, yaw = _engine_dynamics(spec)
+    assert spec.mass == pytest.approx(m, rel=1e-9)
+    # (the engine gives the wheels its own inertia, from their collision shape: 1.5 times a
+    # solid cylinder's, which the spec takes; the yaw inertia differs by that, < 0.5 %)
+    assert spec.yaw_inertia == pytest.approx(yaw, rel=5e-3)
+    c = {**DIFFBOT, **geometry}["caster_offset"]
+    g = 9.80665
+    assert spec.tip_accel == pytest.approx(g * min(-x, x + c) / z, rel=1e-3)
+    assert spec.roll_accel == pytest.approx(g * 0.5 * spec.track * (1 + x / c) / z, rel=1e-3)
+    lim = spec.limits()
+    assert lim.a_max == pytest.approx(0.5 * spec.tip_accel)
+    assert lim.lateral_accel_max == pytest.approx(0.5 * spec.roll_accel)
+    assert lim.wheel_accel_max == spec.wheel_accel_max
+    assert lim.wheel_speed_max == spec.wheel_speed_max
+
+
+def test_a_narrow_heavy_robots_wheel_acceleration_is_bound_by_its_spin() -> None:
+    # a spin on the spot needs tau = A (I_w + 2 R^2 I_z / b^2) per wheel: above m/4, the
+    # yaw inertia sets the limit, else the straight push does
+    wide, narrow = diffbot(track=0.5), diffbot(track=0.16, mass=20.0)
+    for spec in (wide, narrow):
+        r, b = spec.wheel_radius, spec.track
+        push = 2.0 * spec.max_torque / (2 * spec.wheel_inertia + spec.mass * r * r)
+        spin = spec.max_torque / (spec.wheel_inertia + 2 * r * r * spec.yaw_inertia / b**2)
+        assert spec.wheel_accel_max == pytest.approx(0.5 * min(push, spin))
+    assert narrow.yaw_inertia / narrow.track**2 > narrow.mass / 4  # the spin binds
+    assert wide.yaw_inertia / wide.track**2 < wide.mass / 4  # the push binds
+
+
+def test_a_robot_that_does_not_stand_is_refused() -> None:
+    with pytest.raises(TBGInputError, match="com_offset"):
+        diffbot(com_offset=0.05)  # its centre of mass ahead of the wheels: on its nose
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("factor", "tips"), [(0.8, False), (1.2, True)])
+def test_braking_beyond_the_tip_acceleration_tips_the_robot(factor, tips) -> None:  # type: ignore[no-untyped-def]
+    # accelerating backwards at a constant rate (the body's inertia pushes it forwards,
+    # over its wheels): below tip_accel it stays on its wheels and caster, above it pitches
+    # onto its nose (20 % either side of it: 0.9 pitched 2.3 deg, 1.0 13 deg); strong
+    # motors and a high wheel limit so that they follow the ramp
+    spec = diffbot(max_torque=20.0, wheel_speed_max=200.0)
+    a = factor * spec.tip_accel
+
+    def ramp(t: float, pose: object) -> tuple[float, float]:
+        return -a * min(t, 0.4), 0.0
+
+    with Bench(spec) as bench:
+        res = bench.run(ramp, (0.0, 0.0, 0.0), 1000.0, t_after=0.0, t_end=0.45)
+    pitch = float(np.max(np.abs(res.pitch)))
+    if not tips:  # the body did brake at that rate (tipping, it turns the push into pitch)
+        v = np.gradient(res.pose[:, 0], res.t)
+        assert -np.gradient(v, res.t)[50:350].mean() == pytest.approx(a, rel=0.15)
+    assert (pitch > 10.0) if tips else (pitch < 2.0), pitch

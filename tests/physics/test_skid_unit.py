@@ -293,9 +293,11 @@ def test_a_model_learned_too_late_for_a_new_run_moves_the_offset_in_place(  # ty
     # ... and the next run plans on it
     skid.start(0.0, start)
     assert skid.turn_gain == pytest.approx(g, rel=1e-2) and skid.next_model[1] == skid.turn_gain
-    # the same robot told nothing new (learn=False) ends well outside that
+    # the same robot told nothing new (learn=False) ends outside the 5 mm bound, and many
+    # times the learned run's error off
     fixed = SkidSteerController(
         8.0, 0.75, robot=robot, offset=given[0], turn_gain=given[1], learn=False
     )
     poses, _, _ = drive(fixed, start, d, g)
-    assert _err(poses[-1], (0.0, 0.0, 0.0))[0] > 0.02
+    e_fixed = _err(poses[-1], (0.0, 0.0, 0.0))[0]
+    assert e_fixed > 5e-3 and e_fixed > 5.0 * e, (e_fixed, e)

@@ -120,7 +120,8 @@ def _physics_lines() -> tuple[list[str], list[str]]:
 def test_the_physics_lines_tell_the_controller_the_robot_s_geometry_and_limits() -> None:
     """The doc's two terminals for the physics plant (and the Husky's parameters in its
     prose) are valid parameters, and the controller is told the simulated robot's wheel
-    radius and track, and its wheel speed and acceleration limits with the bench's headroom;
+    radius and track, and its wheel speed and acceleration limits and the accelerations that
+    would tip it with the bench's headroom;
     the earliest arrivals the doc quotes are the planner's."""
     from tbgcontrol.physics.laws import HEADROOM, time_budget
     from tbgcontrol.physics.robots import DIFFBOT, ROBOTS
@@ -141,6 +142,10 @@ def test_the_physics_lines_tell_the_controller_the_robot_s_geometry_and_limits()
         assert ctl.wheel_radius == spec.wheel_radius and ctl.track == spec.track, robot
         assert ctl.wheel_speed_max == pytest.approx(HEADROOM * spec.wheel_speed_max, rel=1e-3)
         assert ctl.wheel_accel_max == pytest.approx(HEADROOM * spec.wheel_accel_max, rel=1e-3)
+        for name in ("a_max", "lateral_accel_max"):  # what would tip it (0: no limit)
+            limit = getattr(spec, name)
+            want = 0.0 if limit is None else HEADROOM * limit
+            assert getattr(ctl, name) == pytest.approx(want, rel=1e-3), (robot, name)
     # the robots' own values the simulator's table quotes for its zero defaults
     table = _rows("`tbg_sim` (`tbg ros-sim --help`)")
     for name in ("max_torque", "wheel_speed_max"):

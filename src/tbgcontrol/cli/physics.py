@@ -45,10 +45,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, help="seed of the --noise draws")
     p.add_argument(
         "--controller",
-        default="tbg",
-        help="tbg (default), tbg-skid (a skid steer's no-slip point and turn, calibrated on the "
-        "bench first), tbg-skid-learn (the same learned on-line from the run's poses), or a "
-        "baseline (aicardi, polar, ...) with the same time budget",
+        help="tbg (the default on a two-wheel robot), tbg-skid (a skid steer's no-slip point "
+        "and turn, calibrated on the bench first), tbg-skid-learn (the same learned on-line "
+        "from the run's poses: the default on a skid steer), or a baseline (aicardi, polar, "
+        "...) with the same time budget",
     )
     p.add_argument(
         "--odometry",
@@ -107,6 +107,8 @@ def run(args: argparse.Namespace) -> int:
     from ..physics.robots import robot_spec
 
     spec = robot_spec(args.robot)
+    if args.controller is None:  # the TBG loop made for the robot's drive
+        args.controller = "tbg-skid-learn" if spec.skid_steer else "tbg"
     sim_s = time_budget(spec, start, goal, tf, beta) + 1.0  # and the second after
     check_budget(
         args,

@@ -19,7 +19,7 @@ from .._validate import positive_float, single_pose
 from ..controllers import CONTROLLERS, Controller, make_controller
 from ..errors import TBGInputError
 from ..plant import DifferentialDrive
-from ..robot import Limits, TBGRobotController
+from ..robot import TBGRobotController
 from ..robot.skid import SkidSteerController
 from ..simulation import simulate
 from .robots import RobotSpec
@@ -88,8 +88,9 @@ def bench_controller(
     """The controller of one bench run.
 
     ``law`` ``"tbg"`` is :class:`TBGRobotController` told the robot's geometric radius and
-    track, ``Limits(wheel_speed_max=..., wheel_accel_max=...)`` of the robot (the latter
-    from its motor torque: :attr:`RobotSpec.wheel_accel_max`) with ``headroom=HEADROOM``,
+    track, the robot's limits (:meth:`RobotSpec.limits`: its wheel speed limit, the wheel
+    acceleration its motors give, the accelerations that would tip it, each of the latter
+    halved) with ``headroom=HEADROOM``,
     ``latency`` (ticks) as seconds and the declared ``noise``; ``**tbg`` are further
     keywords of it. Any other name of :data:`~tbgcontrol.CONTROLLERS` is that baseline
     with the same time budget: the TBG run's ``tf`` (stretched as the TBG's would be).
@@ -105,9 +106,7 @@ def bench_controller(
     common: dict[str, Any] = {
         "goal": goal,
         "robot": DifferentialDrive(spec.wheel_radius, spec.track),
-        "limits": Limits(
-            wheel_speed_max=spec.wheel_speed_max, wheel_accel_max=spec.wheel_accel_max
-        ),
+        "limits": spec.limits(),
         "latency": latency / positive_float(rate, "rate"),
         "noise": noise,
         "headroom": HEADROOM,
@@ -161,10 +160,9 @@ def reads_wheels(law: str, spec: RobotSpec, odometry: bool = False) -> bool:
 def time_budget(
     spec: RobotSpec, start: ArrayLike, goal: ArrayLike, tf: float, beta: float
 ) -> float:
-    """The TBG run's ``tf`` (s): ``tf``, stretched by ``plan`` to the robot's wheel limit
-    (with the bench's headroom) as :class:`TBGRobotController` stretches it."""
-    lim = Limits(wheel_speed_max=spec.wheel_speed_max, wheel_accel_max=spec.wheel_accel_max).scaled(
-        HEADROOM
-    )
+    """The TBG run's ``tf`` (s): ``tf``, stretched by ``plan`` to the robot's limits
+    (:meth:`RobotSpec.limits`, with the bench's headroom) as :class:`TBGRobotController`
+    stretches it."""
+    lim = spec.limits().scaled(HEADROOM)
     robot = DifferentialDrive(spec.wheel_radius, spec.track)
     return max(positive_float(tf, "tf"), lim.shortest_tf(start, goal, beta, robot))

@@ -1,7 +1,8 @@
 """The robots of the physics bench: a shipped two-wheel differential drive, and the Husky.
 
 ``diffbot`` is the project's own URDF (``robots/diffbot.urdf``): an 8 kg box on two 5 cm
-wheels 0.30 m apart with a rear ball caster, inertias those of its solid parts, its base
+wheels 0.30 m apart with a rear ball caster, inertias those of its solid parts (PyBullet
+replaces the wheels' with its own, 1.5 times a solid cylinder's spin inertia), its base
 frame on the axle centre. :func:`diffbot` makes variants of it (other masses, wheel radii,
 tracks, torque limits) for the robots a controller was not tuned on. ``husky`` is
 Clearpath's Husky as shipped in ``pybullet_data`` (4-wheel skid steer, 50 kg, geometric
@@ -18,6 +19,10 @@ from importlib import resources
 
 from .._validate import nonnegative_float, positive_float
 from ..errors import TBGInputError
+from ..robot.limits import Limits
+
+#: standard gravity, m/s^2
+G = 9.80665
 
 #: defaults of the shipped diffbot (robots/diffbot.urdf is diffbot_urdf() of these)
 DIFFBOT = {
@@ -61,6 +66,16 @@ class RobotSpec:
         base and a PI loop at ``rate`` that adds to the commanded wheel-speed difference
         until the base turns at the commanded geometric rate ``r (w_R - w_L) / track``
         (what a skid steer's low-level driver does; None: wheel speeds as commanded).
+    yaw_inertia : float, optional
+        Moment of inertia of the whole robot about the vertical through the axle centre,
+        kg m^2 (for :attr:`wheel_accel_max`; None: not known, the push alone counts).
+    wheel_inertia : float
+        Spin inertia of each driven wheel about its axle, kg m^2.
+    tip_accel : float, optional
+        Longitudinal acceleration at which the robot tips over (pitches onto its nose or
+        lifts its wheels), m/s^2 (None: beyond what it can do).
+    roll_accel : float, optional
+        Lateral (centripetal) acceleration at which it rolls over, m/s^2 (None: likewise).
     """
 
     name: str
@@ -75,17 +90,58 @@ class RobotSpec:
     mass: float
     frictionless: tuple[str, ...] = field(default=())
     yaw_servo: tuple[float, float, float] | None = None
+    yaw_inertia: float | None = None
+    wheel_inertia: float = 0.0
+    tip_accel: float | None = None
+    roll_accel: float | None = None
+
+    @property
+    def skid_steer(self) -> bool:
+        """Whether the robot is a skid steer (more than one driven wheel a side)."""
+        return len(self.right) > 1 or len(self.left) > 1
 
     @property
     def wheel_accel_max(self) -> float:
-        """Half the wheel acceleration the motors can give the robot, rad/s^2.
+        """Half the wheel acceleration the motors can give every wheel at once, rad/s^2.
 
-        ``n`` driven wheels at torque ``tau`` push the robot of mass ``m`` with ``n tau / R``
-        (no slip): the wheels then accelerate at ``n tau / (m R^2)``. Half of it is left
-        for turning and feedback: the limit a user would declare from the motor data.
+        With ``k`` wheels a side at torque ``tau``, radius ``R``, spin inertia ``I_w``, the
+        sides' ground forces ``F_R, F_L`` push the robot of mass ``m`` (``m a = F_R +
+        F_L``) and turn it (yaw inertia ``I_z``: ``I_z alpha = (F_R - F_L) b / 2``). A wheel
+        accelerating at ``A`` while the other side accelerates at ``+-A`` then needs
+        ``tau >= A (I_w + 2 R^2 max(m/4, I_z/b^2) / k)``: the largest ``A`` every
+        combination of the two wheel accelerations can have (a straight push, or a spin
+        on a narrow heavy robot, whichever needs more). Half of it is left for friction,
+        the caster and feedback: the limit a user would declare from the motor data.
+        Without ``yaw_inertia`` (a skid steer: its turn is bounded by scrub, not inertia)
+        the push alone: ``2 k tau / (m R^2)``, halved.
         """
-        n = len(self.right) + len(self.left)
-        return 0.5 * n * self.max_torque / (self.mass * self.wheel_radius**2)
+        k = 0.5 * (len(self.right) + len(self.left))
+        r = self.wheel_radius
+        per_side = 0.25 * self.mass
+        if self.yaw_inertia is not None:
+            per_side = max(per_side, self.yaw_inertia / self.track**2)
+        return 0.5 * self.max_torque / (self.wheel_inertia + 2.0 * r * r * per_side / k)
+
+    @property
+    def a_max(self) -> float | None:
+        """Half the longitudinal acceleration that tips the robot, m/s^2 (None: it cannot
+        tip within its limits): the ``a_max`` a user would declare."""
+        return None if self.tip_accel is None else 0.5 * self.tip_accel
+
+    @property
+    def lateral_accel_max(self) -> float | None:
+        """Half the lateral acceleration that rolls the robot over, m/s^2 (None: likewise)."""
+        return None if self.roll_accel is None else 0.5 * self.roll_accel
+
+    def limits(self) -> Limits:
+        """What a user would declare for this robot: its wheel speed limit, and
+        :attr:`wheel_accel_max`, :attr:`a_max` and :attr:`lateral_accel_max`."""
+        return Limits(
+            wheel_speed_max=self.wheel_speed_max,
+            wheel_accel_max=self.wheel_accel_max,
+            a_max=self.a_max,
+            lateral_accel_max=self.lateral_accel_max,
+        )
 
 
 def diffbot_urdf(
@@ -126,7 +182,7 @@ def diffbot_urdf(
     wi_c = 0.5 * wheel_mass * wr**2
     caster_r = 0.5 * wr
     caster_z = -(wr - caster_r)
-    cm = 0.2
+    cm = CASTER_MASS
     ci = 0.4 * cm * caster_r**2
 
     def wheel(side: str, y: float) -> str:
@@ -207,7 +263,13 @@ def diffbot(
     else:
         path = shipped_urdf("diffbot")
     wr = full["wheel_radius"]
+    mass, yaw, wheel_inertia, tip, roll = _diffbot_dynamics(full)
     return RobotSpec(
+        mass=mass,
+        yaw_inertia=yaw,
+        wheel_inertia=wheel_inertia,
+        tip_accel=tip,
+        roll_accel=roll,
         name=name,
         urdf=path,
         right=("right_wheel_joint",),
@@ -217,9 +279,47 @@ def diffbot(
         max_torque=positive_float(max_torque, "max_torque"),
         wheel_speed_max=positive_float(wheel_speed_max, "wheel_speed_max"),
         spawn_z=wr + 0.002,
-        mass=full["mass"] + 2 * full["wheel_mass"] + 0.2,
         frictionless=("caster",),
     )
+
+
+#: mass of the diffbot's ball caster, kg (as in :func:`diffbot_urdf`)
+CASTER_MASS = 0.2
+
+
+def _diffbot_dynamics(g: dict[str, float]) -> tuple[float, float, float, float, float]:
+    """Mass (kg), yaw and wheel inertia (kg m^2) and the tipping and rolling accelerations
+    (m/s^2) of :func:`diffbot_urdf`'s
+    robot of parameters ``g``.
+
+    Tipping: the robot stands on its two wheels (contact at the axle's ``x = 0``) and its
+    caster (``x = -caster_offset``); an acceleration ``a`` moves the point where the
+    resultant of gravity and inertia meets the floor by ``a z / g`` from below the centre
+    of mass (height ``z``); it tips when that point leaves the support triangle: pitching
+    onto its nose at ``g |x| / z``, lifting its wheels at ``g (x + caster_offset) / z``,
+    rolling over at ``g w / z`` (``w`` the triangle's half-width at ``x``).
+    """
+    m, r, b = g["mass"], g["wheel_radius"], g["track"]
+    wm, ww, c = g["wheel_mass"], g["wheel_width"], g["caster_offset"]
+    length, height, d = g["length"], g["height"], g["com_offset"]
+    width = b - ww - 0.01
+    cr = 0.5 * r
+    total = m + 2.0 * wm + CASTER_MASS
+    x = (m * d - CASTER_MASS * c) / total
+    z = (m * (r + 0.5 * height) + 2.0 * wm * r + CASTER_MASS * cr) / total
+    if not -c < x < 0.0:
+        raise TBGInputError(
+            f"com_offset {d!r} puts the centre of mass at {x:.3f} m, outside the wheels "
+            f"and the caster (in (-{c!r}, 0)): the robot does not stand"
+        )
+    yaw = (
+        m * (length**2 + width**2) / 12.0
+        + m * d * d
+        + 2.0 * (wm * (3.0 * r * r + ww * ww) / 12.0 + wm * (0.5 * b) ** 2)
+        + CASTER_MASS * (0.4 * cr * cr + c * c)
+    )
+    tip = G * min(-x, x + c) / z
+    return total, yaw, 0.5 * wm * r * r, tip, G * 0.5 * b * (1.0 + x / c) / z
 
 
 #: the yaw-rate loop of :func:`husky` with ``yaw_servo=True``: (kp, ki [1/s], rate [Hz])

@@ -333,7 +333,12 @@ def terminal(
     # tighter while the limits are far (and no noise is declared)
     k = fb_gain_free(s, h) if s[SATT] < FREE_SATT and s[NOISY] == 0.0 else s[K]
     vv = vr * vr
-    v = vr - k * ax
+    # the speed the reference frame asks for, projected on the robot's own heading: past
+    # 90 deg of heading error it drives the robot the other way along its heading, which
+    # is the reference's way (unprojected, a heavy robot on the physics bench that had
+    # swung round ran 9.8 m away backwards at its wheel limit); the projection of the
+    # lateral offset as well (- k ay sin) cost the half turn from behind the goal 1-2 mm
+    v = (vr - k * ax) * math.cos(ath)
     w = wr - k * ath - 0.25 * k * k * ay * vr / (vv if vv > 0.0025 else 0.0025)
     s[RVC], s[RWC] = vr, wr
     return v, w

@@ -67,6 +67,33 @@ __all__ = ["FEEDBACK_PERIODS", "LimitWarning", "TBGRobotController", "arc"]
 _EPS = B1_TIE_TOL
 #: no command exceeds this many times the designed run's peak speeds (``stats["bounded"]``)
 SANITY = 3.0
+#: mid-run, an estimate farther than this behind or aside the reference (m), or its heading
+#: farther off the reference's (rad), starts a new run from it to the same arrival
+#: (``replan``): a push. Tracking the old design instead, a unicycle pushed 7 cm 1.5 s
+#: before its arrival ended 46 mm and 33 deg off, one turned by 1.5 rad 2 s before 84 mm
+#: and 25 deg, one turned by 2.8 rad 4 s before 1.06 m and 139 deg (re-planned: the two
+#: turns to 1e-6 m; the 7 cm push, below the threshold, is the feedback's). At (0.05 m,
+#: 0.5 rad), without the jump condition, 4 of the physics bench's 504 two-wheel runs (a 20
+#: kg robot at 20 Hz with 1-2 ticks of latency lagging a fast turn) re-planned for no push
+#: and arrived 0.2-2.2 s late; at (0.1, 1.0) none
+REPLAN = (0.1, 1.0)
+#: ... with at least this long (s, and 5 periods) left before the arrival
+REPLAN_MIN_TIME = 0.5
+#: ... at most this many times a run (a robot that cannot follow is left to the governor)
+MAX_REPLANS = 3
+#: ... under declared noise, at least this many standard deviations
+REPLAN_SIGMAS = 5.0
+#: the feedback's time constant is at least the time the wheels take, at the declared
+#: ``wheel_accel_max``, to change their speed by this much, rad/s (up to
+#: ``FEEDBACK_SLOW_MAX`` times ``feedback_time``): a feedback faster than its wheels can
+#: follow saturates their rate limit on every correction and swings. On the physics bench,
+#: two-wheel robots of 10-25 kg on 1-3 N m motors (wheel_accel_max 5-16 rad/s^2; a spin
+#: also twists their tyres on the floor) swung off by 0.03-1.1 m with the 0.1 s default;
+#: with 0.2 s 8 of 10 such runs ended within 4 mm (0.25 s: 7; 2.5 rad/s over
+#: wheel_accel_max, 0.16-0.54 s: 5 of 10), while the 8-12 kg robots on strong motors
+#: (60-85 rad/s^2) keep 0.1 s: at 0.25 s one of them ended 6.4 mm off
+FEEDBACK_WHEEL_SPEED = 3.2
+FEEDBACK_SLOW_MAX = 2.0
 #: after ``tf``, at most this many corrective runs in a row that end off target
 #: (``max_corrections``): the bench's Husky from (-2, 1, 0) on the slippery floor ran 62
 #: of them over 1056 s, each from 1.5-19 cm off its 1.5 cm tolerance ending anywhere in
@@ -113,6 +140,16 @@ class TBGRobotController(Controller):
         Weight of a new measurement under declared noise, in (0, 1]. Default 0.2.
     terminal_factor : float
         Terminal distance in units of ``sigma_xy`` under noise. Default 10.
+    replan : (float, float) or None
+        ``(position [m], heading [rad])``: before ``tf``, an estimate farther than either
+        from the reference the run tracks (behind or aside it; off its heading), having
+        jumped by half of it since the tick before (a push; a robot that drifts off, lagging
+        or stuck, is the governor's), starts a new run from there, arriving when the run
+        would have (later only if the limits need it), with at least ``REPLAN_MIN_TIME`` =
+        0.5 s (and 5 periods) left and at most ``MAX_REPLANS`` = 3 times a start
+        (``stats["replans"]``). Under declared noise at least ``REPLAN_SIGMAS`` = 5
+        standard deviations. Default ``REPLAN`` = (0.1, 1.0); None: off (the feedback alone
+        brings the robot back to the design).
     retrigger : (float, float), optional
         ``(position [m], heading [rad])``: after ``tf``, a pose pushed farther than either
         from the goal starts a new run (``tf`` from :func:`plan` with ``limits``).
@@ -129,9 +166,12 @@ class TBGRobotController(Controller):
     terminal_distance : float
         Designed distance (m) below which the terminal phase runs. Default 0.02.
     feedback_time : float
-        Time constant of the terminal and alignment feedback, s (at least 2.5 periods;
-        the reference tracking uses ``0.75 feedback_time``, at least 1.5 periods, while
-        the limits are far and no noise is declared).
+        Time constant of the terminal and alignment feedback, s (at least 2.5 periods,
+        and at least the time the wheels need at ``limits.wheel_accel_max`` to change their
+        speed by ``FEEDBACK_WHEEL_SPEED`` = 4 rad/s, up to twice ``feedback_time``:
+        :attr:`feedback_time_used`; the
+        reference tracking uses 0.75 of it, at least 1.5 periods, while the limits are far
+        and no noise is declared).
     learn_slip : bool
         Learn the effective speed and turn gains on-line. Default True.
     slip_lag : float
@@ -213,6 +253,7 @@ class TBGRobotController(Controller):
         terminal_factor: float = 10.0,
         retrigger: tuple[float, float] | None = None,
         max_corrections: int = MAX_CORRECTIONS,
+        replan: tuple[float, float] | None = REPLAN,
         latency: float = 0.0,
         terminal_distance: float = 0.02,
         feedback_time: float = 0.1,
@@ -249,6 +290,13 @@ class TBGRobotController(Controller):
         self.terminal_factor = positive_float(terminal_factor, "terminal_factor")
         self.terminal_distance = positive_float(terminal_distance, "terminal_distance")
         self.feedback_time = positive_float(feedback_time, "feedback_time")
+        #: the feedback's time constant used, s: ``feedback_time``, or longer on wheels that
+        #: cannot change their speed by ``FEEDBACK_WHEEL_SPEED`` within it
+        self.feedback_time_used = self.feedback_time
+        if limits is not None and limits.wheel_accel_max is not None:
+            slow = FEEDBACK_WHEEL_SPEED / limits.wheel_accel_max
+            fbt = self.feedback_time
+            self.feedback_time_used = max(fbt, min(slow, FEEDBACK_SLOW_MAX * fbt))
         self.align_time = nonnegative_float(align_time, "align_time")
         self.headroom = positive_float(headroom, "headroom")
         if self.headroom > 1.0:
@@ -278,6 +326,23 @@ class TBGRobotController(Controller):
                 positive_float(retrigger[1], "retrigger heading tolerance"),
             )
         self.retrigger = retrigger
+        if replan is not None:
+            if not isinstance(replan, tuple | list) or len(replan) != 2:
+                raise TBGInputError(
+                    f"replan must be (position [m], heading [rad]) or None, got {replan!r}"
+                )
+            replan = (
+                positive_float(replan[0], "replan position threshold"),
+                positive_float(replan[1], "replan heading threshold"),
+            )
+            if noise is not None:
+                replan = (
+                    max(replan[0], REPLAN_SIGMAS * noise[0]),
+                    max(replan[1], REPLAN_SIGMAS * noise[1]),
+                )
+        self.replan = replan
+        self._replans = 0
+        self._dth_prev = 0.0  # the last tick's heading deviation from the reference, rad
         if isinstance(max_corrections, bool) or not isinstance(max_corrections, int):
             raise TBGInputError(f"max_corrections must be an integer, got {max_corrections!r}")
         if max_corrections < 1:
@@ -314,7 +379,7 @@ class TBGRobotController(Controller):
         if noise is not None and self.terminal_factor * noise[0] > r_term:
             r_term = self.terminal_factor * noise[0]
         st[S.RTERM] = r_term
-        st[S.FBT] = self.feedback_time
+        st[S.FBT] = self.feedback_time_used
         st[S.ALIGNT] = self.align_time
         st[S.LEARNREF] = 1.0 if self._learn_ref else 0.0
         st[S.B1F] = self.b1_floor
@@ -404,6 +469,7 @@ class TBGRobotController(Controller):
         st = self._st
         out = {name: int(st[slot]) for name, slot in S.COUNTERS}
         out["corrections_stopped"] = self._n_stopped
+        out["replans"] = self._replans
         return out
 
     @property
@@ -439,17 +505,23 @@ class TBGRobotController(Controller):
         for _, slot in S.COUNTERS:
             st[slot] = 0.0
         self._n_stopped = 0
+        self._replans = 0
         self._corrections_afresh()
         self._est_ready = False
         self._begin(t0, x, y, th, want)
 
-    def _begin(self, t0: float, x: float, y: float, th: float, tf: float) -> None:
+    def _begin(
+        self, t0: float, x: float, y: float, th: float, tf: float, keep: bool = False
+    ) -> None:
+        """A new run from goal-frame pose ``(x, y, th)`` at ``t0``, ``tf`` s long (``keep``:
+        the estimator's state too, the commands in flight and the learned gains)."""
         st = self._st
         if tf != self.clock.tf:
             self.clock = FastClock(tf, self.beta)
         self._tf = tf
         self._set_clock()  # (also undoes a re-timing of the last run by the governor)
         st[S.DEVP] = st[S.DEVQ] = st[S.DEVA] = 0.0
+        self._dth_prev = 0.0
         st[S.SATT] = 0.0  # no command held yet
         st[S.GOVX] = GOVERNOR_MAX * tf
         self.t0 = t0
@@ -483,7 +555,7 @@ class TBGRobotController(Controller):
         st[S.C1T], st[S.C1X], st[S.C1O] = -1.0, 1.0, 0.0  # the xi cache: (tau, xi, 1 - xi)
         st[S.C2T], st[S.C2X], st[S.C2O] = -1.0, 1.0, 0.0
         st[S.TIE] = 1e-12 * tf  # sample times this close are one time
-        if self._est_ready:
+        if self._est_ready and not keep:
             estimator.reset(st)
         self.runs += 1
 
@@ -617,7 +689,27 @@ class TBGRobotController(Controller):
         if has_odo:
             ov, ow = self._odometry(wheels, yaw_rate)
         restarted = False
-        if self.retrigger is not None:
+        rp = self.replan
+        if rp is not None and st[S.HASREF] != 0.0:
+            # a push: the estimate beyond a threshold off the reference, having jumped by
+            # half of it since the tick before (a robot that lags, slips or is stuck drifts
+            # off by the reference's motion in a tick, and is the governor's); the
+            # position's deviation is the last tick's estimate's, the heading's is now
+            dth = th - self._goal[2] - float(st[S.RTH])
+            if not -PI <= dth < PI:
+                dth = wrap(dth)
+            dth = abs(dth)
+            hjump = dth - self._dth_prev
+            self._dth_prev = dth
+            dev = float(st[S.DEVP])
+            if (
+                (dev > rp[0] and dev - float(st[S.DEVQ]) > 0.5 * rp[0]) or dth > rp[1]
+            ) and self._replans < MAX_REPLANS:
+                left = self.t0 + self.tf - t
+                if left >= REPLAN_MIN_TIME and left >= 5.0 * h:
+                    self._replan(t, self._local((x, y, th)), left)
+                    restarted = True
+        if self.retrigger is not None and not restarted:
             tf = self.tf
             if t - self.t0 + self.latency >= tf - 1e-9 * tf:
                 m = self._local((x, y, th))
@@ -736,6 +828,23 @@ class TBGRobotController(Controller):
         kv, kw = self.kv, self.kw
         self._begin(t, *m, n * h)
         self._st[S.KV], self._st[S.KW] = kv, kw  # the robot is the same one
+
+    def _replan(self, t: float, m: tuple[float, float, float], left: float) -> None:
+        """A new run from the goal-frame pose ``m`` at ``t`` (s) arriving ``left`` s later
+        (later if the limits need it), the estimator's state kept (a push mid-run)."""
+        want = left
+        if self.limits is not None:
+            lim = self.limits if self.headroom == 1.0 else self.limits.scaled(self.headroom)
+            feasible = lim.shortest_tf(self._world(m), self._goal, self.beta, self.robot)
+            if feasible > want:
+                self.delay += feasible - want
+                want = feasible
+        self._replans += 1
+        t_start = self.t0
+        self._begin(t, *m, want, keep=True)
+        # the run's clock starts now; the run itself (t0, and tf counted from it) is the
+        # one started by start(), as when the governor re-times it
+        self.t0 = t_start
 
     def hand_over(self, v: float, omega: float) -> None:
         """Take over a robot that is executing the command ``(v [m/s], omega [rad/s])``.

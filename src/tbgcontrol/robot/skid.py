@@ -176,6 +176,8 @@ class SkidSteerController:
         # the inner loop's governor off: this controller re-plans a run the robot left on
         # its own (against the run's timing, which the governor would move)
         kwargs.setdefault("governor", None)
+        # and its mid-run re-plan off: this controller re-plans the no-slip point's run
+        kwargs.setdefault("replan", None)
         self._make = (float(tf), beta, limits, kwargs)
         self.inner = self._inner(tf)
         #: model changes learned on-line (each a new run from where the robot is)

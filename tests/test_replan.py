@@ -1,0 +1,113 @@
+"""A push mid-run: the robot loop re-plans from where it was pushed, to the same arrival."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tbgcontrol import (
+    DifferentialDrive,
+    Limits,
+    LimitWarning,
+    TBGInputError,
+    TBGRobotController,
+    simulate,
+    wrap_angle,
+)
+
+
+def _end(run) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    p = run.pose_goal[-1]
+    return math.hypot(p[0], p[1]), abs(float(wrap_angle(p[2])))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    r=st.floats(0.5, 3.0),
+    phi=st.floats(-math.pi, math.pi),
+    th=st.floats(-math.pi, math.pi),
+    tf=st.floats(4.0, 10.0),
+    frac=st.floats(0.2, 0.75),
+    dth=st.floats(1.2, 3.1),
+    sign=st.sampled_from([-1.0, 1.0]),
+    rate=st.sampled_from([20.0, 50.0]),
+)
+def test_a_robot_turned_round_mid_run_arrives_on_time(  # type: ignore[no-untyped-def]
+    r, phi, th, tf, frac, dth, sign, rate
+) -> None:
+    # the unicycle is turned by 1.2-3.1 rad at 20-75 % of its run: it re-plans and is at
+    # the goal at the tf it was given (law (19) from any pose converges at its tf)
+    start = (r * math.cos(phi), r * math.sin(phi), th)
+    ctl = TBGRobotController(tf, 0.75)
+    run = simulate(ctl, start, rate=rate, push=(frac * tf, 0.0, 0.0, sign * dth))
+    e, h = _end(run)
+    assert e < 1e-4 and h < 1e-4, (e, h)
+    assert run.t[-1] == pytest.approx(tf) and ctl.tf == pytest.approx(tf)  # on time
+    assert ctl.stats["replans"] >= 1
+
+
+@pytest.mark.parametrize(
+    "push",
+    [(3.0, 0.0, 0.0, 1.5), (2.0, 0.0, 0.0, 2.8), (2.0, -0.5, 0.5, 0.0), (4.5, 0.15, 0.1, 0.0)],
+)
+def test_without_replan_the_tracking_alone_does_not_recover(push) -> None:  # type: ignore[no-untyped-def]
+    # the contrast: replan=None tracks the old design and ends centimetres to metres off
+    # after the larger pushes (a lateral 0.7 m one early is caught up by the feedback)
+    start = (-2.0, 1.0, 0.0)
+    on = TBGRobotController(6.0, 0.75)
+    off = TBGRobotController(6.0, 0.75, replan=None)
+    e_on, h_on = _end(simulate(on, start, rate=50, push=push))
+    e_off, h_off = _end(simulate(off, start, rate=50, push=push))
+    assert e_on < 1e-4 and h_on < 1e-4
+    assert on.stats["replans"] >= 1 and off.stats["replans"] == 0
+    if push[0] >= 3.0 or abs(push[3]) > 2.0:
+        assert e_off > 0.02 or h_off > math.radians(5.0), (e_off, h_off)
+
+
+def test_small_deviations_do_not_replan() -> None:
+    # a push below both thresholds is left to the feedback: no new run
+    ctl = TBGRobotController(6.0, 0.75)
+    run = simulate(ctl, (-2.0, 1.0, 0.0), rate=50, push=(2.0, 0.02, 0.02, 0.2))
+    assert ctl.stats["replans"] == 0 and ctl.runs == 1
+    assert _end(run)[0] < 1e-3
+
+
+def test_a_replan_the_limits_cannot_meet_arrives_later() -> None:
+    # turned round 1 s before the arrival, a robot with a wheel limit cannot make it in
+    # time: the new run is stretched (ctl.delay) and arrives on target then
+    robot = DifferentialDrive(0.05, 0.3)
+    lim = Limits(wheel_speed_max=30.0)
+    ctl = TBGRobotController(6.0, 0.75, robot=robot, limits=lim)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LimitWarning)  # the re-plan itself does not warn
+        ctl.start(0.0, (-2.0, 1.0, 0.0))
+    h = 0.02
+    from tbgcontrol.plant import arc
+
+    pose = (-2.0, 1.0, 0.0)
+    t, peak = 0.0, 0.0
+    while t < ctl.tf + 1.0 - 1e-9:
+        if abs(t - 5.0) < 1e-9:
+            pose = (pose[0], pose[1], pose[2] + 3.0)
+        v, w = ctl.sample_command(t, pose, h)
+        right, left = (v + 0.15 * w) / 0.05, (v - 0.15 * w) / 0.05
+        peak = max(peak, abs(right), abs(left))
+        pose = tuple(float(c) for c in arc(*pose, v, w, h))  # type: ignore[assignment]
+        t = round(t + h, 9)
+    assert ctl.stats["replans"] == 1 and ctl.delay > 0.0
+    assert ctl.tf == pytest.approx(6.0 + ctl.delay)
+    assert math.hypot(pose[0], pose[1]) < 1e-3 and abs(float(wrap_angle(pose[2]))) < 1e-3
+    assert peak <= 30.0 + 1e-9
+
+
+def test_replan_is_checked() -> None:
+    for bad in [(0.1,), (0.0, 1.0), (0.1, -1.0), "x", (math.nan, 1.0)]:
+        with pytest.raises(TBGInputError, match="replan"):
+            TBGRobotController(6.0, 0.75, replan=bad)  # type: ignore[arg-type]
+    # under declared noise the thresholds are at least 5 sigma
+    ctl = TBGRobotController(6.0, 0.75, noise=(0.05, 0.3))
+    assert ctl.replan == (pytest.approx(0.25), pytest.approx(1.5))
