@@ -67,15 +67,15 @@ __all__ = ["FEEDBACK_PERIODS", "LimitWarning", "TBGRobotController", "arc"]
 _EPS = B1_TIE_TOL
 #: no command exceeds this many times the designed run's peak speeds (``stats["bounded"]``)
 SANITY = 3.0
-#: mid-run, an estimate farther than this behind or aside the reference (m), or its heading
-#: farther off the reference's (rad), starts a new run from it to the same arrival
-#: (``replan``): a push. Tracking the old design instead, a unicycle pushed 7 cm 1.5 s
-#: before its arrival ended 46 mm and 33 deg off, one turned by 1.5 rad 2 s before 84 mm
-#: and 25 deg, one turned by 2.8 rad 4 s before 1.06 m and 139 deg (re-planned: the two
-#: turns to 1e-6 m; the 7 cm push, below the threshold, is the feedback's). At (0.05 m,
-#: 0.5 rad), without the jump condition, 4 of the physics bench's 504 two-wheel runs (a 20
-#: kg robot at 20 Hz with 1-2 ticks of latency lagging a fast turn) re-planned for no push
-#: and arrived 0.2-2.2 s late; at (0.1, 1.0) none
+#: mid-run, an estimate farther than this behind or aside the reference (m), having jumped
+#: there (a push), or its heading farther off the reference's (rad), starts a new run from
+#: it to the same arrival (``replan``). Tracking the old design instead, a unicycle pushed
+#: 7 cm 1.5 s before its arrival ended 46 mm and 33 deg off, one turned by 1.5 rad 2 s
+#: before 84 mm and 25 deg, one turned by 2.8 rad 4 s before 1.06 m and 139 deg
+#: (re-planned: the two turns to 1e-6 m; the 7 cm push, below the threshold, is the
+#: feedback's). At (0.05 m, 0.5 rad), without the jump condition, 4 of the physics bench's
+#: 504 two-wheel runs (a 20 kg robot at 20 Hz with 1-2 ticks of latency lagging a fast
+#: turn) re-planned for no push and arrived 0.2-2.2 s late; at (0.1, 1.0) none
 REPLAN = (0.1, 1.0)
 #: ... with at least this long (s, and 5 periods) left before the arrival
 REPLAN_MIN_TIME = 0.5
@@ -112,6 +112,16 @@ GOVERNOR = 0.01
 GOVERNOR_SIGMAS = 3.0
 
 
+def _position_heading(value: Any, name: str, what: str) -> tuple[float, float]:
+    """``value`` as a ``(position [m], heading [rad])`` pair of positive numbers."""
+    if not isinstance(value, tuple | list) or len(value) != 2:
+        raise TBGInputError(f"{name} must be (position [m], heading [rad]), got {value!r}")
+    return (
+        positive_float(value[0], f"{name} position {what}"),
+        positive_float(value[1], f"{name} heading {what}"),
+    )
+
+
 @register
 class TBGRobotController(Controller):
     """The TBG law for a robot's control loop: ``start``, then ``sample_command`` each tick.
@@ -141,10 +151,11 @@ class TBGRobotController(Controller):
     terminal_factor : float
         Terminal distance in units of ``sigma_xy`` under noise. Default 10.
     replan : (float, float) or None
-        ``(position [m], heading [rad])``: before ``tf``, an estimate farther than either
-        from the reference the run tracks (behind or aside it; off its heading), having
-        jumped by half of it since the tick before (a push; a robot that drifts off, lagging
-        or stuck, is the governor's), starts a new run from there, arriving when the run
+        ``(position [m], heading [rad])``: before ``tf``, an estimate farther than the
+        first behind or aside the reference the run tracks, having jumped by half of it
+        since the tick before (a push; a robot that drifts off, lagging or stuck, is the
+        governor's), or whose heading is farther than the second off the reference's,
+        starts a new run from there, arriving when the run
         would have (later only if the limits need it), with at least ``REPLAN_MIN_TIME`` =
         0.5 s (and 5 periods) left and at most ``MAX_REPLANS`` = 3 times a start
         (``stats["replans"]``). Under declared noise at least ``REPLAN_SIGMAS`` = 5
@@ -317,24 +328,10 @@ class TBGRobotController(Controller):
         # start without noise (under declared noise the reference is not learned on)
         self._learn_ref = self.track and noise is None
         if retrigger is not None:
-            if not isinstance(retrigger, tuple | list) or len(retrigger) != 2:
-                raise TBGInputError(
-                    f"retrigger must be (position [m], heading [rad]), got {retrigger!r}"
-                )
-            retrigger = (
-                positive_float(retrigger[0], "retrigger position tolerance"),
-                positive_float(retrigger[1], "retrigger heading tolerance"),
-            )
+            retrigger = _position_heading(retrigger, "retrigger", "tolerance")
         self.retrigger = retrigger
         if replan is not None:
-            if not isinstance(replan, tuple | list) or len(replan) != 2:
-                raise TBGInputError(
-                    f"replan must be (position [m], heading [rad]) or None, got {replan!r}"
-                )
-            replan = (
-                positive_float(replan[0], "replan position threshold"),
-                positive_float(replan[1], "replan heading threshold"),
-            )
+            replan = _position_heading(replan, "replan", "threshold")
             if noise is not None:
                 replan = (
                     max(replan[0], REPLAN_SIGMAS * noise[0]),
@@ -342,7 +339,6 @@ class TBGRobotController(Controller):
                 )
         self.replan = replan
         self._replans = 0
-        self._dth_prev = 0.0  # the last tick's heading deviation from the reference, rad
         if isinstance(max_corrections, bool) or not isinstance(max_corrections, int):
             raise TBGInputError(f"max_corrections must be an integer, got {max_corrections!r}")
         if max_corrections < 1:
@@ -521,7 +517,6 @@ class TBGRobotController(Controller):
         self._tf = tf
         self._set_clock()  # (also undoes a re-timing of the last run by the governor)
         st[S.DEVP] = st[S.DEVQ] = st[S.DEVA] = 0.0
-        self._dth_prev = 0.0
         st[S.SATT] = 0.0  # no command held yet
         st[S.GOVX] = GOVERNOR_MAX * tf
         self.t0 = t0
@@ -691,19 +686,18 @@ class TBGRobotController(Controller):
         restarted = False
         rp = self.replan
         if rp is not None and st[S.HASREF] != 0.0:
-            # a push: the estimate beyond a threshold off the reference, having jumped by
-            # half of it since the tick before (a robot that lags, slips or is stuck drifts
-            # off by the reference's motion in a tick, and is the governor's); the
-            # position's deviation is the last tick's estimate's, the heading's is now
+            # a push: the estimate beyond the threshold off the reference, having jumped
+            # by half of it since the tick before (a robot that lags, slips or is stuck
+            # drifts off by the reference's motion in a tick, and is the governor's), or
+            # its heading beyond the threshold off the reference's (a robot that turned
+            # round: a new run from there is what the law is for); the position's
+            # deviation is the last tick's estimate's, the heading's is now
             dth = th - self._goal[2] - float(st[S.RTH])
             if not -PI <= dth < PI:
                 dth = wrap(dth)
-            dth = abs(dth)
-            hjump = dth - self._dth_prev
-            self._dth_prev = dth
             dev = float(st[S.DEVP])
             if (
-                (dev > rp[0] and dev - float(st[S.DEVQ]) > 0.5 * rp[0]) or dth > rp[1]
+                (dev > rp[0] and dev - float(st[S.DEVQ]) > 0.5 * rp[0]) or abs(dth) > rp[1]
             ) and self._replans < MAX_REPLANS:
                 left = self.t0 + self.tf - t
                 if left >= REPLAN_MIN_TIME and left >= 5.0 * h:
