@@ -123,3 +123,14 @@ def test_bad_parameters(tf: object, beta: object, needle: str) -> None:
     with pytest.raises(TBGInputError, match=needle):
         TimeBaseGenerator(tf, beta)  # type: ignore[arg-type]
     assert issubclass(TBGInputError, ValueError)
+
+
+@pytest.mark.parametrize("tf", [1e-9, 0.5, 1e9])
+@pytest.mark.parametrize("t", [8.98846567e307, 1.7976931348623157e308, -1.7976931348623157e308])
+def test_times_near_the_float_maximum_are_the_ends(tf: float, t: float) -> None:
+    # t / tf overflows there (a fuzz example: tf 0.5, t 9e307): no warning, the clip's end
+    tb = TimeBaseGenerator(tf, 0.5)
+    for arg in (t, np.array([t, 0.25 * tf])):
+        xi = np.atleast_1d(tb.xi(arg))
+        assert xi[0] == (0.0 if t > 0 else 1.0)
+        assert np.atleast_1d(tb.gain(arg))[0] == (-np.inf if t > 0 else 0.0)

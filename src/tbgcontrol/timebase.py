@@ -192,7 +192,8 @@ class TimeBaseGenerator:
         if np.any(np.isnan(tt)):
             raise TBGInputError(f"t must not be NaN, got {t!r}")
         a = self.a
-        u = np.clip(tt / self.tf, 0.0, 1.0)
+        with np.errstate(over="ignore"):  # (|t| near the float maximum: the clip's end)
+            u = np.clip(tt / self.tf, 0.0, 1.0)
         early = u <= 0.5
         xi = np.empty_like(u)
         om = np.empty_like(u)
@@ -200,7 +201,8 @@ class TimeBaseGenerator:
         om_early = inverse_ibeta_symmetric(a, u[early])
         om[early] = om_early
         xi[early] = 1.0 - om_early
-        tau = np.clip((self.tf - tt[~early]) / self.tf, 0.0, 1.0)
+        with np.errstate(over="ignore"):
+            tau = np.clip((self.tf - tt[~early]) / self.tf, 0.0, 1.0)
         xi_late = inverse_ibeta_symmetric(a, tau)
         xi[~early] = xi_late
         om[~early] = 1.0 - xi_late
