@@ -155,12 +155,12 @@ class TBGRobotController(Controller):
         first behind or aside the reference the run tracks, having jumped by half of it
         since the tick before (a push; a robot that drifts off, lagging or stuck, is the
         governor's), or whose heading is farther than the second off the reference's,
-        starts a new run from there, arriving when the run
-        would have (later only if the limits need it), with at least ``REPLAN_MIN_TIME`` =
-        0.5 s (and 5 periods) left and at most ``MAX_REPLANS`` = 3 times a start
-        (``stats["replans"]``). Under declared noise at least ``REPLAN_SIGMAS`` = 5
-        standard deviations. Default ``REPLAN`` = (0.1, 1.0); None: off (the feedback alone
-        brings the robot back to the design).
+        starts a new run from there, arriving when the run would have (later only if the
+        limits need it), with at least ``REPLAN_MIN_TIME`` = 0.5 s (and 5 periods) left
+        and at most ``MAX_REPLANS`` = 3 times a start (``stats["replans"]``). Under
+        declared noise at least ``REPLAN_SIGMAS`` = 5 standard deviations. Default
+        ``REPLAN`` = (0.1, 1.0); None: off (the feedback alone brings the robot back to the
+        design).
     retrigger : (float, float), optional
         ``(position [m], heading [rad])``: after ``tf``, a pose pushed farther than either
         from the goal starts a new run (``tf`` from :func:`plan` with ``limits``).
@@ -179,10 +179,9 @@ class TBGRobotController(Controller):
     feedback_time : float
         Time constant of the terminal and alignment feedback, s (at least 2.5 periods,
         and at least the time the wheels need at ``limits.wheel_accel_max`` to change their
-        speed by ``FEEDBACK_WHEEL_SPEED`` = 4 rad/s, up to twice ``feedback_time``:
-        :attr:`feedback_time_used`; the
-        reference tracking uses 0.75 of it, at least 1.5 periods, while the limits are far
-        and no noise is declared).
+        speed by ``FEEDBACK_WHEEL_SPEED`` = 3.2 rad/s, up to twice ``feedback_time``:
+        :attr:`feedback_time_used`; the reference tracking uses 0.75 of it, at least 1.5
+        periods, while the limits are far and no noise is declared).
     learn_slip : bool
         Learn the effective speed and turn gains on-line. Default True.
     slip_lag : float
