@@ -144,6 +144,29 @@ class RobotSpec:
         )
 
 
+def _diffbot_parts(
+    mass: float,
+    wheel_radius: float,
+    track: float,
+    wheel_mass: float,
+    wheel_width: float,
+    length: float,
+    height: float,
+) -> tuple[float, float, float, float, float, float, float, float]:
+    """The solid parts of :func:`diffbot_urdf`'s robot: the body's width (m) and its
+    inertias ``ixx, iyy, izz`` about its centre (a box), a wheel's inertia about a
+    diameter and about its axle (a cylinder), the caster's radius (m) and inertia (a
+    sphere of :data:`CASTER_MASS`); inertias in kg m^2."""
+    width = track - wheel_width - 0.01
+    ixx = mass * (width**2 + height**2) / 12.0
+    iyy = mass * (length**2 + height**2) / 12.0
+    izz = mass * (length**2 + width**2) / 12.0
+    wi_a = wheel_mass * (3 * wheel_radius**2 + wheel_width**2) / 12.0
+    wi_c = 0.5 * wheel_mass * wheel_radius**2
+    caster_r = 0.5 * wheel_radius
+    return width, ixx, iyy, izz, wi_a, wi_c, caster_r, 0.4 * CASTER_MASS * caster_r**2
+
+
 def diffbot_urdf(
     mass: float = 8.0,
     wheel_radius: float = 0.05,
@@ -172,18 +195,13 @@ def diffbot_urdf(
 
     The base link's origin is the axle centre, at wheel height.
     """
-    width = track - wheel_width - 0.01
+    width, ixx, iyy, izz, wi_a, wi_c, caster_r, ci = _diffbot_parts(
+        mass, wheel_radius, track, wheel_mass, wheel_width, length, height
+    )
     box_z = 0.5 * height
-    ixx = mass * (width**2 + height**2) / 12.0
-    iyy = mass * (length**2 + height**2) / 12.0
-    izz = mass * (length**2 + width**2) / 12.0
     wr, ww = wheel_radius, wheel_width
-    wi_a = wheel_mass * (3 * wr**2 + ww**2) / 12.0
-    wi_c = 0.5 * wheel_mass * wr**2
-    caster_r = 0.5 * wr
     caster_z = -(wr - caster_r)
     cm = CASTER_MASS
-    ci = 0.4 * cm * caster_r**2
 
     def wheel(side: str, y: float) -> str:
         return f"""
@@ -300,10 +318,11 @@ def _diffbot_dynamics(g: dict[str, float]) -> tuple[float, float, float, float, 
     rolling over at ``g w / z`` (``w`` the triangle's half-width at ``x``).
     """
     m, r, b = g["mass"], g["wheel_radius"], g["track"]
-    wm, ww, c = g["wheel_mass"], g["wheel_width"], g["caster_offset"]
-    length, height, d = g["length"], g["height"], g["com_offset"]
-    width = b - ww - 0.01
-    cr = 0.5 * r
+    wm, c = g["wheel_mass"], g["caster_offset"]
+    height, d = g["height"], g["com_offset"]
+    _, _, _, izz, wi_a, wi_c, cr, ci = _diffbot_parts(
+        m, r, b, wm, g["wheel_width"], g["length"], height
+    )
     total = m + 2.0 * wm + CASTER_MASS
     x = (m * d - CASTER_MASS * c) / total
     z = (m * (r + 0.5 * height) + 2.0 * wm * r + CASTER_MASS * cr) / total
@@ -312,14 +331,9 @@ def _diffbot_dynamics(g: dict[str, float]) -> tuple[float, float, float, float, 
             f"com_offset {d!r} puts the centre of mass at {x:.3f} m, outside the wheels "
             f"and the caster (in (-{c!r}, 0)): the robot does not stand"
         )
-    yaw = (
-        m * (length**2 + width**2) / 12.0
-        + m * d * d
-        + 2.0 * (wm * (3.0 * r * r + ww * ww) / 12.0 + wm * (0.5 * b) ** 2)
-        + CASTER_MASS * (0.4 * cr * cr + c * c)
-    )
+    yaw = izz + m * d * d + 2.0 * (wi_a + wm * (0.5 * b) ** 2) + ci + CASTER_MASS * c * c
     tip = G * min(-x, x + c) / z
-    return total, yaw, 0.5 * wm * r * r, tip, G * 0.5 * b * (1.0 + x / c) / z
+    return total, yaw, wi_c, tip, G * 0.5 * b * (1.0 + x / c) / z
 
 
 #: the yaw-rate loop of :func:`husky` with ``yaw_servo=True``: (kp, ki [1/s], rate [Hz])
