@@ -183,6 +183,19 @@ def test_controller_b1_floor_warns() -> None:
     assert math.isfinite(v) and math.isfinite(w)
 
 
+@pytest.mark.parametrize("floor", [0.0, -1e-4, 1.0, 2.0, math.nan, math.inf])
+def test_b1_floor_outside_the_open_unit_interval_is_refused(floor: float) -> None:
+    """|b1| <= 1 (a cosine): a floor of 1 or more would replace every b1, 0 or less none."""
+    from tbgcontrol import TBGRobotController
+
+    for make in (
+        lambda: TBGController(TimeBaseGenerator(1.0, 0.75), b1_floor=floor),
+        lambda: TBGRobotController(4.0, 0.75, b1_floor=floor),
+    ):
+        with pytest.raises(TBGInputError, match="b1_floor"):
+            make()
+
+
 def test_xi_nan_is_clean() -> None:
     tb = TimeBaseGenerator(1.0, 0.75)
     for t in (math.nan, np.nan, np.float64("nan")):

@@ -142,7 +142,15 @@ def test_push_after_arrival_starts_a_new_planned_run() -> None:
     before = res.pose_goal[np.searchsorted(res.t, 5.0) : np.searchsorted(res.t, 6.0)]
     assert np.abs(before).max() <= 1e-6  # held at the goal until the push
     assert loop.t0 == pytest.approx(6.0)
-    expected = plan(np.array([0.2, -0.1, 0.3]), beta=0.75, v_max=1.0, omega_max=2.0).tf
+    # the corrective run is the shortest one within a share of each limit (room for the
+    # feedback: planned at the limits themselves a physical robot falls behind)
+    from tbgcontrol.robot.loop import CORRECTIVE_SHARE
+
+    share = CORRECTIVE_SHARE
+    assert 0.0 < share < 1.0
+    expected = plan(
+        np.array([0.2, -0.1, 0.3]), beta=0.75, v_max=1.0 * share, omega_max=2.0 * share
+    ).tf
     assert expected <= loop.tf < expected + 1.0 / RATE + 1e-9
     assert round(loop.tf * RATE) == pytest.approx(loop.tf * RATE, abs=1e-9)
     e_pos, e_head = final_errors(res)

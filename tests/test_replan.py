@@ -111,3 +111,57 @@ def test_replan_is_checked() -> None:
     # under declared noise the thresholds are at least 5 sigma
     ctl = TBGRobotController(6.0, 0.75, noise=(0.05, 0.3))
     assert ctl.replan == (pytest.approx(0.25), pytest.approx(1.5))
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    r=st.floats(0.5, 3.0),
+    phi=st.floats(-math.pi, math.pi),
+    th=st.floats(-math.pi, math.pi),
+    tf=st.floats(4.0, 10.0),
+    frac=st.floats(0.5, 0.92),
+    d=st.floats(0.01, 0.09),
+    a=st.floats(-math.pi, math.pi),
+    dth=st.floats(-0.6, 0.6),
+    rate=st.sampled_from([20.0, 50.0]),
+)
+def test_a_small_push_late_in_the_run_is_never_made_worse(  # type: ignore[no-untyped-def]
+    r, phi, th, tf, frac, d, a, dth, rate
+) -> None:
+    # a push below the re-plan's thresholds (1-9 cm, up to 0.6 rad) with 0.6 s or more
+    # left: the tracking brings the robot back (the same as without re-plans), or, once
+    # the reference has (nearly) arrived with the robot still off it, a new run does, and
+    # a new run is law (19) from where the robot is: exact at the tf it was given
+    t_push = min(frac * tf, tf - 0.6)
+    t_push = math.floor(t_push * rate) / rate
+    start = (r * math.cos(phi), r * math.sin(phi), th)
+    push = (t_push, d * math.cos(a), d * math.sin(a), dth)
+    on = TBGRobotController(tf, 0.75)
+    off = TBGRobotController(tf, 0.75, replan=None)
+    e_on, h_on = _end(simulate(on, start, rate=rate, push=push))
+    e_off, h_off = _end(simulate(off, start, rate=rate, push=push))
+    assert on.tf == pytest.approx(tf)  # on time
+    if on.stats["replans"]:
+        assert e_on < 1e-4 and h_on < 1e-4, (e_on, h_on)
+    else:
+        assert (e_on, h_on) == (pytest.approx(e_off, abs=1e-9), pytest.approx(h_off, abs=1e-9))
+
+
+@pytest.mark.parametrize(
+    ("tf", "start", "push"),
+    [
+        (4.1, (-2.0, 1.0, 0.0), (3.44, 0.0075, 0.058, 0.05)),
+        (6.0, (-2.0, 1.0, 0.0), (4.5, 0.05, 0.05, 0.0)),
+        (9.3, (1.5, -1.0, 2.0), (8.34, 0.024, -0.05, 0.11)),
+    ],
+)
+def test_a_late_push_is_replanned_once_the_reference_has_arrived(tf, start, push) -> None:  # type: ignore[no-untyped-def]
+    # the contrast: tracking alone ends centimetres off (its lateral correction scales
+    # with the reference's speed, gone at the end), the re-plan on target
+    on = TBGRobotController(tf, 0.75)
+    off = TBGRobotController(tf, 0.75, replan=None)
+    e_on, h_on = _end(simulate(on, start, rate=50, push=push))
+    e_off, h_off = _end(simulate(off, start, rate=50, push=push))
+    assert on.stats["replans"] == 1 and on.tf == pytest.approx(tf)
+    assert e_on < 1e-4 and h_on < 1e-4, (e_on, h_on)
+    assert e_off > 0.01, (e_off, h_off)

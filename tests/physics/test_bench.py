@@ -299,3 +299,33 @@ def test_braking_beyond_the_tip_acceleration_tips_the_robot(factor, tips) -> Non
         v = np.gradient(res.pose[:, 0], res.t)
         assert -np.gradient(v, res.t)[50:350].mean() == pytest.approx(a, rel=0.15)
     assert (pitch > 10.0) if tips else (pitch < 2.0), pitch
+
+
+@pytest.mark.slow
+def test_a_corrective_run_within_half_the_limits_arrives_where_one_at_them_misses() -> None:
+    # a corrective run (retrigger) is planned within CORRECTIVE_SHARE of each limit: the
+    # shortest run at the declared limits themselves leaves the feedback nothing, and the
+    # robot falls behind on the bench (from a push to (0.3, 0.2, 0): 19 cm, 52 deg off)
+    import warnings
+
+    from tbgcontrol import DifferentialDrive, LimitWarning, TBGRobotController
+    from tbgcontrol.robot.loop import CORRECTIVE_SHARE
+
+    spec = diffbot()
+    lim = spec.limits()
+    robot = DifferentialDrive(spec.wheel_radius, spec.track)
+    start = (0.3, 0.2, 0.0)
+    out = {}
+    with Bench(spec) as bench:
+        for share in (1.0, CORRECTIVE_SHARE):
+            tf = lim.scaled(share).shortest_tf(start, (0.0, 0.0, 0.0), 0.75, robot)
+            ctl = TBGRobotController(tf, 0.75, robot=robot, limits=lim, governor=None)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", LimitWarning)  # from the settled start
+                res = bench.run(ctl, start, 50.0)
+            assert ctl.delay < 0.01  # stretched by at most that (the start settles)
+            out[share] = res.summary()
+            assert out[share]["peak_wheel"] <= spec.wheel_speed_max + 1e-9
+    assert out[1.0]["pos_tf2"] > 50.0  # mm
+    s = out[CORRECTIVE_SHARE]
+    assert s["pos_tf2"] <= 5.0 and s["head_tf2"] <= 0.5 and s["pos_end"] <= 5.0

@@ -8,7 +8,7 @@ from typing import Any
 
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, positive_float
+from .._validate import FloatArray, open_unit
 from ..clock import FastClock
 from ..errors import SingularPoseWarning, TBGInputError
 from ..law import B1_FLOOR, law19, law19_scalar
@@ -30,7 +30,8 @@ class TBGController(Controller):
     goal : array_like, shape (3,)
         Goal pose (m, m, rad), world frame.
     b1_floor : float
-        Smallest ``|b1|`` used in ``v = r xi'/(b1 xi)``; default 1e-4. A start that has to
+        Smallest ``|b1|`` used in ``v = r xi'/(b1 xi)``, in (0, 1) (``|b1| <= 1``: a
+        floor of 1 or more would replace every ``b1``); default 1e-4. A start that has to
         climb out of ``|b1| < b1_floor`` ends with ``r / (r0 xi)`` off 1 by about
         ``b1_floor**2 / 2`` (5e-9 at the default), and the command at a singular pose is
         bounded by ``r |xi'/xi| / b1_floor``.
@@ -91,7 +92,7 @@ class TBGController(Controller):
         if not isinstance(tbg, TimeBaseGenerator):
             raise TypeError(f"tbg must be a TimeBaseGenerator, got {tbg!r}")
         self.tbg = tbg
-        self.b1_floor = positive_float(b1_floor, "b1_floor")
+        self.b1_floor = open_unit(b1_floor, "b1_floor")
         self._clock = FastClock(tbg.tf, tbg.beta)
         g = self.goal
         self._g = (float(g[0]), float(g[1]), float(g[2]), math.cos(g[2]), math.sin(g[2]))

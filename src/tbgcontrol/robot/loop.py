@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, finite_float, nonnegative_float, positive_float
+from .._validate import FloatArray, finite_float, nonnegative_float, open_unit, positive_float
 from ..clock import FastClock
 from ..controllers.base import Controller, register
 from ..errors import TBGInputError
@@ -83,6 +83,18 @@ REPLAN_MIN_TIME = 0.5
 MAX_REPLANS = 3
 #: ... under declared noise, at least this many standard deviations
 REPLAN_SIGMAS = 5.0
+#: near the end: an estimate farther than this (m) from a reference that has (nearly)
+#: arrived (within ``FINISH_REF_FRACTION`` of that distance of the goal) starts a new run
+#: from it to the same arrival too, if the limits let one arrive then (``replan`` on; under
+#: declared noise at least ``REPLAN_SIGMAS`` standard deviations). The reference tracking
+#: cannot close such an offset: its lateral term scales with the reference's speed, which
+#: is gone. On the physics bench a light narrow robot (5 kg, track 0.2 m, beta 0.85, from
+#: behind the goal facing away, 20 Hz, one tick of latency) reversed its final spin at its
+#: wheels' rate limit, slid 4 cm back on its tyres, and ended 21 mm aside the goal
+FINISH_REPLAN = 0.005
+FINISH_REF_FRACTION = 0.25
+#: ... stretched by the limits to at most this many times the time left
+FINISH_STRETCH = 1.5
 #: the feedback's time constant is at least the time the wheels take, at the declared
 #: ``wheel_accel_max``, to change their speed by this much, rad/s (up to
 #: ``FEEDBACK_SLOW_MAX`` times ``feedback_time``): a feedback faster than its wheels can
@@ -102,6 +114,11 @@ FEEDBACK_SLOW_MAX = 2.0
 #: 3-7 cm; so past 3, correcting stops at the first end closer than all before it (at most
 #: 9 in a row)
 MAX_CORRECTIONS = 3
+#: a corrective run (``retrigger``) with limits is as short as this share of each limit
+#: (of ``headroom``'s) allows: planned at the limits themselves, a push of the physics
+#: bench's two-wheel robot to (0.3, 0.2, 0) gave a 1.48 s run that the clamp held on 98
+#: of its 125 ticks, ending 14 cm and 54 deg off; at half, 2.1 s, it ended 0.4 mm off
+CORRECTIVE_SHARE = 0.5
 #: under declared noise, a start closer than this many ``sigma_xy`` to the goal position is
 #: a turn on the spot (the position error is left to the terminal feedback)
 SPOT_SIGMAS = 3.0
@@ -137,7 +154,7 @@ class TBGRobotController(Controller):
     robot : DifferentialDrive, optional
         Wheel geometry (geometric radius and track): :meth:`wheel_speeds`, wheel limits.
     b1_floor : float
-        Floor on ``|b1|`` in :meth:`command` (law (19) itself).
+        Floor on ``|b1|`` in :meth:`command` (law (19) itself), in (0, 1).
     limits : Limits, optional
         The robot's limits. At :meth:`start` a ``tf`` too short for them is stretched
         (a :class:`LimitWarning`; :attr:`delay` is the arrival delay, s); every command is
@@ -158,12 +175,18 @@ class TBGRobotController(Controller):
         starts a new run from there, arriving when the run would have (later only if the
         limits need it), with at least ``REPLAN_MIN_TIME`` = 0.5 s (and 5 periods) left
         and at most ``MAX_REPLANS`` = 3 times a start (``stats["replans"]``). Under
-        declared noise at least ``REPLAN_SIGMAS`` = 5 standard deviations. Default
+        declared noise at least ``REPLAN_SIGMAS`` = 5 standard deviations. So does an
+        estimate more than ``FINISH_REPLAN`` = 5 mm from a reference that has nearly
+        arrived (within a quarter of that of the goal), if the limits let the new run
+        arrive within ``FINISH_STRETCH`` = 1.5 times the time left: the tracking cannot
+        close such an offset any more. Default
         ``REPLAN`` = (0.1, 1.0); None: off (the feedback alone brings the robot back to the
         design).
     retrigger : (float, float), optional
         ``(position [m], heading [rad])``: after ``tf``, a pose pushed farther than either
-        from the goal starts a new run (``tf`` from :func:`plan` with ``limits``).
+        from the goal starts a new run (with ``limits``: the shortest ``tf`` within
+        ``CORRECTIVE_SHARE`` = half of each limit, which leaves the feedback the rest;
+        without: ``tf``).
     max_corrections : int
         With ``retrigger``: after this many corrective runs in a row that each end beyond
         the tolerance (a plant the model misses: it would correct for ever), no more once
@@ -345,7 +368,7 @@ class TBGRobotController(Controller):
         self.max_corrections = max_corrections
         self._n_stopped = 0  # times correcting stopped since start
         self._corrections_afresh()
-        self.b1_floor = positive_float(b1_floor, "b1_floor")
+        self.b1_floor = open_unit(b1_floor, "b1_floor")
         super().__init__(goal)
         g = self.goal
         self._goal = (float(g[0]), float(g[1]), float(g[2]))
@@ -466,6 +489,12 @@ class TBGRobotController(Controller):
         out["corrections_stopped"] = self._n_stopped
         out["replans"] = self._replans
         return out
+
+    @property
+    def replans(self) -> int:
+        """Runs started mid-run from where the robot was (``replan``) since :meth:`start`
+        (``stats["replans"]``)."""
+        return self._replans
 
     @property
     def corrections(self) -> int:
@@ -695,13 +724,14 @@ class TBGRobotController(Controller):
             if not -PI <= dth < PI:
                 dth = wrap(dth)
             dev = float(st[S.DEVP])
-            if (
-                (dev > rp[0] and dev - float(st[S.DEVQ]) > 0.5 * rp[0]) or abs(dth) > rp[1]
-            ) and self._replans < MAX_REPLANS:
+            if self._replans < MAX_REPLANS:
                 left = self.t0 + self.tf - t
                 if left >= REPLAN_MIN_TIME and left >= 5.0 * h:
-                    self._replan(t, self._local((x, y, th)), left)
-                    restarted = True
+                    m = self._local((x, y, th))
+                    if (dev > rp[0] and dev - float(st[S.DEVQ]) > 0.5 * rp[0]) or abs(dth) > rp[1]:
+                        restarted = self._replan(t, m, left)
+                    elif self._finish_off():
+                        restarted = self._replan(t, m, left, stretch=FINISH_STRETCH)
         if self.retrigger is not None and not restarted:
             tf = self.tf
             if t - self.t0 + self.latency >= tf - 1e-9 * tf:
@@ -812,8 +842,11 @@ class TBGRobotController(Controller):
         want = self.tf_nominal
         if self.limits is not None:
             world = self._world(m)
-            lim = self.limits if self.headroom == 1.0 else self.limits.scaled(self.headroom)
-            feasible = lim.shortest_tf(world, self._goal, self.beta, self.robot)
+            lim = self.limits.scaled(self.headroom * CORRECTIVE_SHARE)
+            try:
+                feasible = lim.shortest_tf(world, self._goal, self.beta, self.robot)
+            except TBGInputError:  # b1 = 0 with beta < 3/4 and a wheel acceleration limit
+                feasible = 0.0
             if feasible > 0.0:
                 want = feasible
         n = max(2, math.ceil(want / h * (1.0 - 1e-12)))
@@ -822,14 +855,41 @@ class TBGRobotController(Controller):
         self._begin(t, *m, n * h)
         self._st[S.KV], self._st[S.KW] = kv, kw  # the robot is the same one
 
-    def _replan(self, t: float, m: tuple[float, float, float], left: float) -> None:
+    def _finish_off(self) -> bool:
+        """Whether the estimate (the last tick's, goal frame) is more than
+        ``FINISH_REPLAN`` m (or the declared noise's ``REPLAN_SIGMAS``) from a reference
+        that has nearly arrived (not on a turn on the spot: its reference is the goal)."""
+        st = self._st
+        if st[S.R0] == 0.0:
+            return False
+        rx, ry = float(st[S.RX]), float(st[S.RY])
+        d = math.hypot(float(st[S.EX]) - rx, float(st[S.EY]) - ry)
+        tol = (
+            FINISH_REPLAN
+            if self.noise is None
+            else max(FINISH_REPLAN, REPLAN_SIGMAS * self.noise[0])
+        )
+        return d > tol and math.hypot(rx, ry) < FINISH_REF_FRACTION * d
+
+    def _replan(
+        self, t: float, m: tuple[float, float, float], left: float, stretch: float = math.inf
+    ) -> bool:
         """A new run from the goal-frame pose ``m`` at ``t`` (s) arriving ``left`` s later
-        (later if the limits need it), the estimator's state kept (a push mid-run)."""
+        (later if the limits need it), the estimator's state kept (a push mid-run).
+
+        ``stretch``: only if the limits let the new run arrive within ``stretch * left``.
+        Returns whether it started one (not from a start the plan refuses: ``b1 = 0``
+        with ``beta < 3/4`` and a wheel acceleration limit)."""
         want = left
         if self.limits is not None:
             lim = self.limits if self.headroom == 1.0 else self.limits.scaled(self.headroom)
-            feasible = lim.shortest_tf(self._world(m), self._goal, self.beta, self.robot)
+            try:
+                feasible = lim.shortest_tf(self._world(m), self._goal, self.beta, self.robot)
+            except TBGInputError:
+                return False
             if feasible > want:
+                if feasible > stretch * want:
+                    return False
                 self.delay += feasible - want
                 want = feasible
         self._replans += 1
@@ -838,6 +898,7 @@ class TBGRobotController(Controller):
         # the run's clock starts now; the run itself (t0, and tf counted from it) is the
         # one started by start(), as when the governor re-times it
         self.t0 = t_start
+        return True
 
     def hand_over(self, v: float, omega: float) -> None:
         """Take over a robot that is executing the command ``(v [m/s], omega [rad/s])``.
