@@ -192,16 +192,31 @@ def _quiet_exit() -> None:
     sys.unraisablehook = lambda info: None
 
 
+#: The modules whose deprecation warnings ``tbg`` shows: its own (a third party's, such as
+#: lark's "module 'sre_parse' is deprecated" under ``tbg ros``, are for its developers).
+OWN_MODULES = r"tbgcontrol(\.|$)"
+
+
+def _warning_filters() -> None:
+    """Show every warning once per place (the library's, numpy's RuntimeWarnings), except
+    (pending) deprecation warnings raised from modules other than tbgcontrol's."""
+    warnings.simplefilter("default")
+    for category in (DeprecationWarning, PendingDeprecationWarning):
+        warnings.filterwarnings("ignore", category=category)
+        warnings.filterwarnings("default", category=category, module=OWN_MODULES)
+
+
 @contextlib.contextmanager
 def _one_line_warnings() -> Iterator[None]:
-    """Every warning (the library's, numpy's) as one line ``tbg: warning: ...`` on stderr."""
+    """Every warning shown (see :func:`_warning_filters`) as one line ``tbg: warning: ...``
+    on stderr."""
 
     def show(message: Warning | str, *_: Any, **__: Any) -> None:
         text = str(message).replace("\n", " ")
         print(f"tbg: warning: {text}", file=sys.stderr)
 
     with warnings.catch_warnings():
-        warnings.simplefilter("default")
+        _warning_filters()
         warnings.showwarning = show
         yield
 

@@ -41,6 +41,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
+import errno
 import math
 import os
 import re
@@ -253,13 +254,6 @@ def controller_from_args(args: argparse.Namespace) -> tuple[Controller, float]:
     return ctrl, positive_float(t_end, "--t-end")
 
 
-def check_out(path: str | None, suffixes: Sequence[str], flag: str) -> Path | None:
-    """Older form of :func:`output_file` (an existing file is replaced, as before)."""
-    if path is None:
-        return None
-    return check_output_file(path, flag, suffixes, force=True)
-
-
 # -- budgets: estimated from the arguments, checked before any work ----------------------------
 MAX_ROWS = 10_000_000
 MAX_MEMORY_GIB = 2.0
@@ -366,25 +360,68 @@ def output_file(
     inputs: Sequence[str | Path | None] = (),
 ) -> Path | None:
     """The file named by ``flag`` (``None`` if not given), checked before any work (see
-    :func:`tbgcontrol.io.check_output_file`); replaced if it exists only with ``--force``."""
+    :func:`tbgcontrol.io.check_output_file`); replaced if it exists only with ``--force``,
+    never if it is one of ``inputs`` (not even with ``--force``)."""
     raw = getattr(args, flag.lstrip("-").replace("-", "_"))
     if raw is None:
         return None
     ins = [i for i in inputs if i is not None]
-    return check_output_file(raw, flag, suffixes, bool(getattr(args, "force", False)), ins)
+    with _output_messages(flag, raw, "a file"):
+        return check_output_file(raw, flag, suffixes, bool(getattr(args, "force", False)), ins)
 
 
 def output_folder(
     args: argparse.Namespace,
     flag: str = "--out",
     inputs: Sequence[str | Path | None] = (),
-    names: Sequence[str] = (),
+    *,
+    names: Sequence[str],
 ) -> Path:
     """The folder named by ``flag``, checked before any work (see
-    :func:`tbgcontrol.io.check_output_folder`)."""
+    :func:`tbgcontrol.io.check_output_folder`): ``names`` are every file the command writes
+    in it, so that none of ``inputs`` (every input file of the command) is replaced."""
     raw = getattr(args, flag.lstrip("-").replace("-", "_"))
     ins = [i for i in inputs if i is not None]
-    return check_output_folder(raw, flag, ins, names)
+    what = "a file" if Path(raw).is_dir() else "a folder"
+    with _output_messages(flag, raw, what):
+        return check_output_folder(raw, flag, ins, names)
+
+
+#: The message of :func:`tbgcontrol.io.probe_folder` when no file could be created.
+_PROBE_FAILED = re.compile(r"(?P<where>.+?): cannot write in (?P<folder>.+) \((?P<why>[^()]*)\)")
+#: What an error of the probe means, said plainly (any other: the folder takes no new files,
+#: as /proc and /sys, whose file systems answer "No such file or directory").
+_PROBE_WHY = {
+    errno.EACCES: "permission denied",
+    errno.EPERM: "permission denied",
+    errno.EROFS: "the file system is read-only",
+    errno.ENOSPC: "no space left on the device",
+    errno.EDQUOT: "the disk quota is used up",
+}
+
+
+@contextlib.contextmanager
+def _output_messages(flag: str, raw: str | Path, what: str) -> Iterator[None]:
+    """Around the output checks of :mod:`tbgcontrol.io`: a path under a file (``--out
+    taken.csv/sub``) is refused as such (not "folder 'taken.csv' does not exist"), and a
+    folder that takes no new files is said to be one (not "cannot write in '/proc' (No such
+    file or directory)", as if /proc were missing)."""
+    for folder in Path(raw).parents:
+        if folder.exists():
+            if not folder.is_dir():
+                raise TBGInputError(f"{flag} {str(raw)!r}: {str(folder)!r} is a file, not a folder")
+            break
+    try:
+        yield
+    except TBGInputError as exc:
+        m = _PROBE_FAILED.fullmatch(str(exc))
+        if m is None:
+            raise
+        said = {os.strerror(code): why for code, why in _PROBE_WHY.items()}
+        why = said.get(m["why"], "it exists, but its file system takes no new files")
+        raise TBGInputError(
+            f"{m['where']}: cannot create {what} in {m['folder']} ({why})"
+        ) from None
 
 
 def check_distinct(*outs: tuple[str, Path | None]) -> None:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -12,11 +11,13 @@ import numpy as np
 from ..errors import TBGInputError
 from ..plant import DifferentialDrive
 from ..robot.limits import Limits
-from ._common import table_number, table_rows
+from ._common import output_folder, table_number, table_rows
 
 NAME = "fleet"
 HELP = "plan robots that arrive together and check their clearance in space-time"
 COLUMNS = ("id", "x", "y", "theta", "goal_x", "goal_y", "goal_theta")
+#: Files written into --out (an existing folder keeps its other files).
+OUTPUTS = ("schedule.csv", "runs.csv", "clearance.csv", "fleet.png", "fleet.gif")
 
 
 def add_limit_arguments(p: argparse.ArgumentParser) -> None:
@@ -134,14 +135,9 @@ def _text(header: tuple[str, ...], rows: list[list[Any]]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from ..analysis.fleet import plan_fleet
-    from ..io import check_writable, write_text
+    from ..io import Outputs, write_text
     from ..viz.fleet import animate_fleet, plot_fleet
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise TBGInputError(f"--out {args.out!r} exists and is not a folder")
-    if not out.is_dir():
-        check_writable(out)  # its parent must exist
     if args.radius is None or not (math.isfinite(args.radius) and args.radius >= 0.0):
         raise TBGInputError(f"--radius must be finite and >= 0, got {args.radius!r}")
     if args.dt is not None and not args.dt > 0.0:
@@ -157,6 +153,8 @@ def run(args: argparse.Namespace) -> int:
     limits, robot = limits_from_args(args)
     if limits is None and args.t_arrive is None:
         raise TBGInputError("give --t-arrive or at least one limit (--v-max, --w-max, ...)")
+    # before any work; the --robots file is never one of the files written in --out
+    out = output_folder(args, "--out", inputs=[args.robots], names=OUTPUTS)
     ids, starts, goals = read_robots(args.robots)
     fp = plan_fleet(
         starts,
@@ -170,7 +168,6 @@ def run(args: argparse.Namespace) -> int:
         assignment=args.assignment,
         levers=("timing",) if args.keep_goals else ("assign", "timing"),
     )
-    out.mkdir(exist_ok=True)
     sched = [
         [
             ids[i],
@@ -181,22 +178,27 @@ def run(args: argparse.Namespace) -> int:
         ]
         for i in range(fp.n)
     ]
-    write_text(out / "schedule.csv", _text(("id", "tf", "peak_v", "peak_omega", "binding"), sched))
     table = fp.table(args.dt)
     runs = [[ids[int(r[0])], *map(float, r[1:])] for r in table]
-    write_text(out / "runs.csv", _text(("id", "t", "x", "y", "theta", "v", "omega"), runs))
     c = fp.clearance
     order = np.argsort(c.min_distance, kind="stable")
     pairs = [
         [ids[int(c.pair_a[k])], ids[int(c.pair_b[k])], float(c.min_distance[k]), float(c.t_min[k])]
         for k in order
     ]
-    write_text(out / "clearance.csv", _text(("id_a", "id_b", "min_distance", "t_min"), pairs))
     import matplotlib.pyplot as plt
 
-    fig = plot_fleet(fp, out / "fleet.png")
-    plt.close(fig)
-    animate_fleet(fp, out / "fleet.gif", fps=args.fps, duration=args.duration)
+    with Outputs() as staged:  # all five files, or none of them
+        folder = staged.folder(out)
+        header = ("id", "tf", "peak_v", "peak_omega", "binding")
+        write_text(folder / "schedule.csv", _text(header, sched))
+        write_text(folder / "runs.csv", _text(("id", "t", "x", "y", "theta", "v", "omega"), runs))
+        write_text(
+            folder / "clearance.csv", _text(("id_a", "id_b", "min_distance", "t_min"), pairs)
+        )
+        fig = plot_fleet(fp, folder / "fleet.png")
+        plt.close(fig)
+        animate_fleet(fp, folder / "fleet.gif", fps=args.fps, duration=args.duration)
     stretched = f" (t_arrive {fp.t_requested:g} s stretched)" if fp.stretched else ""
     print(f"arrival at T = {fp.t_arrive:.6g} s{stretched}; {fp.n} robots")
     print(f"smallest distance {c.smallest:.6g} m (threshold 2 radius = {c.threshold:g} m)")

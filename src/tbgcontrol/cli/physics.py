@@ -10,7 +10,7 @@ from typing import Any
 
 from .._validate import finite_float, nonnegative_float, open_unit, positive_float, seed_value
 from ..errors import TBGInputError
-from ..io import write_text
+from ..io import Outputs, write_text
 from ._common import add_budget_options, check_budget, output_folder, pose_arg
 
 #: wall-clock seconds per simulated second, for the --max-time estimate (1 kHz physics; the
@@ -18,6 +18,8 @@ from ._common import add_budget_options, check_budget, output_folder, pose_arg
 SECONDS_PER_SIM_SECOND = 0.5
 #: the figure's and summary's files in --out
 NAMES = ("run.csv", "run.png", "summary.json")
+#: the skid-steer loops: only on a robot with more than one driven wheel a side
+SKID_CONTROLLERS = ("tbg-skid", "tbg-skid-learn")
 
 NAME = "physics"
 HELP = "one closed-loop run on the physics bench (PyBullet): CSV, figure, summary"
@@ -61,11 +63,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..physics.robots import ROBOTS
+    from ..physics.robots import ROBOTS, robot_spec
 
-    if args.robot not in ROBOTS:
+    spec = robot_spec(args.robot)  # (no PyBullet needed): an unknown --robot names the flag
+    if args.controller in SKID_CONTROLLERS and not spec.skid_steer:
+        skids = ", ".join(n for n, make in ROBOTS.items() if make().skid_steer)
         raise TBGInputError(
-            f"--robot {args.robot!r} is unknown; choose one of: {', '.join(ROBOTS)}"
+            f"--controller {args.controller} is for a skid-steer robot ({skids}); --robot "
+            f"{args.robot} drives on two wheels: use tbg or a baseline"
         )
     start = tuple(finite_float(a, "--start") for a in args.start)
     goal = (
@@ -104,9 +109,7 @@ def run(args: argparse.Namespace) -> int:
     if importlib.util.find_spec("pybullet") is None:  # the core never imports the extra
         raise TBGInputError("tbg physics needs PyBullet: pip install 'tbgcontrol[physics]'")
     from ..physics.laws import time_budget
-    from ..physics.robots import robot_spec
 
-    spec = robot_spec(args.robot)
     if args.controller is None:  # the TBG loop made for the robot's drive
         args.controller = "tbg-skid-learn" if spec.skid_steer else "tbg"
     sim_s = time_budget(spec, start, goal, tf, beta) + 1.0  # and the second after
@@ -152,12 +155,7 @@ def run(args: argparse.Namespace) -> int:
             )
     for w in caught:
         print(f"tbg: warning: {w.message}", file=sys.stderr)
-    out.mkdir(exist_ok=True)
-    res.write_csv(out / "run.csv")
     fig = run_figure(res, spec.track, f"{args.controller} on {spec.name}, {rate:g} Hz")
-    tmp = out / ".run.png.tmp.png"
-    fig.savefig(tmp, dpi=110)
-    tmp.replace(out / "run.png")
     summary = res.summary()
     planned = float(res.extra.get("tf_planned", res.tf))
     skid_info: dict[str, Any] = {}
@@ -197,7 +195,11 @@ def run(args: argparse.Namespace) -> int:
         "stats": res.extra.get("stats"),
         **skid_info,
     }
-    write_text(out / "summary.json", json.dumps(info, indent=2) + "\n")
+    with Outputs() as staged:  # the three files, or none of them
+        folder = staged.folder(out)
+        res.write_csv(folder / "run.csv")
+        fig.savefig(folder / "run.png", dpi=110)
+        write_text(folder / "summary.json", json.dumps(info, indent=2) + "\n")
     when = f"arrival {res.tf:.2f} s" + (
         f" (planned {planned:.2f} s, then corrected)" if res.tf > planned + 1e-9 else ""
     )

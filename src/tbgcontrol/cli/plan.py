@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from .._validate import open_unit
 from ..errors import TBGInputError
 from ..io import input_file
 from ._common import pose_arg, pose_of, positive, start_of
+
+if TYPE_CHECKING:
+    from ..analysis.atlas import Atlas
 
 NAME = "plan"
 HELP = "the shortest tf that respects speed and wheel limits"
@@ -61,11 +65,7 @@ def run(args: argparse.Namespace) -> int:
         raise TBGInputError("--wheel-max needs --wheel-radius and --track")
     if limits["wheel_max"] is None and any(geometry):
         raise TBGInputError("--wheel-radius and --track are for --wheel-max; give it too")
-    atlas = None
-    if args.atlas is not None:
-        from ..analysis.atlas import load_npz
-
-        atlas = load_npz(input_file(args.atlas, "--atlas"))
+    atlas = None if args.atlas is None else _atlas(args.atlas)
     res = plan(
         start,
         goal,
@@ -89,6 +89,28 @@ def run(args: argparse.Namespace) -> int:
             if d[k] is not None:
                 print(f"  {k} = {d[k]:.6g}")
     return 0
+
+
+def _atlas(path: str) -> Atlas:
+    """``--atlas``: an atlas.npz of ``tbg atlas``, or one line naming the flag (what else a
+    file is, a CSV or a pickle, is not loaded: numpy's advice to load pickles is no help)."""
+    import zipfile
+
+    from ..analysis.atlas import load_npz
+
+    src = input_file(path, "--atlas")
+    wanted = "write one with `tbg atlas --out DIR`: DIR/atlas.npz"
+    if not zipfile.is_zipfile(src):
+        raise TBGInputError(f"--atlas {path!r} is not an atlas file (not a .npz; {wanted})")
+    try:
+        return load_npz(src)
+    except TBGInputError as exc:
+        said = str(exc)
+        for prefix in (f"cannot read atlas {str(src)!r}: ", f"{str(src)!r} is not an atlas: "):
+            said = said.removeprefix(prefix)
+        if "pickle" in said.lower():
+            said = "it holds Python objects, not arrays"
+        raise TBGInputError(f"--atlas {path!r} is not an atlas file ({said}; {wanted})") from None
 
 
 def _flag(param: str) -> str:

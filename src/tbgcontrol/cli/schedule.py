@@ -8,7 +8,7 @@ import sys
 import numpy as np
 
 from ..errors import TBGInputError
-from ._common import check_out, pose_arg, table_number, table_rows
+from ._common import output_file, pose_arg, table_number, table_rows
 from .fleet import add_limit_arguments, limits_from_args
 
 NAME = "schedule"
@@ -60,8 +60,6 @@ def run(args: argparse.Namespace) -> int:
     from ..analysis.schedule import plan_schedule
     from ..io import write_csv
 
-    out = check_out(args.out, (".csv",), "--out")
-    assert out is not None
     if not 0.0 < args.beta < 1.0:
         raise TBGInputError(f"--beta must lie in the open interval (0, 1), got {args.beta!r}")
     if args.rate is not None and not args.rate > 0.0:
@@ -71,7 +69,10 @@ def run(args: argparse.Namespace) -> int:
     if args.rate is not None and args.dt is not None:
         raise TBGInputError("give --rate or --dt, not both")
     limits, robot = limits_from_args(args)
-    times, wps = read_waypoints(args.waypoints)
+    times, wps = read_waypoints(args.waypoints)  # its errors first: it is small
+    # never the --waypoints file, even with --force; an existing file only with --force
+    out = output_file(args, "--out", (".csv",), inputs=[args.waypoints])
+    assert out is not None
     sched = plan_schedule(
         args.start, wps, times, args.beta, limits=limits, robot=robot, stretch=args.stretch
     )
