@@ -20,9 +20,17 @@ Rules:
   before any goal, by :meth:`ControllerCore.warm_up`: paid inside the first goal's tick
   they would hold the run's first command back (0.5 s to 1 s on a loaded machine) while
   the design's clock runs;
-* odometry older than ``odom_timeout`` stops the robot (zero velocity, status aborted) until a
-  new goal; a new goal pre-empts the current run from the current pose;
-* after the arrival the robot holds zero velocity and the library re-triggers on a push;
+* odometry older than ``odom_timeout`` stops the robot (zero velocity at once, status
+  aborted) until a new goal; so does a goal that cannot be planned while one runs, and a
+  failed solve: an abort is a safety stop, not held to the rate limits;
+* a new goal pre-empts the current run from the current pose and from the command being
+  sent: the new robot loop is handed that command (:func:`hand_over`) before its first, so
+  ``a_max``, ``alpha_max`` and ``wheel_accel_max`` hold across the switch (the new design
+  starts from rest; the loop's clamp brings the speed down to it within the limits);
+* after the arrival the robot holds zero velocity and the library re-triggers on a push
+  (a corrective run, in the same robot loop: its rate limits step from its last command);
+* a goal stamped more than :data:`PAST_CLOCK_HINT` s in the past is stretched like any
+  other, and the warning says that the sender's clock is likely not the node's;
 * a skid steer (a ``skid_*`` parameter set) is driven by
   :class:`~tbgcontrol.SkidSteerController` on its no-slip point, ``skid_offset`` m behind
   the axle centre, with the effective track ``track / skid_turn_gain``: the odometry is
@@ -71,6 +79,9 @@ WARM_UP_TICKS = 50
 LOG_KEEP = 2.0
 #: Keywords of :class:`~tbgcontrol.SkidSteerController` the skid parameters set.
 SKID_KEYWORDS = ("offset", "turn_gain", "yaw_servo")
+#: A goal stamped more than this many seconds in the past is likely on another clock (the
+#: warning of its stretch says so): no sender is a minute late by accident.
+PAST_CLOCK_HINT = 60.0
 
 
 class RobotLoop(Protocol):
@@ -485,6 +496,12 @@ class ControllerCore:
             w = self.turn_of(w)
         return self.move(pose, v, w, now - cur)
 
+    @property
+    def last_command(self) -> tuple[float, float]:
+        """The last command sent ``(v [m/s], omega [rad/s])``; zero before any (a robot at
+        rest: the node is idle until its first goal)."""
+        return self._cmd_vw[-1] if self._cmd_vw else (0.0, 0.0)
+
     def _prune(self, t: float) -> None:
         """Forget commands that took effect before the last one in effect at ``t - LOG_KEEP``."""
         k = bisect.bisect_right(self._cmd_t, t - LOG_KEEP) - 1
@@ -590,6 +607,7 @@ class ControllerCore:
             n = self._count("nonfinite_command")
             out.logs.append(("error", f"non-finite command ({v}, {w}) replaced by zero ({n})"))
             v = w = 0.0
+            hand_over(self.ctl, v, w)  # its next command steps from what was sent
         key = _run_key(self.ctl)
         if key != self._runs_seen:
             # a new run began at this tick (the library starts it at the time it is given):
@@ -612,14 +630,24 @@ class ControllerCore:
             )
             out.new_run = self.run
             self._set(RUNNING, out, force=True)
-            out.next_tick = self.next_tick(now)  # the library's tf is whole periods from now
+            # onto the new run's grid (a corrective run's tf is whole periods from now), but
+            # not before the hold this command was computed for: its rate limits allow a
+            # step of (limit x h) from the last command, which a shorter hold would break
+            # (a re-plan whose arrival the limits moved)
+            out.next_tick = max(self.next_tick(now), now + h)
+            self._last_tick = out.next_tick
             if replanned:
                 later = arrival - prev.arrival
+                who = (
+                    "the skid steer's no-slip point"
+                    if isinstance(self.ctl, SkidSteerController)
+                    else "the robot"
+                )
                 out.logs.append(
                     (
                         "info",
-                        f"re-planned from {_fmt(pose)} (the skid steer's no-slip point left "
-                        f"the design): new run, arrival in {self.run.tf:.3f} s"
+                        f"re-planned from {_fmt(pose)} ({who} left the design): new run, "
+                        f"arrival in {self.run.tf:.3f} s"
                         + (f", {later:.3f} s later than planned" if later > 1e-9 else ""),
                     )
                 )
@@ -637,7 +665,7 @@ class ControllerCore:
             out.logs.append(
                 (
                     "info",
-                    f"arrived {now - self.run.arrival:+.4f} s from the arrival time; "
+                    f"arrived {_signed(now - self.run.arrival, 4)} s from the arrival time; "
                     f"position error {math.hypot(pose[0] - gx, pose[1] - gy):.4f} m, heading "
                     f"error {abs(wrap(pose[2] - gth)):.4f} rad",
                 )
@@ -699,8 +727,11 @@ class ControllerCore:
         )
         if near:
             # Already there: a run that ended at `now` from the goal itself, so the
-            # controller holds zero and watches for a push like after any arrival.
+            # controller holds zero and watches for a push like after any arrival (from
+            # the command being sent: a robot still moving is brought to rest within the
+            # rate limits, and back if that takes it beyond the tolerance).
             ctl.start(now - ctl.tf_nominal, g.pose)
+            hand_over(ctl, *self.last_command)
             self._adopt(ctl)
             self.run = Run(self.goal_seq, pose, g.pose, now, now, g.stamp, False)
             out.new_run = self.run
@@ -735,6 +766,9 @@ class ControllerCore:
         for wmsg in caught:  # the stretch is reported below, from ctl.tf; others go on
             if not issubclass(wmsg.category, LimitWarning):
                 warnings.warn_explicit(wmsg.message, wmsg.category, wmsg.filename, wmsg.lineno)
+        # a pre-emption is not a stop: the new loop's rate limits step from the command the
+        # robot is executing (zero from rest, or after an abort)
+        hand_over(ctl, *self.last_command)
         self._adopt(ctl)
         t0 = float(ctl.t0 if ctl.t0 is not None else now)
         arrival = _arrival(ctl, now)
@@ -745,12 +779,19 @@ class ControllerCore:
         self._set(RUNNING, out, force=True)
         if stretched:
             when = "in the past" if requested <= now else "too early for the limits"
+            hint = ""
+            if now - requested > PAST_CLOCK_HINT:
+                hint = (
+                    " (more than a minute in the past: are the sender's and the node's clocks "
+                    "the same? use_sim_time set on one of them only?)"
+                )
             out.logs.append(
                 (
                     "warn",
                     f"goal {_fmt(g.pose)}: the arrival asked for is {when} "
-                    f"({requested - now:+.3f} s from now); stretched to {arrival - now:.3f} s "
-                    f"from now, {arrival - requested:.3f} s late: {reason}",
+                    f"({_signed(requested - now)} s from now); stretched to "
+                    f"{arrival - now:.3f} s from now, {arrival - requested:.3f} s late: "
+                    f"{reason}{hint}",
                 )
             )
         out.logs.append(
@@ -766,6 +807,27 @@ class ControllerCore:
         self._stops_seen = 0
 
 
+def hand_over(ctl: RobotLoop, v: float, w: float) -> None:
+    """Tell ``ctl``, before its first command, that the robot is executing ``(v [m/s],
+    omega [rad/s])`` (the last command sent), so its rate limits step from it.
+
+    A loop with ``hand_over`` (:meth:`~tbgcontrol.TBGRobotController.hand_over`) is told
+    directly; a :class:`~tbgcontrol.SkidSteerController` through its inner loop, in that
+    loop's terms, as the skid steer's own re-plans on a learned model do (its ``omega`` the
+    real turn: the geometric one times the turn gain, unless the driver servoes the yaw
+    rate). A loop with neither (a test's stand-in, an older tbgcontrol) starts from rest.
+    """
+    if not (math.isfinite(v) and math.isfinite(w)):
+        v = w = 0.0
+    own = getattr(ctl, "hand_over", None)
+    if callable(own):
+        own(v, w)
+    elif isinstance(ctl, SkidSteerController):
+        inner = getattr(ctl.inner, "hand_over", None)
+        if callable(inner):
+            inner(v, w if ctl.yaw_servo else w * ctl.turn_gain)
+
+
 def _arrival(ctl: RobotLoop, now: float) -> float:
     """Absolute arrival time (s) of ``ctl``'s current run: ``t0 + tf``, both counted from
     its first start (``now`` if it has none)."""
@@ -775,8 +837,9 @@ def _arrival(ctl: RobotLoop, now: float) -> float:
 def _run_key(ctl: RobotLoop) -> tuple[int, int, int]:
     """``(runs, replans, model_updates)`` of ``ctl``: any change means a new run.
 
-    ``replans`` (runs re-planned off the design) and ``model_updates`` (runs re-planned on
-    a model learned on-line) are a skid steer controller's, 0 for others; with both a
+    ``replans`` (runs re-planned off the design mid-run: a skid steer controller's, and a
+    plain loop's that counts them) and ``model_updates`` (runs re-planned on a model
+    learned on-line, a skid steer controller's) are 0 for a loop without them; with both a
     re-plan is told from a push, and a controller that replaces its inner loop (whose
     ``runs`` then starts again) is still seen to start a run.
     """
@@ -792,6 +855,13 @@ def _clock_hint(age: float) -> str:
     if math.isfinite(age) and age > 3600.0:
         return " (its stamps are on another clock: use_sim_time set on one node only?)"
     return ""
+
+
+def _signed(x: float, digits: int = 3) -> str:
+    """``x`` with its sign and ``digits`` decimals; one that rounds to zero without a
+    sign (``0.000``, not ``-0.000``)."""
+    s = f"{x:+.{digits}f}"
+    return s[1:] if float(s) == 0.0 else s
 
 
 def _fmt(p: Pose) -> str:
