@@ -329,3 +329,37 @@ def test_a_corrective_run_within_half_the_limits_arrives_where_one_at_them_misse
     assert out[1.0]["pos_tf2"] > 50.0  # mm
     s = out[CORRECTIVE_SHARE]
     assert s["pos_tf2"] <= 5.0 and s["head_tf2"] <= 0.5 and s["pos_end"] <= 5.0
+
+
+@pytest.mark.slow
+def test_a_push_after_the_arrival_is_corrected_on_the_engine() -> None:
+    # the robot loop with retrigger on the live plant (the ROS simulator's): arrived, it is
+    # moved to (0.3, 0.2, 0) (set_pose, at rest); the corrective run brings it back to
+    # the goal (planned at the limits themselves it ended 13-16 cm and 50 deg off)
+    from tbgcontrol import DifferentialDrive, TBGRobotController
+    from tbgcontrol.physics.live import LivePlant
+
+    spec = diffbot()
+    robot = DifferentialDrive(spec.wheel_radius, spec.track)
+    ctl = TBGRobotController(
+        4.0, 0.75, robot=robot, limits=spec.limits(), retrigger=(0.005, 0.02), governor=None
+    )
+    h = 0.02
+    with LivePlant(spec, (-1.0, 0.5, 0.3), 0.0) as plant:
+        ctl.start(0.0, plant.pose())
+        t, pushed, peak = 0.0, False, 0.0
+        while t < 15.0:
+            if not pushed and t >= 6.0:
+                plant.set_pose(t, (0.3, 0.2, 0.0))
+                pushed = True
+            plant.advance(t)
+            pose, _ = plant.odometry()
+            v, w = ctl.sample_command(t, pose, h)
+            right, left = robot.wheel_speeds(v, w)
+            peak = max(peak, abs(float(right)), abs(float(left)))
+            plant.command(t, v, w)
+            t = round(t + h, 9)
+        assert ctl.runs == 2  # the start and one corrective run
+        x, y, th = plant.pose()
+    assert math.hypot(x, y) < 5e-3 and abs(math.remainder(th, math.tau)) < math.radians(0.5)
+    assert peak <= spec.wheel_speed_max + 1e-9
