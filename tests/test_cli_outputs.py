@@ -233,20 +233,20 @@ def test_third_party_deprecation_warnings_are_not_shown(capsys: pytest.CaptureFi
     ], err
 
 
-@pytest.mark.skipif("rclpy" in sys.modules, reason="lark may be imported already")
-def test_importing_lark_under_tbg_is_quiet(
-    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_importing_lark_under_tbg_is_quiet() -> None:
     """What ``tbg ros`` did at every start: lark (a ROS dependency) imports the deprecated
-    sre_parse; imported afresh here (the modules put back afterwards)."""
+    sre_parse; imported in a fresh interpreter under the CLI's warning filters."""
     pytest.importorskip("lark")
-    import importlib
+    import subprocess
 
-    from tbgcontrol.cli import _one_line_warnings
-
-    fresh = ("sre_parse", "sre_constants", "lark")
-    for name in [m for m in sys.modules if m in fresh or m.startswith("lark.")]:
-        monkeypatch.delitem(sys.modules, name)
-    with _one_line_warnings():
-        importlib.import_module("lark")
-    assert "deprecated" not in capsys.readouterr().err
+    code = (
+        "import warnings\n"
+        "from tbgcontrol.cli import _one_line_warnings\n"
+        "with _one_line_warnings():\n"
+        "    import lark\n"
+        "    warnings.warn('still shown', UserWarning)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert "deprecated" not in res.stderr
+    assert "tbg: warning: still shown" in res.stderr  # the filters are the CLI's

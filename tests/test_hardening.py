@@ -136,14 +136,18 @@ def test_simulate_tiny_straight_start_stays_on_the_line() -> None:
 
 
 def test_plan_huge_start_no_warning_no_false_reason() -> None:
-    """Straight start: peak |v| = r0 gamma 4^-beta, so tf = r0 gamma(1) 4^-beta / v_max."""
+    """Straight start: peak |v| = r0 gamma 4^-beta, so tf = r0 gamma(1) 4^-beta / v_max;
+    beyond the time base's 1e9 s it is refused (one line, no false b1 = 0 reason)."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        res = run_cli(["plan", "--start", "1e200", "0", "0", "--beta", "0.75", "--v-max", "1"])
+        res = run_cli(["plan", "--start", "1e8", "0", "0", "--beta", "0.75", "--v-max", "1"])
+        huge = run_cli(["plan", "--start", "1e200", "0", "0", "--beta", "0.75", "--v-max", "1"])
     assert res.rc == OK, res.err
     assert "Warning" not in res.err and "b1 = 0" not in res.err
     tf = float(res.out.split("tf = ")[1].split()[0])
-    assert tf == pytest.approx(1e200 * gamma_tbg(1.0, 0.75) * 4**-0.75, rel=1e-5)
+    assert tf == pytest.approx(1e8 * gamma_tbg(1.0, 0.75) * 4**-0.75, rel=1e-5)
+    assert huge.rc == 2 and "Warning" not in huge.err and "b1 = 0" not in huge.err
+    assert "1e+09 s" in huge.err and len(huge.err.strip().splitlines()) == 1
 
 
 def test_plan_tiny_start_no_traceback() -> None:

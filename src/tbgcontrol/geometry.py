@@ -1,7 +1,10 @@
 """Coordinates of the paper (eqs. 7-18): goal frame, ``r``, ``theta_d``, ``alpha``, ``b1``, ``b2``.
 
 Every function takes one pose ``(x, y, theta)`` (shape ``(3,)``) or an array of poses
-(shape ``(..., 3)``); lengths in m, angles in rad. The two tie rules of law (19) live here:
+(shape ``(..., 3)``), and a goal that is one pose or poses whose shape broadcasts against
+them; lengths in m, angles in rad. Bad input (a wrong shape, NaN or inf, text, a bool)
+raises :class:`~tbgcontrol.errors.TBGInputError` naming the argument. The two tie rules of
+law (19) live here:
 ``alpha = +-pi`` is taken as ``-pi`` (:func:`wrap_angle`), and ``b1 = 0`` (up to
 :data:`B1_TIE_TOL`) counts as negative, i.e. the robot drives forward (:func:`b1_sign`).
 """
@@ -14,7 +17,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, poses
+from ._validate import FloatArray, poses, real_array, show
+from .errors import TBGInputError
 
 TWO_PI = 2.0 * math.pi
 #: Angles within this of +pi are taken as -pi, so that the tie-break at the
@@ -32,14 +36,23 @@ def wrap_angle(angle: ArrayLike) -> FloatArray:
     Parameters
     ----------
     angle : array_like
-        Angles in rad.
+        Finite angles in rad.
 
     Returns
     -------
     ndarray
         Wrapped angles in rad, same shape.
+
+    Raises
+    ------
+    TBGInputError
+        For NaN, inf, text or bools.
     """
-    a = np.asarray(angle, dtype=np.float64)
+    return _wrap_angle(real_array(angle, "angle"))
+
+
+def _wrap_angle(a: FloatArray) -> FloatArray:
+    """:func:`wrap_angle` of an array already checked (the formula, written once)."""
     w = np.fmod(a, TWO_PI)
     # beyond 1e6 rad the float 2 pi is too far from 2 pi: reduce as a direction (libm's sin and
     # cos reduce exactly)
@@ -69,8 +82,47 @@ def b1_sign(b1: ArrayLike) -> FloatArray:
 
     ``v`` has the sign of ``-b1`` throughout a run (``v = r xi'/(b1 xi)``, ``xi' < 0``), so a
     start on the singular set ``b1 = 0`` drives forward.
+
+    Parameters
+    ----------
+    b1 : array_like
+        Finite values of ``b1`` (eq. 17), dimensionless.
+
+    Returns
+    -------
+    ndarray
+        ``+1.0`` or ``-1.0``, the shape of ``b1``.
+
+    Raises
+    ------
+    TBGInputError
+        For NaN, inf, text or bools.
     """
-    return np.where(np.asarray(b1, dtype=np.float64) > B1_TIE_TOL, 1.0, -1.0)
+    return np.where(real_array(b1, "b1") > B1_TIE_TOL, 1.0, -1.0)
+
+
+def _pose_and_goal(pose: ArrayLike, goal: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """``pose`` and ``goal`` checked, with shapes that broadcast, or raise naming them."""
+    p, g = poses(pose, "pose"), poses(goal, "goal")
+    try:
+        if g.ndim > 1 and p.shape != g.shape:  # (one goal, or as many: they broadcast)
+            np.broadcast_shapes(p.shape, g.shape)
+    except ValueError:
+        raise TBGInputError(
+            f"pose (shape {p.shape}) and goal (shape {g.shape}) do not broadcast: give one "
+            "goal of shape (3,), or goals whose shape broadcasts against the poses'"
+        ) from None
+    return p, g
+
+
+def _finite_result(out: FloatArray, pose: ArrayLike, goal: ArrayLike) -> FloatArray:
+    """``out``, unless the change of frame overflowed (finite poses, coordinates near 1e308)."""
+    if not np.isfinite(out).all():
+        raise TBGInputError(
+            f"pose {show(pose)} is too far from goal {show(goal)}: the change of frame is not "
+            "finite (it overflows the float range)"
+        )
+    return out
 
 
 def to_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
@@ -79,21 +131,33 @@ def to_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
     Parameters
     ----------
     pose : array_like, shape (3,) or (..., 3)
-        World poses ``(x [m], y [m], theta [rad])``.
-    goal : array_like, shape (3,)
-        Goal pose in the world frame.
+        World poses ``(x [m], y [m], theta [rad])``, finite.
+    goal : array_like, shape (3,) or (..., 3)
+        Goal pose in the world frame, or goals whose shape broadcasts against ``pose``.
 
     Returns
     -------
-    ndarray
-        Poses in the goal frame; theta is not wrapped.
+    ndarray, shape (..., 3)
+        Poses in the goal frame (the broadcast shape); theta is not wrapped.
+
+    Raises
+    ------
+    TBGInputError
+        Naming ``pose`` or ``goal``: a last axis other than 3, NaN or inf, text or bools,
+        shapes that do not broadcast, or a result that overflows.
     """
-    p = np.asarray(pose, dtype=np.float64)
-    g = np.asarray(goal, dtype=np.float64)
-    c, s = np.cos(g[2]), np.sin(g[2])
-    dx = p[..., 0] - g[0]
-    dy = p[..., 1] - g[1]
-    return np.stack([c * dx + s * dy, -s * dx + c * dy, p[..., 2] - g[2]], axis=-1)
+    p, g = _pose_and_goal(pose, goal)
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = _to_goal_frame(p, g)
+    return _finite_result(out, pose, goal)
+
+
+def _to_goal_frame(p: FloatArray, g: FloatArray) -> FloatArray:
+    """:func:`to_goal_frame` of arrays already checked (the formula, written once)."""
+    c, s = np.cos(g[..., 2]), np.sin(g[..., 2])
+    dx = p[..., 0] - g[..., 0]
+    dy = p[..., 1] - g[..., 1]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, p[..., 2] - g[..., 2]], axis=-1)
 
 
 def from_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
@@ -102,20 +166,34 @@ def from_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
     Parameters
     ----------
     pose : array_like, shape (3,) or (..., 3)
-        Poses in the frame of ``goal``, ``(x [m], y [m], theta [rad])``.
-    goal : array_like, shape (3,)
-        Goal pose in the world frame (m, m, rad).
+        Poses in the frame of ``goal``, ``(x [m], y [m], theta [rad])``, finite.
+    goal : array_like, shape (3,) or (..., 3)
+        Goal pose in the world frame (m, m, rad), or goals whose shape broadcasts against
+        ``pose``.
 
     Returns
     -------
-    ndarray
-        World poses (m, m, rad); theta is not wrapped.
+    ndarray, shape (..., 3)
+        World poses (m, m, rad), the broadcast shape; theta is not wrapped.
+
+    Raises
+    ------
+    TBGInputError
+        As :func:`to_goal_frame`.
     """
-    p = np.asarray(pose, dtype=np.float64)
-    g = np.asarray(goal, dtype=np.float64)
-    c, s = np.cos(g[2]), np.sin(g[2])
+    p, g = _pose_and_goal(pose, goal)
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = _from_goal_frame(p, g)
+    return _finite_result(out, pose, goal)
+
+
+def _from_goal_frame(p: FloatArray, g: FloatArray) -> FloatArray:
+    """:func:`from_goal_frame` of arrays already checked (the formula, written once)."""
+    c, s = np.cos(g[..., 2]), np.sin(g[..., 2])
     x, y = p[..., 0], p[..., 1]
-    return np.stack([g[0] + c * x - s * y, g[1] + s * x + c * y, p[..., 2] + g[2]], axis=-1)
+    return np.stack(
+        [g[..., 0] + c * x - s * y, g[..., 1] + s * x + c * y, p[..., 2] + g[..., 2]], axis=-1
+    )
 
 
 class PolarState(NamedTuple):
@@ -161,7 +239,7 @@ def polar_state(pose: ArrayLike) -> PolarState:
     x, y, th = p[..., 0], p[..., 1], p[..., 2]
     r = np.hypot(x, y)
     theta_d = 2.0 * np.arctan2(y, x)
-    alpha = wrap_angle(th - theta_d)
+    alpha = _wrap_angle(th - theta_d)
     safe = np.where(r > 0.0, r, 1.0)
     ux, uy = x / safe, y / safe
     c, s = np.cos(th), np.sin(th)
@@ -180,8 +258,8 @@ def reduced_start(pose: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, 
     x, y, th = p[..., 0], p[..., 1], p[..., 2]
     r0 = np.hypot(x, y)
     phi0 = np.arctan2(y, x)
-    psi0 = wrap_angle(th - phi0)
-    alpha0 = np.where(r0 > 0.0, wrap_angle(th - 2.0 * phi0), wrap_angle(th))
+    psi0 = _wrap_angle(th - phi0)
+    alpha0 = np.where(r0 > 0.0, _wrap_angle(th - 2.0 * phi0), _wrap_angle(th))
     return r0, phi0, psi0, alpha0
 
 
@@ -191,4 +269,4 @@ def relative_heading(pose: ArrayLike) -> FloatArray:
     ``b1 = cos(psi)``; ``psi = +-pi/2`` is the singular set of law (19).
     """
     p = poses(pose)
-    return wrap_angle(p[..., 2] - np.arctan2(p[..., 1], p[..., 0]))
+    return _wrap_angle(p[..., 2] - np.arctan2(p[..., 1], p[..., 0]))

@@ -35,8 +35,27 @@ from .errors import TBGInputError
 
 
 def check_writable(path: str | Path) -> Path:
-    """Return ``path`` as a Path if its folder exists; else raise naming the folder."""
+    """Return ``path`` as a Path if it can be a file in an existing folder; else raise.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    TBGInputError
+        Naming the path: not a path, an existing folder, or in a folder that does not exist.
+    """
+    if not isinstance(path, str | os.PathLike):
+        raise TBGInputError(f"path must be a str or Path, got {path!r}")
     p = Path(path)
+    if p.is_dir():
+        raise TBGInputError(f"output {str(p)!r} is a folder; a file is wanted")
     folder = p.parent if str(p.parent) else Path(".")
     if not folder.is_dir():
         raise TBGInputError(f"output folder {str(folder)!r} does not exist (for {str(p)!r})")
@@ -46,17 +65,26 @@ def check_writable(path: str | Path) -> Path:
 def atomic_write(path: str | Path, write: Callable[[Path], object]) -> None:
     """Call ``write(tmp)`` on a temporary file in the target's folder, then rename it over ``path``.
 
-    A crash leaves the old file (or none), never a half-written one.
+    A crash leaves the old file (or none), never a half-written one. A path that cannot be
+    written (a folder, a folder that does not exist or takes no new files) raises
+    :class:`TBGInputError` naming it.
     """
     p = check_writable(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=p.suffix or ".tmp", dir=p.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=p.suffix or ".tmp", dir=p.parent)
+    except OSError as exc:
+        why = exc.strerror or str(exc)
+        raise TBGInputError(f"output {str(p)!r}: cannot write in its folder ({why})") from None
     os.close(fd)
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
     try:
         write(Path(tmp))
-        os.replace(tmp, p)
+        try:
+            os.replace(tmp, p)
+        except IsADirectoryError:  # made a folder since it was checked
+            raise TBGInputError(f"output {str(p)!r} is a folder; a file is wanted") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -384,16 +412,30 @@ class Outputs:
         self._staged: list[tuple[Path, Path]] = []
 
     def file(self, target: str | Path) -> Path:
-        """A temporary path (not yet created) in ``target``'s folder, with its suffix."""
-        t = Path(target)
+        """A temporary path (not yet created) in ``target``'s folder, with its suffix.
+
+        Raises :class:`TBGInputError` naming ``target`` if it cannot be a file (see
+        :func:`check_writable`).
+        """
+        t = check_writable(target)
         tmp = t.parent / f".{t.name}.{secrets.token_hex(4)}.tmp{t.suffix}"
         self._staged.append((tmp, t))
         return tmp
 
     def folder(self, target: str | Path) -> Path:
-        """A new, empty temporary folder beside ``target``."""
+        """A new, empty temporary folder beside ``target``.
+
+        Raises :class:`TBGInputError` naming ``target`` if it is a file or its parent folder
+        does not exist or takes no new files.
+        """
         t = Path(target)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{t.name}.", suffix=".tmp", dir=t.parent))
+        if t.exists() and not t.is_dir():
+            raise TBGInputError(f"output {str(t)!r} is a file; a folder is wanted")
+        try:
+            tmp = Path(tempfile.mkdtemp(prefix=f".{t.name}.", suffix=".tmp", dir=t.parent))
+        except OSError as exc:
+            why = exc.strerror or str(exc)
+            raise TBGInputError(f"output {str(t)!r}: cannot write in its folder ({why})") from None
         self._staged.append((tmp, t))
         return tmp
 

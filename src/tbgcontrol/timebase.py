@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, open_unit, positive_float
+from ._validate import FloatArray, open_unit, positive_float, real_array
 from .errors import SteepTimeBaseWarning, TBGInputError
 
 #: The range of ``tf`` (s) the package accepts: a nanosecond to 30 years. Outside it the
@@ -34,6 +34,11 @@ def check_tf(value: object, name: str = "tf") -> float:
     if not TF_MIN <= tf <= TF_MAX:
         raise TBGInputError(f"{name} must lie in [{TF_MIN:g}, {TF_MAX:g}] s, got {tf!r}")
     return tf
+
+
+def _times(t: ArrayLike) -> FloatArray:
+    """Times (s) as a float array: numbers only, ``+-inf`` allowed (before 0, after tf), no NaN."""
+    return real_array(t, "t", finite=False)
 
 
 #: A peak ``|xi'|`` above this (in 1/tf; 1.4 at beta = 0.5, 50 at beta = 0.99) is warned of.
@@ -188,9 +193,7 @@ class TimeBaseGenerator:
         xi, one_minus_xi : ndarray
             Arrays of the shape of ``t``.
         """
-        tt = np.asarray(t, dtype=np.float64)
-        if np.any(np.isnan(tt)):
-            raise TBGInputError(f"t must not be NaN, got {t!r}")
+        tt = _times(t)
         a = self.a
         with np.errstate(over="ignore"):  # (|t| near the float maximum: the clip's end)
             u = np.clip(tt / self.tf, 0.0, 1.0)
@@ -234,7 +237,7 @@ class TimeBaseGenerator:
         It is 0 outside ``[0, tf]``; at ``t = 0`` and ``t = tf`` it is infinite for
         ``beta < 1/2`` (the TBG's acceleration is unbounded there).
         """
-        tt = np.asarray(t, dtype=np.float64)
+        tt = _times(t)
         xi, om = self.xi_pair(tt)
         with np.errstate(divide="ignore"):
             out = (
@@ -248,7 +251,7 @@ class TimeBaseGenerator:
         Returns 0 for ``t <= 0`` and ``-inf`` for ``t >= tf``. Near ``tf`` it uses
         ``-1 / ((1 - beta) (tf - t))``, exact to double precision once ``xi < 1e-200``.
         """
-        tt = np.asarray(t, dtype=np.float64)
+        tt = _times(t)
         xi, om = self.xi_pair(tt)
         return gain_from_pair(tt, xi, om, self.tf, self.beta)
 
@@ -256,7 +259,7 @@ class TimeBaseGenerator:
         """Inverse of :meth:`xi`: the time in s at which the TBG reaches ``xi`` in [0, 1]."""
         from scipy.special import betainc
 
-        x = np.clip(np.asarray(xi, dtype=np.float64), 0.0, 1.0)
+        x = np.clip(real_array(xi, "xi", finite=False), 0.0, 1.0)
         a = self.a
         t = np.where(x >= 0.5, betainc(a, a, 1.0 - x), 1.0 - betainc(a, a, x))
         return np.asarray(self.tf * t, dtype=np.float64)
@@ -265,7 +268,7 @@ class TimeBaseGenerator:
         """Time in s at which ``ln xi = s`` (``s <= 0``), accurate near ``t = 0`` too."""
         from scipy.special import betainc
 
-        ss = np.minimum(np.asarray(s, dtype=np.float64), 0.0)
+        ss = np.minimum(real_array(s, "s", finite=False), 0.0)
         a = self.a
         x = np.exp(ss)
         om = -np.expm1(ss)
@@ -306,7 +309,7 @@ class TimeBaseGenerator:
         from scipy.integrate import solve_ivp
 
         eps = open_unit(eps, "eps")
-        tt = np.asarray(t, dtype=np.float64)
+        tt = real_array(t, "t")
         flat = tt.ravel()
         beta, gamma = self.beta, self.gamma
         t_max = float(max(flat.max(initial=0.0), 1e-300))

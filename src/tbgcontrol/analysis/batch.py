@@ -52,7 +52,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._progress import worker_initializer
-from .._validate import FloatArray, open_unit, poses, positive_float, single_pose
+from .._validate import FloatArray, open_unit, pose_rows, positive_float, single_pose
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, from_goal_frame, reduced_start, to_goal_frame
 from ..law import reduced_rate
@@ -559,7 +559,7 @@ def simulate_batch(
     -------
     BatchResult
     """
-    p = poses(starts, "starts").reshape(-1, 3)
+    p = pose_rows(starts, "starts")
     g = single_pose(goal, "goal")
     tf = positive_float(tf, "tf")
     if choose_engine(engine, p.shape[0]) == "kernel":

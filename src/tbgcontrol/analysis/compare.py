@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .._progress import worker_initializer
-from .._validate import FloatArray, poses, positive_float
+from .._validate import FloatArray, pose_rows, positive_float
 from ..controllers import Controller, TBGController, make_controller
 from ..robot.planning import unit_peaks
 from ..simulation import simulate
@@ -184,7 +184,7 @@ def compare(
     progress : callable, optional
         Called as ``progress(done, total)``.
     """
-    starts = poses(starts, "starts").reshape(-1, 3)
+    starts = pose_rows(starts, "starts")
     horizon = positive_float(horizon, "horizon")
     TimeBaseGenerator(tf, beta)  # validate
     if peak_speed is not None:

@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
-from .._validate import FloatArray, open_unit, poses, positive_float
+from .._validate import FloatArray, open_unit, pose_rows, positive_float
 from ..clock import FastClock
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, wrap_angle
@@ -632,8 +632,8 @@ def plan_fleet(
     TBGInputError
         For bad poses, shapes, limits, or neither limits nor ``t_arrive``.
     """
-    p0 = poses(starts, "starts").reshape(-1, 3)
-    g0 = poses(goals, "goals").reshape(-1, 3)
+    p0 = pose_rows(starts, "starts")
+    g0 = pose_rows(goals, "goals")
     n = p0.shape[0]
     if g0.shape[0] != n:
         raise TBGInputError(f"starts and goals differ in number: {n} vs {g0.shape[0]}")

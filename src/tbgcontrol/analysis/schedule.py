@@ -30,7 +30,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, finite_float, open_unit, poses, positive_float, single_pose
+from .._validate import (
+    FloatArray,
+    finite_float,
+    open_unit,
+    pose_rows,
+    positive_float,
+    single_pose,
+)
 from ..controllers import TBGController
 from ..errors import TBGInputError
 from ..plant import DifferentialDrive
@@ -187,7 +194,7 @@ def plan_schedule(
             "chaining keeps both a continuous velocity and the exact arrival time in general"
         )
     p0 = single_pose(start, "start")
-    wp = poses(waypoints, "waypoints").reshape(-1, 3)
+    wp = pose_rows(waypoints, "waypoints")
     tt = np.asarray(times, dtype=np.float64).ravel()
     beta = open_unit(beta, "beta")
     t0 = finite_float(t0, "t0")

@@ -18,7 +18,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from .._validate import finite_float, positive_float
+from .._validate import positive_float, text_float
 from ..errors import TBGInputError
 
 NAME = "calibrate-skid"
@@ -162,7 +162,7 @@ def _drive(args: argparse.Namespace) -> dict[str, float | bool]:
     rows = []
     with read_csv(input_file(args.drive, "--drive"), DRIVE_COLUMNS, "--drive") as table:
         for line, cells in table:
-            rows.append([finite_float(c, f"--drive {args.drive!r}, line {line}:") for c in cells])
+            rows.append([text_float(c, f"--drive {args.drive!r}, line {line}:") for c in cells])
     if len(rows) < 3:
         raise TBGInputError(f"--drive {args.drive!r}: needs at least 3 rows, got {len(rows)}")
     a = np.array(rows)

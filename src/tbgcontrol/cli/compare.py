@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import FloatArray, finite_float, open_unit, poses
+from .._validate import FloatArray, open_unit, poses, text_float
 from ..controllers import CONTROLLERS
 from ..errors import TBGInputError
 from ..io import Outputs, input_file, read_csv
@@ -138,7 +138,7 @@ def _starts(spec: str) -> FloatArray:
     rows: list[list[float]] = []
     with read_csv(input_file(path, "--set"), ("x", "y", "theta"), "--set") as table:
         for line, cells in table:
-            rows.append([finite_float(c, f"--set {spec!r}, line {line}:") for c in cells])
+            rows.append([text_float(c, f"--set {spec!r}, line {line}:") for c in cells])
     if not rows:
         raise TBGInputError(f"--set {spec!r}: no starts in it")
     return poses(np.array(rows), "--set")

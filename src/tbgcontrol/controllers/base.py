@@ -24,7 +24,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, poses, single_pose
+from .._validate import FloatArray, poses, real_array, single_pose
 from ..errors import TBGInputError
 from ..geometry import to_goal_frame, wrap
 from ..timebase import TimeBaseGenerator
@@ -135,9 +135,7 @@ class Controller(ABC):
     def __call__(self, t: ArrayLike, pose: ArrayLike) -> tuple[Any, Any]:
         """Command ``(v [m/s], omega [rad/s])`` at time ``t`` (s) for world ``pose``."""
         p = poses(pose)
-        tt = np.asarray(t, dtype=np.float64)
-        if not np.all(np.isfinite(tt)):
-            raise TBGInputError(f"t must be finite, got {t!r}")
+        tt = real_array(t, "t")
         q = to_goal_frame(p, self.goal)
         v, w = self.law(np.broadcast_to(tt, q.shape[:-1]), q)
         if p.ndim == 1:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any
+from typing import Any, TypeGuard
 
 from numpy.typing import ArrayLike
 
@@ -14,6 +14,11 @@ from ..errors import SingularPoseWarning, TBGInputError
 from ..law import B1_FLOOR, law19, law19_scalar
 from ..timebase import TimeBaseGenerator
 from .base import Controller, register
+
+
+def _plain(x: object) -> TypeGuard[int | float]:
+    """A plain number for the one-pose fast path (a bool or text goes through the checks)."""
+    return isinstance(x, int | float) and not isinstance(x, bool)
 
 
 @register
@@ -133,7 +138,12 @@ class TBGController(Controller):
         :func:`~tbgcontrol.law.law19_scalar`, a few microseconds); arrays go through
         :func:`~tbgcontrol.law.law19`.
         """
-        if isinstance(t, (int, float)) and isinstance(pose, (tuple, list)) and len(pose) == 3:
+        if (
+            _plain(t)
+            and isinstance(pose, (tuple, list))
+            and len(pose) == 3
+            and all(_plain(c) for c in pose)
+        ):
             return self.command(float(t), pose)
         return super().__call__(t, pose)
 

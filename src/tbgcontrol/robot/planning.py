@@ -18,14 +18,14 @@ from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from .._validate import FloatArray, open_unit, positive_float, single_pose
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, reduced_start, to_goal_frame
 from ..law import integrate_path, psi_of, reduced_rates
 from ..plant import DifferentialDrive
-from ..timebase import beta_constant, profile
+from ..timebase import TF_MAX, beta_constant, profile
 
 if TYPE_CHECKING:
     from ..analysis.atlas import Atlas
@@ -170,8 +170,8 @@ def unit_peaks(
     s = s_samples()
     if r0 == 0.0:  # turn on the spot: omega = alpha0 xi'
         bell, g, shape = profile(s, beta)  # |xi'|, xi'/xi at tf = 1, d ln(bell)/ds
-        v = np.zeros_like(s)
-        dv = np.zeros_like(s)
+        v = vh = np.zeros_like(s)
+        dv = dvh = np.zeros_like(s)
         w = -a0 * bell
         dw = g * w * shape
     else:
@@ -182,7 +182,13 @@ def unit_peaks(
         u = path.u_at(s)
         c = np.cos(psi_of(u, path.c_sign))
         vh, w, dvh, dw = reduced_rates(s, u, c, a0, beta)
-        v, dv = r0 * vh, r0 * dvh
+        with np.errstate(over="ignore"):  # a start too far out: refused just below
+            v, dv = r0 * vh, r0 * dvh
+    with np.errstate(over="ignore", invalid="ignore"):
+        lateral = v * w
+        wheels = None if robot is None else (*robot.wheel_speeds(v, w), *robot.wheel_speeds(dv, dw))
+    unit = np.isfinite(vh) & np.isfinite(dvh) & np.isfinite(w) & np.isfinite(dw)
+    _refuse_overflow(r0, unit, (v, dv, lateral, *(wheels or ())))
     # From b1 = 0 exactly, b1 ~ sqrt(2 |s|) at first: speeds ~ |s|^(beta - 1/2) and
     # accelerations ~ |s|^(2 beta - 3/2), unbounded below beta = 1/2 and 3/4.
     on_singular = r0 > 0.0 and abs(math.cos(psi0)) <= B1_TIE_TOL
@@ -191,15 +197,14 @@ def unit_peaks(
     moves_v = bool(np.any(v != 0))
     moves_w = bool(np.any(w != 0))
     wheel = wheel_acc = math.nan
-    if robot is not None:
-        right, left = robot.wheel_speeds(v, w)
+    if robot is not None and wheels is not None:
+        right, left, acc_r, acc_l = wheels
         wheel = math.inf if singular else _peak(np.maximum(np.abs(right), np.abs(left)))
         if r0 == 0.0:  # a turn on the spot: the wheels at the exact omega peak (closed form)
             wheel = abs(float(robot.wheel_speeds(0.0, _spot_omega(a0, beta))[0]))
         if inf_acc and (moves_v or moves_w):
             wheel_acc = math.inf
         else:
-            acc_r, acc_l = robot.wheel_speeds(dv, dw)
             wheel_acc = _peak(np.maximum(np.abs(acc_r), np.abs(acc_l)))
     # a turn on the spot peaks exactly at t = tf/2: |alpha0| max|xi'| = |alpha0| B 4^-beta
     omega = _spot_omega(a0, beta) if r0 == 0.0 else _peak(np.abs(w))
@@ -209,9 +214,19 @@ def unit_peaks(
         accel=math.inf if inf_acc and moves_v else _peak(np.abs(dv)),
         alpha=math.inf if inf_acc and moves_w else _peak(np.abs(dw)),
         wheel=wheel,
-        lateral=math.inf if singular else _peak(np.abs(v * w)),
+        lateral=math.inf if singular else _peak(np.abs(lateral)),
         wheel_accel=wheel_acc,
     )
+
+
+def _refuse_overflow(r0: float, unit: NDArray[np.bool_], scaled: tuple[FloatArray, ...]) -> None:
+    """Raise if a rate at ``tf = 1 s`` (they scale with ``r0``) left the float range where
+    its unit form (``unit``: finite, per sample) did not."""
+    if any(bool(np.any(unit & ~np.isfinite(a))) for a in scaled):
+        raise TBGInputError(
+            f"start and goal are {r0:.3g} m apart: too far, the run's speeds overflow the float "
+            "range (measure in a larger unit)"
+        )
 
 
 def _spot_omega(alpha0: float, beta: float) -> float:
@@ -261,7 +276,8 @@ def plan(
     Parameters
     ----------
     start, goal : array_like, shape (3,)
-        Poses (m, m, rad), world frame.
+        One start and one goal pose (m, m, rad), world frame; for many starts call it once
+        per start (the runs differ in their paths, not just their scale).
     beta : float
         TBG power parameter in (0, 1).
     v_max : float, optional
@@ -295,10 +311,12 @@ def plan(
     Raises
     ------
     TBGInputError
-        For no limit, a non-positive limit, a wheel limit without geometry, or an
-        acceleration limit with ``beta < 1/2``.
+        For no limit, a non-positive limit, a wheel limit without geometry, an
+        acceleration limit with ``beta < 1/2``, a ``tf`` beyond the 1e9 s a time base
+        accepts (:data:`~tbgcontrol.timebase.TF_MAX`), or a start so far from the goal that
+        its speeds overflow the float range.
     """
-    p0 = single_pose(start, "start")
+    p0 = single_pose(start, "start", hint="plan takes one start: call it once per start")
     g = single_pose(goal, "goal")
     beta = open_unit(beta, "beta")
     limits = {
@@ -360,8 +378,13 @@ def plan(
                 "alpha_max or wheel_speed_max"
             )
         raise TBGInputError("start is the goal: nothing to plan")
-    if not math.isfinite(tf):
-        raise TBGInputError(f"{binding}: the limits need an infinite tf; no run respects them")
+    if not tf <= TF_MAX:
+        r0 = _reduced(p0, g)[0]
+        raise TBGInputError(
+            f"{binding}: the shortest tf that respects it is {tf:.3g} s (start and goal "
+            f"{r0:.3g} m apart), beyond the {TF_MAX:g} s a time base accepts; measure in a "
+            f"larger unit or raise {binding}"
+        )
     return Plan(tf=tf, binding=binding, bounds=bounds, peaks=unit.at(tf), beta=beta, method=method)
 
 
@@ -383,4 +406,6 @@ def _atlas_peaks(
     if r0 == 0.0 or abs(math.cos(psi0)) < LOOKUP_MIN_B1:
         return None
     v, w, a = (float(atlas.lookup(f, psi0, a0)) for f in ("peak_v", "peak_omega", "peak_accel"))
+    if not (math.isfinite(r0 * v) and math.isfinite(r0 * a)):  # too far: integrate, which says so
+        return None
     return Peaks(v=r0 * v, omega=w, accel=r0 * a, alpha=math.nan, wheel=math.nan)

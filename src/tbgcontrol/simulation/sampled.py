@@ -14,9 +14,9 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray
+from .._validate import FloatArray, finite_float, real_array
 from ..errors import TBGInputError
-from ..geometry import from_goal_frame, to_goal_frame
+from ..geometry import _from_goal_frame, _to_goal_frame
 from ..plant import arc
 
 Command = Callable[[float, FloatArray], tuple[float, float]]
@@ -52,7 +52,8 @@ def zero_order_hold(
     held command; ``push = (t, dx, dy, dtheta)`` displaces the world pose at the first sample at
     or after ``t``. Returns goal-frame poses and the held commands at ``rows_t``.
     """
-    q = to_goal_frame(p0, goal)
+    # the formulas of to_goal_frame / from_goal_frame, without their checks, on every sample
+    q = _to_goal_frame(p0, goal)
     x, y, th = float(q[0]), float(q[1]), float(q[2])
     out_pose = np.empty((rows_t.size, 3))
     out_u = np.empty((rows_t.size, 2))
@@ -63,10 +64,10 @@ def zero_order_hold(
         t_k = float(bounds[k])
         t_next = float(bounds[k + 1]) if k + 1 < bounds.size else math.inf
         if not pushed and push is not None and t_k >= push[0] - 1e-12:
-            world = from_goal_frame(np.array([x, y, th]), goal) + np.asarray(push[1:])
-            x, y, th = (float(c) for c in to_goal_frame(world, goal))
+            world = _from_goal_frame(np.array([x, y, th]), goal) + np.asarray(push[1:])
+            x, y, th = (float(c) for c in _to_goal_frame(world, goal))
             pushed = True
-        world = from_goal_frame(np.array([x, y, th]), goal)
+        world = _from_goal_frame(np.array([x, y, th]), goal)
         v, w = command(t_k, measure(world) if measure is not None else world)
         dv, dw = (0.0, 0.0) if disturbance is None else disturbance(t_k)
         va, wa = v + dv, w + dw
@@ -82,21 +83,24 @@ def zero_order_hold(
 def disturbance_fn(
     d: tuple[float, float] | Callable[[float], tuple[float, float]] | None,
 ) -> Callable[[float], tuple[float, float]] | None:
+    """A disturbance ``(dv, domega)`` (m/s, rad/s) or function of ``t`` as a function of ``t``."""
     if d is None or callable(d):
         return d
+    if isinstance(d, str | bytes):
+        raise TBGInputError(f"disturbance must be (dv, domega) or a function, got {d!r}")
     try:
-        dv, dw = (float(c) for c in d)
+        a, b = d
     except (TypeError, ValueError):
         raise TBGInputError(f"disturbance must be (dv, domega) or a function, got {d!r}") from None
-    if not (math.isfinite(dv) and math.isfinite(dw)):
-        raise TBGInputError(f"disturbance must be finite, got {d!r}")
+    dv, dw = finite_float(a, "disturbance dv"), finite_float(b, "disturbance domega")
     return lambda t: (dv, dw)
 
 
 def push_spec(p: ArrayLike | None) -> tuple[float, float, float, float] | None:
+    """``push = (t [s], dx [m], dy [m], dtheta [rad])`` as four floats, or ``None``."""
     if p is None:
         return None
-    a = np.asarray(p, dtype=float)
-    if a.shape != (4,) or not np.all(np.isfinite(a)):
+    a = real_array(p, "push")
+    if a.shape != (4,):
         raise TBGInputError(f"push must be four finite numbers (t, dx, dy, dtheta), got {p!r}")
     return float(a[0]), float(a[1]), float(a[2]), float(a[3])

@@ -16,11 +16,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, nonnegative_float, positive_float, seed_value, single_pose
+from .._validate import (
+    FloatArray,
+    nonnegative_float,
+    positive_float,
+    real_array,
+    seed_value,
+    single_pose,
+)
 from ..controllers.base import Controller
 from ..controllers.tbg import TBGController
 from ..errors import TBGInputError, TBGWarning
-from ..geometry import from_goal_frame, to_goal_frame, wrap
+from ..geometry import _from_goal_frame, to_goal_frame, wrap
 from ..law import law19
 from ..robot.loop import TBGRobotController
 from .continuous import integrate_reduced_tbg, integrate_time, integrate_timebase
@@ -50,7 +57,7 @@ class _FunctionController(Controller):
         self.fn = fn
 
     def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
-        world = from_goal_frame(pose, self.goal)
+        world = _from_goal_frame(pose, self.goal)  # (an integrator's state: no checks)
         tt = np.broadcast_to(np.asarray(t, dtype=np.float64), world.shape[:-1])
         flat_t, flat_p = tt.ravel(), world.reshape(-1, 3)
         out = np.array([self.fn(float(a), p) for a, p in zip(flat_t, flat_p, strict=True)])
@@ -168,11 +175,9 @@ def simulate(
     controller.start(0.0, p0)  # may stretch a robot controller's tf to its limits
     tb = controller.timebase
     if t_eval is not None:
-        times = np.asarray(t_eval, dtype=np.float64).ravel()
+        times = real_array(t_eval, "t_eval").ravel()
         if times.size == 0:
             raise TBGInputError("t_eval must not be empty")
-        if not np.all(np.isfinite(times)):
-            raise TBGInputError(f"t_eval must be finite, got {times[~np.isfinite(times)][0]!r}")
         if np.any(np.diff(times) < 0):
             raise TBGInputError("t_eval must be ascending")
         if times[0] < 0:
@@ -230,7 +235,7 @@ def simulate(
     if t_eval is None:
         spacing = step if step is not None else (tb.tf if tb else t_end) / 1000.0
         times = _output_times(t_end, spacing, tb.tf if tb else None)
-    q0 = to_goal_frame(p0, controller.goal)
+    q0 = to_goal_frame(p0, controller.goal)  # (refuses a start too far out to express)
     q0[2] = wrap(float(q0[2]))
     scale = max(1e-300, float(np.hypot(q0[0], q0[1])))
     is_law19 = isinstance(controller, TBGController) and type(controller).law is TBGController.law
@@ -250,7 +255,7 @@ def simulate(
         pose_at, info = integrate_time(controller, q0, t_end, tol, scale)
         how = "DOP853 in t"
     pose_goal = pose_at(times)
-    pose = from_goal_frame(pose_goal, controller.goal)
+    pose = _from_goal_frame(pose_goal, controller.goal)
     pose[:, 2] += p_in[2] - p0[2]  # the user's turns back: theta continuous from the start
     if times[0] == 0.0:
         pose[0] = p_in  # the exact start, not its round trip through the goal frame
@@ -379,7 +384,7 @@ def _simulate_sampled(
         disturbance_fn(disturbance),
         push_spec(push),
     )
-    pose = from_goal_frame(out_pose, controller.goal)
+    pose = _from_goal_frame(out_pose, controller.goal)
     pose[:, 2] += p_in[2] - p0[2]  # the user's turns back: theta continuous from the start
     if rows_t[0] == 0.0:
         pose[0] = p_in
