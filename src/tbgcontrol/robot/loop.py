@@ -361,6 +361,10 @@ class TBGRobotController(Controller):
                 )
         self.replan = replan
         self._replans = 0
+        # the near-the-end re-plan's distance (m): FINISH_REPLAN, under noise 5 sigma
+        self._finish_tol = (
+            FINISH_REPLAN if noise is None else max(FINISH_REPLAN, REPLAN_SIGMAS * noise[0])
+        )
         if isinstance(max_corrections, bool) or not isinstance(max_corrections, int):
             raise TBGInputError(f"max_corrections must be an integer, got {max_corrections!r}")
         if max_corrections < 1:
@@ -724,14 +728,13 @@ class TBGRobotController(Controller):
             if not -PI <= dth < PI:
                 dth = wrap(dth)
             dev = float(st[S.DEVP])
-            if self._replans < MAX_REPLANS:
+            jump = (dev > rp[0] and dev - float(st[S.DEVQ]) > 0.5 * rp[0]) or abs(dth) > rp[1]
+            if (jump or self._finish_off()) and self._replans < MAX_REPLANS:
                 left = self.t0 + self.tf - t
                 if left >= REPLAN_MIN_TIME and left >= 5.0 * h:
                     m = self._local((x, y, th))
-                    if (dev > rp[0] and dev - float(st[S.DEVQ]) > 0.5 * rp[0]) or abs(dth) > rp[1]:
-                        restarted = self._replan(t, m, left)
-                    elif self._finish_off():
-                        restarted = self._replan(t, m, left, stretch=FINISH_STRETCH)
+                    stretch = math.inf if jump else FINISH_STRETCH
+                    restarted = self._replan(t, m, left, stretch)
         if self.retrigger is not None and not restarted:
             tf = self.tf
             if t - self.t0 + self.latency >= tf - 1e-9 * tf:
@@ -860,16 +863,13 @@ class TBGRobotController(Controller):
         ``FINISH_REPLAN`` m (or the declared noise's ``REPLAN_SIGMAS``) from a reference
         that has nearly arrived (not on a turn on the spot: its reference is the goal)."""
         st = self._st
-        if st[S.R0] == 0.0:
-            return False
         rx, ry = float(st[S.RX]), float(st[S.RY])
-        d = math.hypot(float(st[S.EX]) - rx, float(st[S.EY]) - ry)
-        tol = (
-            FINISH_REPLAN
-            if self.noise is None
-            else max(FINISH_REPLAN, REPLAN_SIGMAS * self.noise[0])
-        )
-        return d > tol and math.hypot(rx, ry) < FINISH_REF_FRACTION * d
+        dx, dy = float(st[S.EX]) - rx, float(st[S.EY]) - ry
+        d2 = dx * dx + dy * dy
+        tol = self._finish_tol
+        if d2 <= tol * tol or st[S.R0] == 0.0:
+            return False
+        return rx * rx + ry * ry < FINISH_REF_FRACTION * FINISH_REF_FRACTION * d2
 
     def _replan(
         self, t: float, m: tuple[float, float, float], left: float, stretch: float = math.inf
