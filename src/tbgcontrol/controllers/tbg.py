@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any, TypeGuard
+from typing import Any
 
+import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validate import FloatArray, open_unit
@@ -15,10 +16,8 @@ from ..law import B1_FLOOR, law19, law19_scalar
 from ..timebase import TimeBaseGenerator
 from .base import Controller, register
 
-
-def _plain(x: object) -> TypeGuard[int | float]:
-    """A plain number for the one-pose fast path (a bool or text goes through the checks)."""
-    return isinstance(x, int | float) and not isinstance(x, bool)
+#: the number types of the one-pose fast path (bools and text go through the checks)
+_PLAIN = frozenset({float, int, np.float64})
 
 
 @register
@@ -138,13 +137,18 @@ class TBGController(Controller):
         :func:`~tbgcontrol.law.law19_scalar`, a few microseconds); arrays go through
         :func:`~tbgcontrol.law.law19`.
         """
+        p: Any = pose
+        tt: Any = t
+        tp = type(p)
         if (
-            _plain(t)
-            and isinstance(pose, (tuple, list))
-            and len(pose) == 3
-            and all(_plain(c) for c in pose)
+            type(tt) in _PLAIN
+            and (tp is tuple or tp is list)
+            and len(p) == 3
+            and type(p[0]) in _PLAIN
+            and type(p[1]) in _PLAIN
+            and type(p[2]) in _PLAIN
         ):
-            return self.command(float(t), pose)
+            return self.command(float(tt), p)
         return super().__call__(t, pose)
 
     def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
