@@ -284,3 +284,41 @@ def test_simulate_batch_refuses_starts_of_more_than_two_dimensions() -> None:
 def test_plan_of_several_starts_says_to_call_it_per_start() -> None:
     with pytest.raises(TBGInputError, match=r"^start must be one pose.*once per start"):
         plan([(4.0, -1.0, 2.0), (1.0, 1.0, 1.0)], beta=0.75, v_max=1.0)
+
+
+@pytest.mark.parametrize(
+    ("kw", "name"),
+    [
+        ({"beta": "0.75"}, "beta"),
+        ({"beta": True}, "beta"),
+        ({"beta": [0.7, 0.8, 0.9]}, "beta"),
+        ({"beta": 0.75, "radius": "0.3"}, "radius"),
+        ({"beta": 0.75, "radius": -0.1}, "radius"),
+    ],
+)
+def test_plan_fleet_refuses_text_bools_and_wrong_counts(kw: dict[str, Any], name: str) -> None:
+    from tbgcontrol import plan_fleet
+
+    starts = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    goals = np.array([[2.0, 0.0, 0.0], [3.0, 1.0, 0.0]])
+    with pytest.raises(TBGInputError, match=rf"^{name}"):
+        plan_fleet(starts, goals, t_arrive=5.0, **kw)
+
+
+@pytest.mark.parametrize(
+    ("v", "omega", "name"),
+    [("1", 0.5, "v"), (1.0, True, "omega"), (np.ones(3), np.ones(2), "v"), (math.nan, 0.0, "v")],
+)
+def test_unicycle_rates_refuses_text_bools_and_shapes(v: Any, omega: Any, name: str) -> None:
+    from tbgcontrol import unicycle_rates
+
+    with pytest.raises(TBGInputError, match=rf"^{name}"):
+        unicycle_rates(np.zeros((3, 3)), v, omega)
+
+
+def test_unicycle_rates_are_eq_1() -> None:
+    from tbgcontrol import unicycle_rates
+
+    p = np.array([[0.0, 0.0, 0.0], [1.0, 2.0, math.pi / 2], [0.0, 0.0, math.pi]])
+    out = unicycle_rates(p, np.array([1.0, 2.0, 3.0]), 0.5)
+    np.testing.assert_allclose(out, [[1, 0, 0.5], [0, 2, 0.5], [-3, 0, 0.5]], atol=1e-15)

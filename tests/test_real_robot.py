@@ -257,3 +257,14 @@ def test_command_is_saturated_too() -> None:
     sv, sw = capped.command(0.5, (1.0, 1.0, 0.0))
     assert abs(sv) == pytest.approx(0.1) and abs(v) > 0.1
     assert sv / v == pytest.approx(sw / w)
+
+
+def test_corrective_share_is_checked_and_the_skid_steer_keeps_its_limits() -> None:
+    for bad in (0.0, -0.5, 1.5, math.nan):
+        with pytest.raises(TBGInputError, match="corrective_share"):
+            TBGRobotController(5.0, 0.75, corrective_share=bad)
+    from tbgcontrol import SkidSteerController
+
+    skid = SkidSteerController(5.0, 0.75, robot=DifferentialDrive(0.165, 0.571))
+    assert skid.inner.corrective_share == 1.0
+    assert TBGRobotController(5.0, 0.75).corrective_share == 0.5

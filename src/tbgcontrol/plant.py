@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, poses, positive_float
+from ._validate import FloatArray, poses, positive_float, real_array
+from .errors import TBGInputError
 
 
 def unicycle_rates(pose: ArrayLike, v: ArrayLike, omega: ArrayLike) -> FloatArray:
@@ -29,12 +30,22 @@ def unicycle_rates(pose: ArrayLike, v: ArrayLike, omega: ArrayLike) -> FloatArra
         ``(x_dot [m/s], y_dot [m/s], theta_dot [rad/s])``.
     """
     p = poses(pose)
-    vv = np.asarray(v, dtype=np.float64)
+    vv = real_array(v, "v")
+    ww = real_array(omega, "omega")
+    try:
+        np.broadcast_shapes(vv.shape, ww.shape, p.shape[:-1])
+    except ValueError:
+        raise TBGInputError(
+            f"v {vv.shape}, omega {ww.shape} and the poses {p.shape[:-1]} do not broadcast"
+        ) from None
+    return rates(p, vv, ww)
+
+
+def rates(p: FloatArray, v: FloatArray, omega: FloatArray) -> FloatArray:
+    """:func:`unicycle_rates` without the checks (float arrays that broadcast), for an ODE's
+    right-hand side."""
     th = p[..., 2]
-    return np.stack(
-        np.broadcast_arrays(vv * np.cos(th), vv * np.sin(th), np.asarray(omega, dtype=np.float64)),
-        axis=-1,
-    )
+    return np.stack(np.broadcast_arrays(v * np.cos(th), v * np.sin(th), omega), axis=-1)
 
 
 def nonholonomic_residual(pose: ArrayLike, pose_rate: ArrayLike) -> FloatArray:

@@ -45,7 +45,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
-from .._validate import FloatArray, open_unit, pose_rows, positive_float
+from .._validate import (
+    FloatArray,
+    nonnegative_float,
+    open_unit,
+    pose_rows,
+    positive_float,
+    real_array,
+)
 from ..clock import FastClock
 from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, wrap_angle
@@ -639,12 +646,16 @@ def plan_fleet(
         raise TBGInputError(f"starts and goals differ in number: {n} vs {g0.shape[0]}")
     if n == 0:
         raise TBGInputError("plan_fleet needs at least one robot")
-    betas = np.broadcast_to(np.asarray(beta, dtype=np.float64), (n,)).copy()
+    b_arr = real_array(beta, "beta")
+    try:
+        betas = np.broadcast_to(b_arr, (n,)).copy()
+    except ValueError:
+        raise TBGInputError(
+            f"beta must be one value or one per robot ({n}), got {beta!r}"
+        ) from None
     for i, b in enumerate(betas):
-        open_unit(b, f"beta[{i}]" if np.ndim(beta) else "beta")
-    radius = float(radius)
-    if not math.isfinite(radius) or radius < 0.0:
-        raise TBGInputError(f"radius must be finite and >= 0, got {radius!r}")
+        open_unit(float(b), f"beta[{i}]" if np.ndim(beta) else "beta")
+    radius = nonnegative_float(radius, "radius")
     if assignment not in ("sum", "max"):
         raise TBGInputError(f"assignment must be 'sum' or 'max', got {assignment!r}")
     bad = set(levers) - {"assign", "timing"}

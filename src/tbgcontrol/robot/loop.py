@@ -185,8 +185,7 @@ class TBGRobotController(Controller):
     retrigger : (float, float), optional
         ``(position [m], heading [rad])``: after ``tf``, a pose pushed farther than either
         from the goal starts a new run (with ``limits``: the shortest ``tf`` within
-        ``CORRECTIVE_SHARE`` = half of each limit, which leaves the feedback the rest;
-        without: ``tf``).
+        ``corrective_share`` of each limit; without: ``tf``).
     max_corrections : int
         With ``retrigger``: after this many corrective runs in a row that each end beyond
         the tolerance (a plant the model misses: it would correct for ever), no more once
@@ -195,6 +194,10 @@ class TBGRobotController(Controller):
         is (``stats["corrections_stopped"]``) until it is found within the tolerance,
         pushed more than twice as far as where it stopped, or started again. Default
         ``MAX_CORRECTIONS`` = 3.
+    corrective_share : float
+        With ``retrigger`` and ``limits``: a corrective run is the shortest one within this
+        share of each limit (of ``headroom``'s), in (0, 1]. Default ``CORRECTIVE_SHARE`` =
+        0.5 (the rest is the feedback's).
     latency : float
         Known delay from sending a command to the robot acting on it, s (>= 0).
     terminal_distance : float
@@ -286,6 +289,7 @@ class TBGRobotController(Controller):
         terminal_factor: float = 10.0,
         retrigger: tuple[float, float] | None = None,
         max_corrections: int = MAX_CORRECTIONS,
+        corrective_share: float = CORRECTIVE_SHARE,
         replan: tuple[float, float] | None = REPLAN,
         latency: float = 0.0,
         terminal_distance: float = 0.02,
@@ -370,6 +374,9 @@ class TBGRobotController(Controller):
         if max_corrections < 1:
             raise TBGInputError(f"max_corrections must be >= 1, got {max_corrections!r}")
         self.max_corrections = max_corrections
+        self.corrective_share = positive_float(corrective_share, "corrective_share")
+        if self.corrective_share > 1.0:
+            raise TBGInputError(f"corrective_share must lie in (0, 1], got {corrective_share!r}")
         self._n_stopped = 0  # times correcting stopped since start
         self._corrections_afresh()
         self.b1_floor = open_unit(b1_floor, "b1_floor")
@@ -845,7 +852,7 @@ class TBGRobotController(Controller):
         want = self.tf_nominal
         if self.limits is not None:
             world = self._world(m)
-            lim = self.limits.scaled(self.headroom * CORRECTIVE_SHARE)
+            lim = self.limits.scaled(self.headroom * self.corrective_share)
             try:
                 feasible = lim.shortest_tf(world, self._goal, self.beta, self.robot)
             except TBGInputError:  # b1 = 0 with beta < 3/4 and a wheel acceleration limit

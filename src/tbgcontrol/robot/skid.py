@@ -178,6 +178,11 @@ class SkidSteerController:
         kwargs.setdefault("governor", None)
         # and its mid-run re-plan off: this controller re-plans the no-slip point's run
         kwargs.setdefault("replan", None)
+        # its corrective runs (retrigger) at the limits themselves: within half of them the
+        # bench's Husky from 0.3 m behind the goal (learned on-line) corrected for 300 s
+        # and ended 17.5 mm off, against 70 s and 9 mm (on its 32-run grid: ends within
+        # 11.8 mm against 16.8 mm, the corrections 1.3-2.4 times as long)
+        kwargs.setdefault("corrective_share", 1.0)
         self._make = (float(tf), beta, limits, kwargs)
         self.inner = self._inner(tf)
         #: model changes learned on-line (each a new run from where the robot is)

@@ -28,7 +28,7 @@ from ..clock import FastClock
 from ..controllers.base import Controller
 from ..geometry import reduced_start
 from ..law import integrate_path, law19_scalar, psi_of, reduced_pose, reduced_rates
-from ..plant import unicycle_rates
+from ..plant import rates
 from ..timebase import TimeBaseGenerator
 
 #: Offset below s = 0 where the s-integration starts (xi' = 0 exactly at s = 0).
@@ -100,7 +100,7 @@ def integrate_timebase(
         if not (math.isfinite(g) and g < 0.0):
             return np.zeros(3)
         vv, ww = controller.law(np.asarray(t), y)
-        return np.asarray(unicycle_rates(y, vv, ww), dtype=np.float64) / g
+        return rates(y, np.asarray(vv, dtype=np.float64), np.asarray(ww, dtype=np.float64)) / g
 
     if s_last < _S_START:
         sol = solve_ivp(
