@@ -19,22 +19,9 @@ import pytest
 from tbgcontrol.ros._core import ABORTED, ARRIVED, RUNNING, ControllerCore
 from tbgcontrol.ros._params import controller_config
 
+from .test_core import exact_arc, wrap
+
 TOL = 1e-9
-
-
-def wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def exact_arc(x: float, y: float, th: float, v: float, w: float, dt: float):
-    """The unicycle under a held command (closed form)."""
-    if abs(w) < 1e-12:
-        return x + v * dt * math.cos(th), y + v * dt * math.sin(th), th
-    return (
-        x + v / w * (math.sin(th + w * dt) - math.sin(th)),
-        y - v / w * (math.cos(th + w * dt) - math.cos(th)),
-        th + w * dt,
-    )
 
 
 class Drive:
