@@ -250,3 +250,33 @@ def test_importing_lark_under_tbg_is_quiet() -> None:
     assert res.returncode == 0, res.stderr
     assert "deprecated" not in res.stderr
     assert "tbg: warning: still shown" in res.stderr  # the filters are the CLI's
+
+
+# -- without the physics extra: one line, exit 2, for every robot ------------------------------
+_NO_PYBULLET = """
+import importlib.abc, importlib.util, sys
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name.split(".")[0] in ("pybullet", "pybullet_data"):
+            raise ModuleNotFoundError(name)
+sys.meta_path.insert(0, Block())
+find = importlib.util.find_spec
+importlib.util.find_spec = lambda n, *a: None if n.split(".")[0] in ("pybullet",) else find(n, *a)
+from tbgcontrol.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize("robot", ["diffbot", "husky", "husky-servo"])
+def test_physics_without_pybullet_is_one_line_for_every_robot(tmp_path: Path, robot: str) -> None:
+    import subprocess
+
+    argv = ["physics", "--robot", robot, "--start", "1", "1", "0", "--tf", "5", "--beta"]
+    argv += ["0.75", "--rate", "100", "--out", str(tmp_path / "px")]
+    res = subprocess.run(
+        [sys.executable, "-c", _NO_PYBULLET, *argv], capture_output=True, text=True, timeout=60
+    )
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "pip install 'tbgcontrol[physics]'" in lines[0], lines
+    assert list(tmp_path.iterdir()) == []

@@ -363,3 +363,11 @@ def test_a_push_after_the_arrival_is_corrected_on_the_engine() -> None:
         x, y, th = plant.pose()
     assert math.hypot(x, y) < 5e-3 and abs(math.remainder(th, math.tau)) < math.radians(0.5)
     assert peak <= spec.wheel_speed_max + 1e-9
+
+
+def test_the_skid_steer_names_are_the_skid_steer_specs() -> None:
+    # the CLI tells a skid steer by name (the Husky's spec needs pybullet_data)
+    from tbgcontrol.physics.robots import ROBOTS, SKID_STEER_ROBOTS, robot_spec
+
+    assert set(SKID_STEER_ROBOTS) <= set(ROBOTS)
+    assert {n for n in ROBOTS if robot_spec(n).skid_steer} == set(SKID_STEER_ROBOTS)

@@ -63,11 +63,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..physics.robots import ROBOTS, robot_spec
+    from ..physics.robots import SKID_STEER_ROBOTS, check_robot_name, robot_spec
 
-    spec = robot_spec(args.robot)  # (no PyBullet needed): an unknown --robot names the flag
-    if args.controller in SKID_CONTROLLERS and not spec.skid_steer:
-        skids = ", ".join(n for n, make in ROBOTS.items() if make().skid_steer)
+    # the robot's name and drive without building its spec (the Husky's needs PyBullet)
+    skid_steer = check_robot_name(args.robot) in SKID_STEER_ROBOTS
+    if args.controller in SKID_CONTROLLERS and not skid_steer:
+        skids = ", ".join(SKID_STEER_ROBOTS)
         raise TBGInputError(
             f"--controller {args.controller} is for a skid-steer robot ({skids}); --robot "
             f"{args.robot} drives on two wheels: use tbg or a baseline"
@@ -110,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
         raise TBGInputError("tbg physics needs PyBullet: pip install 'tbgcontrol[physics]'")
     from ..physics.laws import time_budget
 
+    spec = robot_spec(args.robot)
     if args.controller is None:  # the TBG loop made for the robot's drive
         args.controller = "tbg-skid-learn" if spec.skid_steer else "tbg"
     sim_s = time_budget(spec, start, goal, tf, beta) + 1.0  # and the second after

@@ -391,8 +391,18 @@ ROBOTS: dict[str, Callable[[], RobotSpec]] = {
 }
 
 
-def robot_spec(name: str) -> RobotSpec:
-    """The robot called ``name`` (one of :data:`ROBOTS`)."""
+#: the names in :data:`ROBOTS` that are skid steers (their spec's ``skid_steer``), known
+#: without building a spec (the Husky's needs pybullet_data; a test checks they agree)
+SKID_STEER_ROBOTS = ("husky", "husky-servo")
+
+
+def check_robot_name(name: str) -> str:
+    """``name`` if it is one of :data:`ROBOTS`, else raise naming ``--robot``."""
     if name not in ROBOTS:
         raise TBGInputError(f"--robot {name!r} is unknown; choose one of: {', '.join(ROBOTS)}")
-    return ROBOTS[name]()
+    return name
+
+
+def robot_spec(name: str) -> RobotSpec:
+    """The robot called ``name`` (one of :data:`ROBOTS`)."""
+    return ROBOTS[check_robot_name(name)]()
