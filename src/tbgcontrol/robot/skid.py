@@ -506,12 +506,18 @@ class SkidSteerController:
         left = max(self._arrival - t, 2.0 * self.inner.feedback_time)
         self.offset, self.turn_gain, self._pending = offset, gain, None
         self.inner = self._inner(self._make[0])
-        v, w = self._last
-        self.inner.hand_over(v, w if self.yaw_servo else w * gain)
+        self.hand_over(*self._last)
         self.model_updates += 1
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", LimitWarning)  # the new arrival is in tf
             self._begin(t, self._point(pose), left)
+
+    def hand_over(self, v: float, omega: float) -> None:
+        """Take over a robot executing the command ``(v [m/s], omega [rad/s])`` of
+        :meth:`sample_command` (geometric terms): the inner loop's rate limits step from it,
+        in its own terms (the real turn: ``omega`` times ``turn_gain``, unless the driver
+        servoes the yaw rate)."""
+        self.inner.hand_over(v, omega if self.yaw_servo else omega * self.turn_gain)
 
     def wheel_speeds(self, v: float, omega: float) -> tuple[float, float]:
         """``(right, left)`` wheel speeds (rad/s) of a command of :meth:`sample_command`."""

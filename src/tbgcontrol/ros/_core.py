@@ -811,21 +811,15 @@ def hand_over(ctl: RobotLoop, v: float, w: float) -> None:
     """Tell ``ctl``, before its first command, that the robot is executing ``(v [m/s],
     omega [rad/s])`` (the last command sent), so its rate limits step from it.
 
-    A loop with ``hand_over`` (:meth:`~tbgcontrol.TBGRobotController.hand_over`) is told
-    directly; a :class:`~tbgcontrol.SkidSteerController` through its inner loop, in that
-    loop's terms, as the skid steer's own re-plans on a learned model do (its ``omega`` the
-    real turn: the geometric one times the turn gain, unless the driver servoes the yaw
-    rate). A loop with neither (a test's stand-in, an older tbgcontrol) starts from rest.
+    A loop with ``hand_over`` (:meth:`~tbgcontrol.TBGRobotController.hand_over`,
+    :meth:`~tbgcontrol.SkidSteerController.hand_over`) is told; one without (a test's
+    stand-in, an older tbgcontrol) starts from rest.
     """
     if not (math.isfinite(v) and math.isfinite(w)):
         v = w = 0.0
     own = getattr(ctl, "hand_over", None)
     if callable(own):
         own(v, w)
-    elif isinstance(ctl, SkidSteerController):
-        inner = getattr(ctl.inner, "hand_over", None)
-        if callable(inner):
-            inner(v, w if ctl.yaw_servo else w * ctl.turn_gain)
 
 
 def _arrival(ctl: RobotLoop, now: float) -> float:
