@@ -525,7 +525,7 @@ class TBGRobotController(Controller):
         want = self.tf_nominal if tf is None else positive_float(tf, "tf")
         self.delay = 0.0
         if self.limits is not None and (math.hypot(x, y) > 0.0 or wrap(th) != 0.0):
-            lim = self.limits if self.headroom == 1.0 else self.limits.scaled(self.headroom)
+            lim = self._plan_limits()
             feasible = lim.shortest_tf(pose0, self._goal, self.beta, self.robot)
             if feasible > want:
                 warnings.warn(
@@ -724,7 +724,7 @@ class TBGRobotController(Controller):
             ov, ow = self._odometry(wheels, yaw_rate)
         restarted = False
         rp = self.replan
-        if rp is not None and st[S.HASREF] != 0.0:
+        if rp is not None and st[S.HASREF] != 0.0 and self._replans < MAX_REPLANS:
             # a push: the estimate beyond the threshold off the reference, having jumped
             # by half of it since the tick before (a robot that lags, slips or is stuck
             # drifts off by the reference's motion in a tick, and is the governor's), or
@@ -736,7 +736,7 @@ class TBGRobotController(Controller):
                 dth = wrap(dth)
             dev = float(st[S.DEVP])
             jump = (dev > rp[0] and dev - float(st[S.DEVQ]) > 0.5 * rp[0]) or abs(dth) > rp[1]
-            if (jump or self._finish_off()) and self._replans < MAX_REPLANS:
+            if jump or self._finish_off():
                 left = self.t0 + self.tf - t
                 if left >= REPLAN_MIN_TIME and left >= 5.0 * h:
                     m = self._local((x, y, th))
@@ -852,7 +852,7 @@ class TBGRobotController(Controller):
         want = self.tf_nominal
         if self.limits is not None:
             world = self._world(m)
-            lim = self.limits.scaled(self.headroom * self.corrective_share)
+            lim = self._plan_limits(self.corrective_share)
             try:
                 feasible = lim.shortest_tf(world, self._goal, self.beta, self.robot)
             except TBGInputError:  # b1 = 0 with beta < 3/4 and a wheel acceleration limit
@@ -864,6 +864,12 @@ class TBGRobotController(Controller):
         kv, kw = self.kv, self.kw
         self._begin(t, *m, n * h)
         self._st[S.KV], self._st[S.KW] = kv, kw  # the robot is the same one
+
+    def _plan_limits(self, share: float = 1.0) -> Limits:
+        """The limits a run is planned within: ``headroom`` (times ``share``) of each."""
+        assert self.limits is not None
+        f = self.headroom * share
+        return self.limits if f == 1.0 else self.limits.scaled(f)
 
     def _finish_off(self) -> bool:
         """Whether the estimate (the last tick's, goal frame) is more than
@@ -889,7 +895,7 @@ class TBGRobotController(Controller):
         with ``beta < 3/4`` and a wheel acceleration limit)."""
         want = left
         if self.limits is not None:
-            lim = self.limits if self.headroom == 1.0 else self.limits.scaled(self.headroom)
+            lim = self._plan_limits()
             try:
                 feasible = lim.shortest_tf(self._world(m), self._goal, self.beta, self.robot)
             except TBGInputError:
