@@ -12,6 +12,7 @@ law (19) live here:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -115,8 +116,14 @@ def _pose_and_goal(pose: ArrayLike, goal: ArrayLike) -> tuple[FloatArray, FloatA
     return p, g
 
 
-def _finite_result(out: FloatArray, pose: ArrayLike, goal: ArrayLike) -> FloatArray:
-    """``out``, unless the change of frame overflowed (finite poses, coordinates near 1e308)."""
+def _change_frame(
+    formula: Callable[[FloatArray, FloatArray], FloatArray], pose: ArrayLike, goal: ArrayLike
+) -> FloatArray:
+    """``formula(pose, goal)`` of the checked arrays, unless the change of frame overflowed
+    (finite poses, coordinates near 1e308)."""
+    p, g = _pose_and_goal(pose, goal)
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = formula(p, g)
     if not np.isfinite(out).all():
         raise TBGInputError(
             f"pose {show(pose)} is too far from goal {show(goal)}: the change of frame is not "
@@ -146,10 +153,7 @@ def to_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
         Naming ``pose`` or ``goal``: a last axis other than 3, NaN or inf, text or bools,
         shapes that do not broadcast, or a result that overflows.
     """
-    p, g = _pose_and_goal(pose, goal)
-    with np.errstate(over="ignore", invalid="ignore"):
-        out = _to_goal_frame(p, g)
-    return _finite_result(out, pose, goal)
+    return _change_frame(_to_goal_frame, pose, goal)
 
 
 def _to_goal_frame(p: FloatArray, g: FloatArray) -> FloatArray:
@@ -181,10 +185,7 @@ def from_goal_frame(pose: ArrayLike, goal: ArrayLike) -> FloatArray:
     TBGInputError
         As :func:`to_goal_frame`.
     """
-    p, g = _pose_and_goal(pose, goal)
-    with np.errstate(over="ignore", invalid="ignore"):
-        out = _from_goal_frame(p, g)
-    return _finite_result(out, pose, goal)
+    return _change_frame(_from_goal_frame, pose, goal)
 
 
 def _from_goal_frame(p: FloatArray, g: FloatArray) -> FloatArray:
