@@ -129,6 +129,7 @@ def _reach_goal(every: int) -> None:
     assert set(CONTROLLERS) >= {"tbg", "canudas", "aicardi", "polar", "samson"}
 
 
+@pytest.mark.slow
 def test_laws_reach_the_goal_from_part_of_the_standard_set() -> None:
     """Every 13th standard start, goal at the origin: each asymptotic law gets close in 20 s
     (all of them: the slow test below)."""

@@ -56,6 +56,7 @@ def test_compare_tables_are_consistent(tmp_path: Path) -> None:
     assert summ["tbg"]["peak_v_median"] == float(np.median([r["peak_v"] for r in tbg]))
 
 
+@pytest.mark.slow
 def test_fair_peak_speed(tmp_path: Path) -> None:
     res = compare(
         standard_starts()[::16],

@@ -90,6 +90,7 @@ def check_arrival(
     assert r[0] > 0.99 * r0 and (odo[-1, 0] - odo[0, 0]) > 0.9 * (stamp - t0)
 
 
+@pytest.mark.slow
 def test_goal_stamped_four_seconds_ahead_arrives_at_the_stamp(ros_system) -> None:
     start, goal = (-2.0, 1.0, 0.3), (0.0, 0.0, 0.0)
     probe, node, _ = ros_system(sim={"x": start[0], "y": start[1], "theta": start[2]})
