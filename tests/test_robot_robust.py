@@ -541,3 +541,79 @@ def test_no_command_beyond_sanity_times_the_designs_peaks(sanity: float) -> None
 def test_sanity_below_one_is_refused() -> None:
     with pytest.raises(TBGInputError, match="sanity"):
         TBGRobotController(4.0, 0.75, sanity=0.5)
+
+
+@pytest.mark.parametrize(("delay", "turn"), [(1, 1.5), (2, -1.5), (2, 2.8)])
+def test_a_replan_under_latency_is_designed_from_where_its_first_command_acts(
+    delay: int, turn: float
+) -> None:
+    # the robot is turned mid-run; the new run's first command acts `delay` ticks later,
+    # after the commands in flight: the design (r0, alpha0) is that of the pose they lead
+    # to (the test's own FIFO and exact arcs), not of the pose measured
+    ctl = TBGRobotController(6.0, 0.75, latency=delay * H)
+    ctl.start(0.0, (-2.0, 1.0, 0.0))
+    fifo = [(0.0, 0.0)] * delay
+    x, y, th = -2.0, 1.0, 0.0
+    k_push = round(2.5 / H)
+    n = round((ctl.tf + 1.0) / H) + 1
+    seen = None
+    for k in range(n):
+        t = k * H
+        if k == k_push:
+            th += turn
+            xp, yp, thp = x, y, th
+            for v_f, w_f in fifo:
+                xp, yp, thp = arc(xp, yp, thp, v_f, w_f, H)
+            phi_m, phi_p = math.atan2(y, x), math.atan2(yp, xp)
+            measured = (math.hypot(x, y), wrap(th - 2.0 * phi_m))
+            predicted = (math.hypot(xp, yp), wrap(thp - 2.0 * phi_p))
+        v, w = ctl.sample_command(t, (x, y, th), H)
+        if k == k_push:
+            seen = (ctl.r0, ctl.alpha0)
+            assert ctl.stats["replans"] == 1
+        fifo.append((v, w))
+        x, y, th = arc(x, y, th, *fifo.pop(0), H)
+        if abs(t - (ctl.tf + 2 * H)) < 0.5 * H:
+            assert math.hypot(x, y) < 1e-4 and abs(wrap(th)) < 1e-4, (x, y, th)
+    assert seen is not None
+    assert seen == pytest.approx(predicted, abs=1e-6)
+    assert abs(measured[0] - predicted[0]) > 1e-3 or abs(measured[1] - predicted[1]) > 1e-2
+    assert ctl.tf == pytest.approx(6.0)
+
+
+def test_a_refused_finish_replan_is_not_planned_again_on_every_tick(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # pushed 15 mm aside a reference that has nearly arrived, with 1 s left: a new run
+    # within the wheels' acceleration would need far longer, so the near-the-end re-plan
+    # is refused; a plan with limits costs milliseconds, and it is tried again at most
+    # every FINISH_RETRY s (at 50 Hz, 25 ticks of the half second it may start in)
+    from tbgcontrol.robot import limits as limits_module
+    from tbgcontrol.robot.loop import FINISH_RETRY, REPLAN_MIN_TIME
+
+    calls: list[float] = []
+    real = limits_module.Limits.shortest_tf
+
+    def counted(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append(1.0)
+        return real(self, *args, **kwargs)
+
+    robot = DifferentialDrive(0.05, 0.3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LimitWarning)
+        ctl = TBGRobotController(
+            10.0, 0.75, limits=Limits(wheel_speed_max=20.0, wheel_accel_max=5.0), robot=robot
+        )
+        ctl.start(0.0, (-2.0, 1.0, 0.0))
+    monkeypatch.setattr(limits_module.Limits, "shortest_tf", counted)
+    x, y, th = -2.0, 1.0, 0.0
+    t_push, pushed = ctl.tf - 1.0, False
+    for k in range(round((ctl.tf - REPLAN_MIN_TIME) / H) + 2):
+        t = k * H
+        if not pushed and t >= t_push:
+            y, pushed = y + 0.015, True
+        v, w = ctl.sample_command(t, (x, y, th), H)
+        x, y, th = arc(x, y, th, v, w, H)
+    assert ctl.stats["replans"] == 0
+    window = 1.0 - REPLAN_MIN_TIME
+    assert 2 <= len(calls) <= math.ceil(window / FINISH_RETRY) + 2

@@ -95,6 +95,10 @@ FINISH_REPLAN = 0.005
 FINISH_REF_FRACTION = 0.25
 #: ... stretched by the limits to at most this many times the time left
 FINISH_STRETCH = 1.5
+#: ... and, refused so (the plan needing longer), tried again no sooner than this (s): a
+#: plan with limits costs 1-2 ms, and from an offset that stays the answer stays no (on
+#: the physics bench, 37 ticks in a row tried it once each)
+FINISH_RETRY = 0.1
 #: the feedback's time constant is at least the time the wheels take, at the declared
 #: ``wheel_accel_max``, to change their speed by this much, rad/s (up to
 #: ``FEEDBACK_SLOW_MAX`` times ``feedback_time``): a feedback faster than its wheels can
@@ -365,6 +369,7 @@ class TBGRobotController(Controller):
                 )
         self.replan = replan
         self._replans = 0
+        self._finish_next = -math.inf
         # the near-the-end re-plan's distance (m): FINISH_REPLAN, under noise 5 sigma
         self._finish_tol = (
             FINISH_REPLAN if noise is None else max(FINISH_REPLAN, REPLAN_SIGMAS * noise[0])
@@ -541,6 +546,7 @@ class TBGRobotController(Controller):
             st[slot] = 0.0
         self._n_stopped = 0
         self._replans = 0
+        self._finish_next = -math.inf  # no near-the-end re-plan tried before this time, s
         self._corrections_afresh()
         self._est_ready = False
         self._begin(t0, x, y, th, want)
@@ -736,18 +742,20 @@ class TBGRobotController(Controller):
                 dth = wrap(dth)
             dev = float(st[S.DEVP])
             jump = (dev > rp[0] and dev - float(st[S.DEVQ]) > 0.5 * rp[0]) or abs(dth) > rp[1]
-            if jump or self._finish_off():
+            if jump or (t >= self._finish_next and self._finish_off()):
                 left = self.t0 + self.tf - t
                 if left >= REPLAN_MIN_TIME and left >= 5.0 * h:
-                    m = self._local((x, y, th))
+                    m = self._ahead(self._local((x, y, th)), t)
                     stretch = math.inf if jump else FINISH_STRETCH
                     restarted = self._replan(t, m, left, stretch)
+                    if not restarted and not jump:
+                        self._finish_next = t + FINISH_RETRY
         if self.retrigger is not None and not restarted:
             tf = self.tf
             if t - self.t0 + self.latency >= tf - 1e-9 * tf:
                 m = self._local((x, y, th))
                 if self._correct(m):
-                    self._restart(t, m, h)
+                    self._restart(t, self._ahead(m, t), h)
                     restarted = True
         v, w, code = self._tick(
             st, self._hist, self._ring, self._coef, t, x, y, th, h, restarted, has_odo, ov, ow
@@ -864,6 +872,23 @@ class TBGRobotController(Controller):
         kv, kw = self.kv, self.kw
         self._begin(t, *m, n * h)
         self._st[S.KV], self._st[S.KW] = kv, kw  # the robot is the same one
+
+    def _ahead(self, m: tuple[float, float, float], t: float) -> tuple[float, float, float]:
+        """The goal-frame pose ``m`` measured at ``t`` (s), dead-reckoned through the
+        commands in flight to ``t + latency``: where a new run's first command acts.
+
+        A new run (a re-plan, a corrective run) is designed from there, as its reference
+        starts there (the tick's estimate, predicted by the latency). Designed from ``m``
+        instead, a start near ``b1 = 0`` (a lateral offset, a robot turning across the
+        line to the goal) can lie on the other side of it: the branch latched from ``m``
+        is then against the reference's own direction, and the sampled law's first arc
+        in the latched direction swings the reference round (on the physics bench a 24 kg
+        robot with two ticks of latency: 17 mm and 54 deg in one 20 ms tick, which started
+        a second re-plan at once, and it ended 67 mm aside the goal)."""
+        lat = self.latency
+        if lat <= 0.0 or not self._est_ready:
+            return m
+        return estimator.propagate(self._st, self._hist, m[0], m[1], m[2], t, t + lat)
 
     def _plan_limits(self, share: float = 1.0) -> Limits:
         """The limits a run is planned within: ``headroom`` (times ``share``) of each."""
