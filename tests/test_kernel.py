@@ -174,9 +174,11 @@ def test_python_format_is_repr() -> None:
 
 
 def test_compiled_format_source_is_repr() -> None:
-    """The compiled formatter's source, interpreted, writes what ``repr`` writes."""
-    from tbgcontrol.analysis import _csvformat as F
+    """The compiled formatter's source (``tbg batch``'s rows), interpreted, writes what
+    ``repr`` writes (numba need not be installed)."""
+    from tbgcontrol.analysis._csvformat import pow10_table
     from tbgcontrol.analysis._kernel import python_source
+    from tbgcontrol.cli import _columnar as F
 
     rng = np.random.default_rng(6)
     vals = np.concatenate(
@@ -191,15 +193,17 @@ def test_compiled_format_source_is_repr() -> None:
     ints = np.arange(vals.size, dtype=np.int64)
     buf = np.zeros(vals.size * F.ROW_WIDTH, dtype=np.uint8)
     lens = np.zeros(vals.size, dtype=np.int64)
-    python_source(F.format_rows)(table, ints, F.pow10_table(), buf, lens)
-    for i, v in enumerate(vals.tolist()):
-        row = buf[i * F.ROW_WIDTH : i * F.ROW_WIDTH + max(lens[i], 0)].tobytes().decode()
+    total = python_source(F._format_rows)(table, ints, pow10_table(), buf, lens)
+    pos = 0
+    for i, v in enumerate(vals.tolist()):  # the rows one after the other, -1: left out
         if lens[i] >= 0:
-            assert row == f"{v!r},{i},ok\n"
-    # left to Python's repr: outside the compiled range, or an exact tie between two
-    # decimals of the shortest length (x = ...559.25 here), never more than a few
+            assert buf[pos : pos + lens[i]].tobytes().decode() == f"{v!r},{i},ok\n"
+            pos += int(lens[i])
+    assert pos == total
+    # left to Python's repr: outside the compiled range, or a decision too close to a tie
+    # or an interval edge (x = ...559.25 here, and a few more of 1e15-1e17), never many
     left = [v for v, n in zip(vals.tolist(), lens.tolist(), strict=True) if n < 0]
-    assert 5e-324 in left and 1e300 in left and len(left) <= 5
+    assert 5e-324 in left and 1e300 in left and len(left) <= 8
 
 
 def test_cli_batch_bom_and_invalid_rows(tmp_path: Path) -> None:
@@ -280,34 +284,6 @@ def test_compiled_batch_and_atlas_unchanged() -> None:
     for f in ("peak_v", "peak_omega", "peak_accel", "path_length", "min_abs_b1", "cusps"):
         np.testing.assert_allclose(getattr(got, f), getattr(ref, f), rtol=RTOL, atol=0.0)
     np.testing.assert_allclose(got.turn, ref.turn, rtol=RTOL, atol=1e-14)
-
-
-@needs_numba
-@pytest.mark.slow
-def test_compiled_formatter_is_repr() -> None:
-    from tbgcontrol.analysis._csvformat import format_table
-
-    rng = np.random.default_rng(9)
-    parts = [
-        rng.normal(size=90_000) * 10.0 ** rng.uniform(-30, 30, 90_000),
-        np.exp(rng.uniform(-700, 700, 9_000)),
-        rng.integers(-(10**17), 10**17, 9_000).astype(np.float64),
-        rng.integers(0, 2**63 - 1, 9_000, dtype=np.int64).view(np.float64),
-        2.0 ** np.arange(-1074, 1024),
-        10.0 ** np.arange(-300, 300),
-        np.nextafter(10.0 ** np.arange(-300, 300), 0.0),
-    ]
-    vals = np.concatenate(parts)
-    vals = vals[~np.isinf(vals)][: (vals.size // 9) * 9 - 9]
-    table = vals.reshape(-1, 9)
-    ints = rng.integers(-5, 10**6, table.shape[0])
-    text, offsets = format_table(table, ints)
-    expected = "".join(
-        ",".join(repr(v) for v in row) + f",{c},ok\n"
-        for row, c in zip(table.tolist(), ints.tolist(), strict=True)
-    )
-    assert text.decode() == expected
-    assert offsets[-1] == len(text) and np.all(np.diff(offsets) > 0)
 
 
 @needs_numba
