@@ -268,3 +268,17 @@ def test_corrective_share_is_checked_and_the_skid_steer_keeps_its_limits() -> No
     skid = SkidSteerController(5.0, 0.75, robot=DifferentialDrive(0.165, 0.571))
     assert skid.inner.corrective_share == 1.0
     assert TBGRobotController(5.0, 0.75).corrective_share == 0.5
+
+
+@pytest.mark.parametrize(
+    "noise", [0.01, (0.01,), (0.01, 0.01, 0.01), "0.01,0.01", (math.nan, 0.01), (0.01, -1.0)]
+)
+def test_a_noise_that_is_not_two_deviations_is_refused(noise: object) -> None:
+    with pytest.raises(TBGInputError, match=r"noise|sigma"):
+        TBGRobotController(5.0, 0.75, noise=noise)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("radius", [-0.001, math.nan, math.inf, "5 mm"])
+def test_a_spot_radius_that_is_not_a_distance_is_refused(radius: object) -> None:
+    with pytest.raises(TBGInputError, match="spot_radius"):
+        TBGRobotController(5.0, 0.75, spot_radius=radius)  # type: ignore[arg-type]

@@ -77,7 +77,7 @@ def test_small_deviations_do_not_replan() -> None:
 
 
 def test_a_replan_the_limits_cannot_meet_arrives_later() -> None:
-    # turned round 1 s before the arrival, a robot with a wheel limit cannot make it in
+    # turned round 2 s before the arrival, a robot with a wheel limit cannot make it in
     # time: the new run is stretched (ctl.delay) and arrives on target then
     robot = DifferentialDrive(0.05, 0.3)
     lim = Limits(wheel_speed_max=30.0)
@@ -91,7 +91,7 @@ def test_a_replan_the_limits_cannot_meet_arrives_later() -> None:
     pose = (-2.0, 1.0, 0.0)
     t, peak = 0.0, 0.0
     while t < ctl.tf + 1.0 - 1e-9:
-        if abs(t - 5.0) < 1e-9:
+        if abs(t - 4.0) < 1e-9:
             pose = (pose[0], pose[1], pose[2] + 3.0)
         v, w = ctl.sample_command(t, pose, h)
         right, left = (v + 0.15 * w) / 0.05, (v - 0.15 * w) / 0.05
@@ -165,3 +165,29 @@ def test_a_late_push_is_replanned_once_the_reference_has_arrived(tf, start, push
     assert on.stats["replans"] == 1 and on.tf == pytest.approx(tf)
     assert e_on < 1e-4 and h_on < 1e-4, (e_on, h_on)
     assert e_off > 0.01, (e_off, h_off)
+
+
+def test_a_robot_turned_round_near_the_goal_is_left_to_the_feedback() -> None:
+    # 2 cm from the goal, 1 s before the arrival, turned by 3 rad: a new run would be a
+    # maneuver of that size with a near half turn (``REPLAN_MIN_DISTANCE``,
+    # ``REPLAN_NEAR_TURN``), which a physical robot with latency does not follow; the
+    # feedback turns it back, the final alignment brings the heading home
+    from tbgcontrol.plant import arc
+    from tbgcontrol.robot.loop import REPLAN_MIN_DISTANCE
+
+    robot = DifferentialDrive(0.05, 0.3)
+    ctl = TBGRobotController(6.0, 0.75, robot=robot, limits=Limits(wheel_speed_max=30.0))
+    ctl.start(0.0, (-2.0, 1.0, 0.0))
+    pose, t, h, peak = (-2.0, 1.0, 0.0), 0.0, 0.02, 0.0
+    while t < ctl.tf + 2.0 - 1e-9:
+        if abs(t - 5.0) < 1e-9:
+            assert math.hypot(pose[0], pose[1]) < 0.5 * REPLAN_MIN_DISTANCE
+            pose = (pose[0], pose[1], pose[2] + 3.0)
+        v, w = ctl.sample_command(t, pose, h)
+        assert math.isfinite(v) and math.isfinite(w)
+        peak = max(peak, abs(v + 0.15 * w) / 0.05, abs(v - 0.15 * w) / 0.05)
+        pose = tuple(float(c) for c in arc(*pose, v, w, h))  # type: ignore[assignment]
+        t = round(t + h, 9)
+    assert ctl.stats["replans"] == 0 and ctl.tf == pytest.approx(6.0)
+    assert math.hypot(pose[0], pose[1]) < 0.01 and abs(float(wrap_angle(pose[2]))) < 1e-3
+    assert peak <= 30.0 + 1e-9

@@ -584,7 +584,7 @@ def test_a_replan_under_latency_is_designed_from_where_its_first_command_acts(
 def test_a_refused_finish_replan_is_not_planned_again_on_every_tick(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    # pushed 15 mm aside a reference that has nearly arrived, with 1 s left: a new run
+    # pushed 6 cm aside a reference that has nearly arrived, with 1 s left: a new run
     # within the wheels' acceleration would need far longer, so the near-the-end re-plan
     # is refused; a plan with limits costs milliseconds, and it is tried again at most
     # every FINISH_RETRY s (at 50 Hz, 25 ticks of the half second it may start in)
@@ -611,7 +611,7 @@ def test_a_refused_finish_replan_is_not_planned_again_on_every_tick(
     for k in range(round((ctl.tf - REPLAN_MIN_TIME) / H) + 2):
         t = k * H
         if not pushed and t >= t_push:
-            y, pushed = y + 0.015, True
+            y, pushed = y + 0.06, True
         v, w = ctl.sample_command(t, (x, y, th), H)
         x, y, th = arc(x, y, th, v, w, H)
     assert ctl.stats["replans"] == 0

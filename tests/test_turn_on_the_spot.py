@@ -41,12 +41,22 @@ def test_a_start_within_the_noise_of_the_goal_is_a_turn_on_the_spot() -> None:
         assert loop.r0 == 0.0 and loop.alpha0 == pytest.approx(start[2])
         pos, head = res.pose_error()
         assert pos <= 3e-3 and head <= 3e-3
-    # without declared noise the same start is designed as it is, and arrives exactly
+    # without declared noise: a turn on the spot within spot_radius (5 mm by default),
+    # which leaves the position error as it was (no maneuver of that size); with
+    # spot_radius=0 law (19) designs it as it is, and it arrives exactly
     loop = TBGRobotController(tf=5.0, beta=0.75)
+    res = simulate(loop, (0.001, 0.0, 1.0), rate=RATE)
+    assert loop.r0 == 0.0 and loop.alpha0 == pytest.approx(1.0)
+    pos, head = res.pose_error()
+    assert pos <= 0.001 + 1e-9 and head < 1e-9
+    loop = TBGRobotController(tf=5.0, beta=0.75, spot_radius=0.0)
     res = simulate(loop, (0.001, 0.0, 1.0), rate=RATE)
     assert loop.r0 == pytest.approx(0.001)
     pos, head = res.pose_error()
     assert pos < 1e-9 and head < 1e-9
+    loop = TBGRobotController(tf=5.0, beta=0.75)
+    res = simulate(loop, (0.006, 0.0, 1.0), rate=RATE)  # beyond it: designed as it is
+    assert loop.r0 == pytest.approx(0.006) and max(res.pose_error()) < 1e-9
 
 
 def test_fewer_than_two_samples_over_tf_warn_and_two_arrive() -> None:

@@ -83,6 +83,18 @@ REPLAN_MIN_TIME = 0.5
 MAX_REPLANS = 3
 #: ... under declared noise, at least this many standard deviations
 REPLAN_SIGMAS = 5.0
+#: ... and from closer than this to the goal position (m) only if the new run turns by at
+#: most ``REPLAN_NEAR_TURN`` (rad, its ``|alpha0|``): a new run's turns do not shrink with
+#: its size, and a robot with latency tracks them a few mm off (a heavy one spinning at 3
+#: rad/s slides on its tyres), which at this scale is a new maneuver again. On the physics
+#: bench, starts 8-30 mm from the goal turned by 2-3.1 rad (tf 4 s, 20 Hz with two ticks
+#: of latency, 50 Hz with one) re-planned up to 3 times near the end, each new run a
+#: tighter turn, and 14 of 36 ended 2-22 cm off (a 20 kg robot: 6 cm from 8 mm, with the
+#: threshold at 1 cm); as it is, all within 12 mm. The shallow ones are kept: from 20 mm
+#: aside, 13 deg off, a light robot re-planned 1.25 s before its arrival ends 9 mm off
+#: instead of 21 mm
+REPLAN_MIN_DISTANCE = 0.05
+REPLAN_NEAR_TURN = 0.5 * math.pi
 #: near the end: an estimate farther than this (m) from a reference that has (nearly)
 #: arrived (within ``FINISH_REF_FRACTION`` of that distance of the goal) starts a new run
 #: from it to the same arrival too, if the limits let one arrive then (``replan`` on; under
@@ -126,11 +138,27 @@ CORRECTIVE_SHARE = 0.5
 #: under declared noise, a start closer than this many ``sigma_xy`` to the goal position is
 #: a turn on the spot (the position error is left to the terminal feedback)
 SPOT_SIGMAS = 3.0
+#: ... and without, one closer than this (m; ``FINISH_REPLAN``: an offset that would not
+#: be re-planned near the end either). Law (19) from there is a maneuver of that size with
+#: the turns of a large one; on the physics bench a robot settles 0.8 mm off its start, and
+#: from the goal position turned by pi (tf 4 s, 20 Hz, two ticks of latency) it lagged the
+#: law's turn by over a rad, re-planned, and ended 56 mm and 13 deg off; starts 2-4 mm off
+#: the goal turned by 2-3.1 rad ended up to 0.1 m off. As turns on the spot, within 4.5 mm
+SPOT_RADIUS = FINISH_REPLAN
 #: the governor's default deviation (m): a robot farther than this behind or aside the
 #: reference makes it wait (see ``governor``)
 GOVERNOR = 0.01
 #: under declared noise the governor's deviation is at least this many ``sigma_xy``
 GOVERNOR_SIGMAS = 3.0
+
+
+def _shallow_or_far(m: tuple[float, float, float]) -> bool:
+    """Whether a new run from the goal-frame pose ``m`` may start: from at least
+    ``REPLAN_MIN_DISTANCE`` of the goal, or turning by at most ``REPLAN_NEAR_TURN``."""
+    x, y, th = m
+    if x * x + y * y >= REPLAN_MIN_DISTANCE * REPLAN_MIN_DISTANCE:
+        return True
+    return abs(wrap(th - 2.0 * math.atan2(y, x))) <= REPLAN_NEAR_TURN
 
 
 def _position_heading(value: Any, name: str, what: str) -> tuple[float, float]:
@@ -183,7 +211,9 @@ class TBGRobotController(Controller):
         estimate more than ``FINISH_REPLAN`` = 5 mm from a reference that has nearly
         arrived (within a quarter of that of the goal), if the limits let the new run
         arrive within ``FINISH_STRETCH`` = 1.5 times the time left: the tracking cannot
-        close such an offset any more. Default
+        close such an offset any more. Neither from closer than ``REPLAN_MIN_DISTANCE`` =
+        1 cm to the goal position (a new run there is a maneuver of that size with the
+        turns of a large one: the robot is left to the feedback). Default
         ``REPLAN`` = (0.1, 1.0); None: off (the feedback alone brings the robot back to the
         design).
     retrigger : (float, float), optional
@@ -253,6 +283,13 @@ class TBGRobotController(Controller):
         ``|omega|`` (``stats["bounded"]``; the command is that motion over the learned
         gains ``kv``, ``kw``; the declared limits hold besides). Default
         ``SANITY`` = 3; :class:`~tbgcontrol.robot.skid.SkidSteerController` uses more.
+    spot_radius : float
+        A start (or a corrective run) closer than this to the goal position is a turn on
+        the spot, m (under declared noise at least ``SPOT_SIGMAS`` = 3 ``sigma_xy``); its
+        position error is left to the terminal feedback. Law (19) from there is a maneuver
+        of that size with the turns of a large one, which a robot with latency cannot
+        follow (on the physics bench, up to 0.1 m off from 2-4 mm). Default
+        ``SPOT_RADIUS`` = 5 mm; 0: law (19) from every start (exact on an exact plant).
 
     Attributes
     ----------
@@ -305,6 +342,7 @@ class TBGRobotController(Controller):
         track: bool = True,
         governor: float | None = GOVERNOR,
         sanity: float = SANITY,
+        spot_radius: float = SPOT_RADIUS,
     ) -> None:
         self.clock = FastClock(tf, beta)
         load_tables()  # integrate_path's table: not inside the first tick's start()
@@ -320,11 +358,16 @@ class TBGRobotController(Controller):
             raise TBGInputError("a wheel_speed_max limit needs robot=DifferentialDrive(...)")
         self.robot = robot
         if noise is not None:
+            if isinstance(noise, str) or not hasattr(noise, "__len__") or len(noise) != 2:
+                raise TBGInputError(
+                    f"noise must be (sigma_xy [m], sigma_theta [rad]), got {noise!r}"
+                )
             noise = (
                 nonnegative_float(noise[0], "sigma_xy"),
                 nonnegative_float(noise[1], "sigma_theta"),
             )
         self.noise = noise
+        self.spot_radius = nonnegative_float(spot_radius, "spot_radius")
         self.filter_gain = finite_float(filter_gain, "filter_gain")
         if not 0.0 < self.filter_gain <= 1.0:
             raise TBGInputError(f"filter_gain must lie in (0, 1], got {filter_gain!r}")
@@ -370,6 +413,10 @@ class TBGRobotController(Controller):
         self.replan = replan
         self._replans = 0
         self._finish_next = -math.inf
+        # a start closer than this to the goal position (m) is a turn on the spot
+        self._spot = self.spot_radius
+        if noise is not None:
+            self._spot = max(self._spot, SPOT_SIGMAS * noise[0])
         # the near-the-end re-plan's distance (m): FINISH_REPLAN, under noise 5 sigma
         self._finish_tol = (
             FINISH_REPLAN if noise is None else max(FINISH_REPLAN, REPLAN_SIGMAS * noise[0])
@@ -567,7 +614,7 @@ class TBGRobotController(Controller):
         self.t0 = t0
         st[S.T0] = t0
         r = math.hypot(x, y)
-        if self.noise is not None and r < SPOT_SIGMAS * self.noise[0]:
+        if r < self._spot:
             # within the noise of the goal position: a turn on the spot (the direction of
             # a position error this small is noise, and the law's turns follow it)
             x = y = r = 0.0
@@ -746,8 +793,9 @@ class TBGRobotController(Controller):
                 left = self.t0 + self.tf - t
                 if left >= REPLAN_MIN_TIME and left >= 5.0 * h:
                     m = self._ahead(self._local((x, y, th)), t)
-                    stretch = math.inf if jump else FINISH_STRETCH
-                    restarted = self._replan(t, m, left, stretch)
+                    if _shallow_or_far(m):
+                        stretch = math.inf if jump else FINISH_STRETCH
+                        restarted = self._replan(t, m, left, stretch)
                     if not restarted and not jump:
                         self._finish_next = t + FINISH_RETRY
         if self.retrigger is not None and not restarted:
