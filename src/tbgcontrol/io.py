@@ -397,6 +397,10 @@ def check_output_folder(
 
 
 # -- committing outputs together ----------------------------------------------------------
+#: Random names :meth:`Outputs.folder` tries before it gives up (each one taken already).
+_MKDIR_TRIES = 16
+
+
 class Outputs:
     """The outputs of one command: staged beside their targets, then committed together.
 
@@ -425,17 +429,31 @@ class Outputs:
     def folder(self, target: str | Path) -> Path:
         """A new, empty temporary folder beside ``target``.
 
+        It is made by :func:`os.mkdir` with its default mode, so the folder committed as
+        ``target`` has the mode a plain ``mkdir`` gives (``0o777 & ~umask``), not the
+        0700 of :func:`tempfile.mkdtemp`.
+
         Raises :class:`TBGInputError` naming ``target`` if it is a file or its parent folder
         does not exist or takes no new files.
         """
         t = Path(target)
         if t.exists() and not t.is_dir():
             raise TBGInputError(f"output {str(t)!r} is a file; a folder is wanted")
-        try:
-            tmp = Path(tempfile.mkdtemp(prefix=f".{t.name}.", suffix=".tmp", dir=t.parent))
-        except OSError as exc:
-            why = exc.strerror or str(exc)
-            raise TBGInputError(f"output {str(t)!r}: cannot write in its folder ({why})") from None
+        for attempt in range(_MKDIR_TRIES):
+            tmp = t.parent / f".{t.name}.{secrets.token_hex(4)}.tmp"
+            try:
+                os.mkdir(tmp)  # mode 0o777 & ~umask, as the user's own mkdir
+                break
+            except FileExistsError:
+                if attempt + 1 == _MKDIR_TRIES:
+                    raise TBGInputError(
+                        f"output {str(t)!r}: cannot create a temporary folder beside it"
+                    ) from None
+            except OSError as exc:
+                why = exc.strerror or str(exc)
+                raise TBGInputError(
+                    f"output {str(t)!r}: cannot write in its folder ({why})"
+                ) from None
         self._staged.append((tmp, t))
         return tmp
 

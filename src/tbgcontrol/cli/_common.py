@@ -365,6 +365,7 @@ def output_file(
     raw = getattr(args, flag.lstrip("-").replace("-", "_"))
     if raw is None:
         return None
+    _not_empty(flag, raw, "a file")
     ins = [i for i in inputs if i is not None]
     with _output_messages(flag, raw, "a file"):
         return check_output_file(raw, flag, suffixes, bool(getattr(args, "force", False)), ins)
@@ -381,10 +382,18 @@ def output_folder(
     :func:`tbgcontrol.io.check_output_folder`): ``names`` are every file the command writes
     in it, so that none of ``inputs`` (every input file of the command) is replaced."""
     raw = getattr(args, flag.lstrip("-").replace("-", "_"))
+    _not_empty(flag, raw, "a folder")
     ins = [i for i in inputs if i is not None]
     what = "a file" if Path(raw).is_dir() else "a folder"
     with _output_messages(flag, raw, what):
         return check_output_folder(raw, flag, ins, names)
+
+
+def _not_empty(flag: str, raw: str | Path | None, what: str) -> None:
+    """Refuse an empty output path (``--out ""``): ``Path("")`` is ``.``, so the command
+    would write into the current folder instead of refusing."""
+    if raw is None or not str(raw):
+        raise TBGInputError(f"{flag} must name {what}, got an empty path {str(raw or '')!r}")
 
 
 #: The message of :func:`tbgcontrol.io.probe_folder` when no file could be created.

@@ -6,12 +6,18 @@ import argparse
 import json
 import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .._validate import finite_float, nonnegative_float, open_unit, positive_float, seed_value
 from ..errors import TBGInputError
 from ..io import Outputs, write_text
+from ..timebase import TF_MAX
 from ._common import add_budget_options, check_budget, output_folder, pose_arg
+
+if TYPE_CHECKING:
+    from ..controllers import Controller
+    from ..physics.robots import RobotSpec
+    from ..robot.skid import SkidSteerController
 
 #: wall-clock seconds per simulated second, for the --max-time estimate (1 kHz physics; the
 #: Husky, the slower of the robots, ran at about 0.25 on a 2-core machine)
@@ -20,6 +26,12 @@ SECONDS_PER_SIM_SECOND = 0.5
 NAMES = ("run.csv", "run.png", "summary.json")
 #: the skid-steer loops: only on a robot with more than one driven wheel a side
 SKID_CONTROLLERS = ("tbg-skid", "tbg-skid-learn")
+#: the TBG loops of the bench (every other law but ``dock`` is a baseline given the budget)
+TBG_LOOPS = ("tbg", "tbg-robot", *SKID_CONTROLLERS)
+#: summary.json's key for the time, relative to the run's tf (s), after which the robot
+#: stays within 1 cm and 1 deg of the goal (RunResult.summary's ``"arrival"``; stdout's
+#: "arrival" is the run's tf itself)
+SETTLED_KEY = "within_1cm_1deg_from_tf_s"
 
 NAME = "physics"
 HELP = "one closed-loop run on the physics bench (PyBullet): CSV, figure, summary"
@@ -36,7 +48,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tf", type=float, required=True, help="arrival time [s]")
     p.add_argument("--beta", type=float, required=True, help="TBG power parameter in (0, 1)")
     p.add_argument("--rate", type=float, required=True, help="control rate [Hz], divides 1000")
-    p.add_argument("--latency", type=int, default=0, help="actuator delay [ticks] (declared)")
+    p.add_argument(
+        "--latency",
+        type=int,
+        default=0,
+        help="actuator delay [ticks] (declared); below the run's tf times --rate",
+    )
     p.add_argument(
         "--noise",
         nargs=2,
@@ -49,8 +66,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--controller",
         help="tbg (the default on a two-wheel robot), tbg-skid (a skid steer's no-slip point "
         "and turn, calibrated on the bench first), tbg-skid-learn (the same learned on-line "
-        "from the run's poses: the default on a skid steer), or a baseline (aicardi, polar, "
-        "...) with the same time budget",
+        "from the run's poses: the default on a skid steer), dock (law (19) composed for "
+        "docking, planned for the robot's limits), or a baseline (aicardi, polar, ...) with "
+        "the same time budget",
     )
     p.add_argument(
         "--odometry",
@@ -109,12 +127,12 @@ def run(args: argparse.Namespace) -> int:
 
     if importlib.util.find_spec("pybullet") is None:  # the core never imports the extra
         raise TBGInputError("tbg physics needs PyBullet: pip install 'tbgcontrol[physics]'")
-    from ..physics.laws import time_budget
-
     spec = robot_spec(args.robot)
     if args.controller is None:  # the TBG loop made for the robot's drive
         args.controller = "tbg-skid-learn" if spec.skid_steer else "tbg"
-    sim_s = time_budget(spec, start, goal, tf, beta) + 1.0  # and the second after
+    run_tf = _run_tf(args, spec, start, goal, tf, beta)
+    _check_latency(args, rate, tf, run_tf)
+    sim_s = run_tf + 1.0  # and the second after
     check_budget(
         args,
         f"--tf {args.tf:g} from --start to --goal (with the robot's limits {sim_s:.4g} s of "
@@ -132,10 +150,7 @@ def run(args: argparse.Namespace) -> int:
 
     skid = args.controller == "tbg-skid"
     if not skid:
-        ctl = bench_controller(
-            args.controller, spec, start, goal, tf, beta, rate=rate, latency=args.latency,
-            noise=noise,
-        )  # fmt: skip
+        ctl = _controller(args, spec, start, goal, tf, beta, rate, noise)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", LimitWarning)
         with Bench(spec) as bench:
@@ -152,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
                 latency=args.latency,
                 noise=noise,
                 seed=args.seed,
-                t_end=time_budget(spec, start, goal, tf, beta),
+                t_end=run_tf,
                 odometry=reads_wheels(args.controller, spec, args.odometry),
             )
     for w in caught:
@@ -174,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
     info = {
         "units": {
             "start, goal": "m, m, rad",
-            "tf, tf_planned, arrival": "s",
+            f"tf, tf_planned, {SETTLED_KEY}": "s",
             "rate": "Hz",
             "latency": "ticks",
             "pos_*": "mm",
@@ -193,7 +208,10 @@ def run(args: argparse.Namespace) -> int:
         "latency": args.latency,
         "noise": noise,
         "seed": args.seed,
-        **{k: (v if math.isfinite(v) else None) for k, v in summary.items()},
+        **{
+            (SETTLED_KEY if k == "arrival" else k): (v if math.isfinite(v) else None)
+            for k, v in summary.items()
+        },
         "stats": res.extra.get("stats"),
         **skid_info,
     }
@@ -217,3 +235,119 @@ def run(args: argparse.Namespace) -> int:
         f"peak wheel {summary['peak_wheel']:.2f} rad/s; tip {summary['tip']:.2f} deg"
     )
     return 0
+
+
+def _pose_text(pose: tuple[float, ...]) -> str:
+    """A pose as the user would type it: ``-2 1 0``."""
+    return " ".join(f"{c:g}" for c in pose)
+
+
+def _run_tf(
+    args: argparse.Namespace,
+    spec: RobotSpec,
+    start: tuple[float, ...],
+    goal: tuple[float, ...],
+    tf: float,
+    beta: float,
+) -> float:
+    """The run's tf (s): ``--tf`` stretched to the robot's limits, as the TBG loop stretches
+    it (:func:`tbgcontrol.physics.laws.time_budget`).
+
+    Raises
+    ------
+    TBGInputError
+        Naming ``--goal`` and ``--start`` when they are too far apart for the robot's limits
+        in the time a run accepts, ``--beta`` when no tf respects the limits at that beta.
+    """
+    from ..physics.laws import time_budget
+
+    try:
+        return time_budget(spec, start, goal, tf, beta)
+    except TBGInputError as exc:
+        said = str(exc)
+        if "beyond the" in said or "too far" in said:
+            r0 = math.hypot(start[0] - goal[0], start[1] - goal[1])
+            raise TBGInputError(
+                f"--goal {_pose_text(goal)} is too far from --start {_pose_text(start)} "
+                f"({r0:.3g} m) for {spec.name}: under its wheel and acceleration limits the "
+                f"shortest arrival is beyond the {TF_MAX:g} s a run accepts; choose a "
+                "--goal nearer the --start"
+            ) from None
+        if "no tf respects it" in said:
+            raise TBGInputError(
+                f"--beta {args.beta:g}: {spec.name}'s acceleration limits cannot be met by law "
+                "(19) at this beta (its acceleration is unbounded); use --beta >= 0.5 (>= "
+                "0.75 from a start facing sideways to the goal)"
+            ) from None
+        raise
+
+
+def _check_latency(args: argparse.Namespace, rate: float, tf: float, run_tf: float) -> None:
+    """Refuse a ``--latency`` of at least the run's tf: its first command would reach the
+    motors at or after the arrival time (the robot would not move before it)."""
+    delay = args.latency / rate
+    if delay < run_tf:
+        return
+    most = max(math.ceil(run_tf * rate) - 1, 0)
+    which = (
+        f"--tf {tf:g} stretched to the robot's limits" if run_tf > tf * (1.0 + 1e-12) else "--tf"
+    )
+    raise TBGInputError(
+        f"--latency {args.latency} ticks at --rate {rate:g} Hz is {delay:.4g} s, not less than "
+        f"the run's tf of {run_tf:.4g} s ({which}): no command would reach the motors before "
+        f"the arrival time; --latency must be below tf x rate, at most {most} ticks here"
+    )
+
+
+def _controller(
+    args: argparse.Namespace,
+    spec: RobotSpec,
+    start: tuple[float, ...],
+    goal: tuple[float, ...],
+    tf: float,
+    beta: float,
+    rate: float,
+    noise: tuple[float, float] | None,
+) -> Controller | SkidSteerController:
+    """The law named by ``--controller`` for one bench run (all but ``tbg-skid``, which is
+    built after the bench's calibration).
+
+    ``dock`` is :class:`~tbgcontrol.robot.docking.DockingController` given ``--tf`` and the
+    robot's geometry and limits (with the bench's headroom, which the TBG loop plans with),
+    so that it stretches ``tf`` to them as the TBG loop does; the TBG loops and the
+    baselines are :func:`tbgcontrol.physics.laws.bench_controller`'s.
+
+    Raises
+    ------
+    TBGInputError
+        Naming ``--controller`` when a baseline cannot be given the time budget from this
+        start (it does not settle within 1% of the start distance of the goal).
+    """
+    from ..physics.laws import HEADROOM, bench_controller
+
+    law = str(args.controller)
+    if law == "dock":
+        from ..plant import DifferentialDrive
+        from ..robot.docking import DockingController
+
+        return DockingController(
+            tf,
+            beta,
+            goal,
+            limits=spec.limits().scaled(HEADROOM),
+            robot=DifferentialDrive(spec.wheel_radius, spec.track),
+        )
+    try:
+        return bench_controller(
+            law, spec, start, goal, tf, beta, rate=rate, latency=args.latency, noise=noise
+        )
+    except TBGInputError as exc:
+        if law in TBG_LOOPS or "does not reach" not in str(exc):
+            raise
+        raise TBGInputError(
+            f"--controller {law} cannot be given the time budget from --start "
+            f"{_pose_text(start)} to --goal {_pose_text(goal)}: on the ideal unicycle this law "
+            "does not settle within 1% of the start distance of the goal, so no scaling of "
+            "its gains makes it arrive by --tf; try another --controller (tbg, dock, or "
+            "another baseline) or another --start"
+        ) from None
