@@ -123,6 +123,9 @@ def test_the_physics_lines_tell_the_controller_the_robot_s_geometry_and_limits()
     radius and track, and its wheel speed and acceleration limits and the accelerations that
     would tip it with the bench's headroom;
     the earliest arrivals the doc quotes are the planner's."""
+    pytest.importorskip(
+        "pybullet_data", reason="the Husky's spec is pybullet_data's (pip install '.[physics]')"
+    )
     from tbgcontrol.physics.laws import HEADROOM, time_budget
     from tbgcontrol.physics.robots import DIFFBOT, ROBOTS
     from tbgcontrol.ros._params import SIM_ROBOTS, controller_config, sim_config
@@ -323,6 +326,9 @@ def test_the_skid_lines_are_valid_and_calibrate_the_simulated_robot() -> None:
     robot terminal 1 simulates (the same robot, the simulator's default motors and floor);
     the real-robot line is a valid ``--drive`` call; and the parameter line the section
     quotes is one the node takes, a skid steer with the Husky's geometry."""
+    pytest.importorskip(
+        "pybullet_data", reason="the Husky's spec is pybullet_data's (pip install '.[physics]')"
+    )
     from tbgcontrol.cli import build_parser
     from tbgcontrol.physics.robots import ROBOTS
     from tbgcontrol.ros._params import controller_config, sim_config
