@@ -22,6 +22,7 @@ from tbgcontrol.viz import _fork
 from tbgcontrol.viz._fork import fork_is_safe
 
 from ._clirun import run_cli
+from ._same_numbers import assert_same_numbers
 
 needs_numba = pytest.mark.skipif(not kernel_available(), reason="numba (extra 'fast') missing")
 
@@ -83,7 +84,8 @@ def _run_both(
 def test_batch_compiled_path_writes_the_text_paths_file(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, form: str
 ) -> None:
-    """Same bytes out as the row-by-row path, for each way a starts file can come."""
+    """The row-by-row path's file (its numbers to a few ulp: ``_same_numbers``), for each
+    way a starts file can come."""
     lines = _lines(700, seed=len(form))
     header = "x,y,theta\n"
     if form == "columns":  # the wanted columns among others, in another order
@@ -102,7 +104,7 @@ def test_batch_compiled_path_writes_the_text_paths_file(
     src = tmp_path / "s.csv"
     src.write_bytes(data)
     text_path, compiled = _run_both(tmp_path, src, monkeypatch)
-    assert compiled == text_path
+    assert_same_numbers(compiled, text_path)
     body = text_path.decode().splitlines()[1:]
     rows = sum(1 for ln in lines if not ln.isspace())
     assert len(body) == rows
@@ -119,7 +121,7 @@ def test_batch_compiled_path_quoted_cell_across_lines(
     src = tmp_path / "s.csv"
     src.write_text("x,y,theta\n" + "".join(lines))
     text_path, compiled = _run_both(tmp_path, src, monkeypatch, chunk=1 << 17)
-    assert compiled == text_path
+    assert_same_numbers(compiled, text_path)
     assert b"1,2,3\n4,,,,,,,,,invalid" not in compiled  # one record, not two
 
 

@@ -32,6 +32,8 @@ from tbgcontrol.cli import batch as cli_batch
 from tbgcontrol.cli import main
 from tbgcontrol.errors import TBGInputError
 
+from ._same_numbers import assert_same_numbers
+
 FIELDS = tuple(ReducedRuns.__dataclass_fields__)
 needs_numba = pytest.mark.skipif(not kernel_available(), reason="numba (extra 'fast') missing")
 
@@ -289,7 +291,8 @@ def test_compiled_batch_and_atlas_unchanged() -> None:
 @needs_numba
 @pytest.mark.slow
 def test_cli_batch_kernel_path_same_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The compiled path (kernel + compiled formatter) writes the same bytes as numpy + repr."""
+    """The compiled path (kernel + compiled formatter) writes numpy + repr's file (its numbers
+    to a few ulp: ``_same_numbers``)."""
     rng = np.random.default_rng(10)
     lines = [f"{x!r},{y!r},{t!r}\n" for x, y, t in (rng.normal(size=(3000, 3)) * 5).tolist()]
     for i, odd in zip(rng.choice(3000, len(ODD_LINES), replace=False), ODD_LINES, strict=True):
@@ -305,7 +308,7 @@ def test_cli_batch_kernel_path_same_file(tmp_path: Path, monkeypatch: pytest.Mon
         assert main(["batch", "--starts", str(src), "--tf", "1.5", "--beta", "0.8",
                      "--out", str(out)]) == 0  # fmt: skip
         outs.append(out.read_bytes())
-    assert outs[0] == outs[1]
+    assert_same_numbers(outs[0], outs[1])
     rows = sum(1 for line in lines if line.strip())  # blank lines are not rows (issue #13)
     assert outs[0].count(b"\n") == 1 + rows
 
@@ -322,7 +325,9 @@ def _check_against_reference(engine: Engine) -> None:
 
     ref = np.load(REFERENCE)
     starts = ref["starts"]
-    np.testing.assert_array_equal(starts, mk.reference_starts())  # the same inputs
+    # the same inputs (to a unit in the last place: numpy's vectorised arctan2 on CPUs with
+    # AVX-512 is not libm's); the runs below start from the stored ones
+    np.testing.assert_allclose(starts, mk.reference_starts(), rtol=0.0, atol=1e-14)
     for beta, tf, n in mk.CASES:
         got = simulate_batch(starts[:n], ref["goal"], tf, beta, engine=engine, workers=2)
         for f in mk.BATCH_FIELDS:
@@ -332,8 +337,9 @@ def _check_against_reference(engine: Engine) -> None:
             )  # fmt: skip
     atlas = compute_atlas(mk.ATLAS_BETA, mk.ATLAS_RES, engine=engine, workers=2)
     for f in mk.ATLAS_FIELDS:
+        # (atol: an entry that is a cancellation's residue, 3e-13 rad, moves by an ulp of pi)
         np.testing.assert_allclose(
-            getattr(atlas, f), ref[f"atlas_{f}"], rtol=1e-12, atol=0.0, err_msg=f"atlas {f}"
+            getattr(atlas, f), ref[f"atlas_{f}"], rtol=1e-12, atol=1e-15, err_msg=f"atlas {f}"
         )
 
 

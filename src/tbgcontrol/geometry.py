@@ -56,10 +56,16 @@ def _wrap_angle(a: FloatArray) -> FloatArray:
     """:func:`wrap_angle` of an array already checked (the formula, written once)."""
     w = np.fmod(a, TWO_PI)
     # beyond 1e6 rad the float 2 pi is too far from 2 pi: reduce as a direction (libm's sin and
-    # cos reduce exactly)
+    # cos reduce exactly; numpy's vectorised ones, on CPUs with AVX-512, differ from them by a
+    # unit in the last place, so these few angles go through libm's, one by one)
     big = np.abs(a) > _BIG_ANGLE
-    if big.any():  # (only there: the trig of every angle costs 0.1 s per 1e6)
-        w = np.where(big, np.arctan2(np.sin(a), np.cos(a)), w)
+    if big.any():
+        w = np.array(w, dtype=float)
+        idx = np.flatnonzero(big)
+        flat, src = w.reshape(-1), np.asarray(a, dtype=float).reshape(-1)
+        for i in idx.tolist():
+            x = float(src[i])
+            flat[i] = math.atan2(math.sin(x), math.cos(x))
     w = np.where(w < -np.pi, w + TWO_PI, w)
     return np.where(w >= np.pi - PI_TIE_TOL, w - TWO_PI, w)
 

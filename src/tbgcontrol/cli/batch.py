@@ -8,7 +8,9 @@ shortest text that reads back to the same double). Invalid rows keep their place
 cells, with ``status = invalid``. A start at the goal position (a turn on the spot) has no
 ``b1``: its ``min_abs_b1`` cell is empty.
 
-Two paths give the same bytes out (the tests compare them):
+Two paths write the same file (the tests compare them): the same rows, cells and text; the
+same numbers to the last bit where numpy's vectorised ``sin``, ``cos`` and ``arctan2`` are
+libm's, and to a few units in the last place on CPUs (AVX-512) where they are not:
 
 * with the compiled kernel (numba, for files from :data:`~tbgcontrol.analysis.batch.AUTO_MIN_RUNS`
   rows): the file's bytes go chunk by chunk to the compiled reader of
