@@ -31,6 +31,7 @@ import numpy as np
 import pytest
 
 from tbgcontrol import TBGController, TBGInputError, TimeBaseGenerator, simulate
+from tbgcontrol.timebase import TF_MIN
 
 from ._clirun import (
     INTERRUPTED,
@@ -155,7 +156,10 @@ def test_plan_tiny_start_no_traceback() -> None:
     assert_clean(res)
     if res.rc == OK:
         tf = float(res.out.split("tf = ")[1].split()[0])
-        assert tf == pytest.approx(1e-300 * gamma_tbg(1.0, 0.75) * 4**-0.75, rel=1e-5)
+        # the shortest tf for v_max (1e-300 gamma 4^-beta s), raised to the 1e-9 s a time
+        # base accepts: a tf the rest of the library takes
+        shortest = 1e-300 * gamma_tbg(1.0, 0.75) * 4**-0.75
+        assert tf == pytest.approx(max(shortest, TF_MIN), rel=1e-5)
 
 
 def test_plan_turn_on_the_spot_is_not_the_goal() -> None:

@@ -49,10 +49,47 @@ def rates(p: FloatArray, v: FloatArray, omega: FloatArray) -> FloatArray:
 
 
 def nonholonomic_residual(pose: ArrayLike, pose_rate: ArrayLike) -> FloatArray:
-    """Residual of constraint (3), ``x_dot sin theta - y_dot cos theta`` in m/s (0 if rolling)."""
+    """Residual of constraint (3), ``x_dot sin theta - y_dot cos theta`` (0 if rolling).
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,) or (..., 3)
+        Poses ``(x [m], y [m], theta [rad])``.
+    pose_rate : array_like, same shape
+        Their rates ``(x_dot [m/s], y_dot [m/s], theta_dot [rad/s])``.
+
+    Returns
+    -------
+    ndarray
+        The lateral velocity, m/s, in the poses' leading shape.
+
+    Raises
+    ------
+    TBGInputError
+        For NaN, inf, text, a rate that is not three numbers per pose, or shapes that do
+        not broadcast.
+    """
     p = poses(pose)
-    d = np.asarray(pose_rate, dtype=np.float64)
-    return np.asarray(d[..., 0] * np.sin(p[..., 2]) - d[..., 1] * np.cos(p[..., 2]))
+    d = poses(pose_rate, "pose_rate")
+    try:
+        out = d[..., 0] * np.sin(p[..., 2]) - d[..., 1] * np.cos(p[..., 2])
+    except ValueError:
+        raise TBGInputError(
+            f"pose_rate of shape {d.shape} does not match pose of shape {p.shape}"
+        ) from None
+    return np.asarray(out)
+
+
+def _speeds(a: ArrayLike, b: ArrayLike, na: str, nb: str) -> tuple[FloatArray, FloatArray]:
+    """Two speed arguments as finite float arrays of one broadcast shape, naming them."""
+    aa, bb = real_array(a, na), real_array(b, nb)
+    try:
+        aa, bb = np.broadcast_arrays(aa, bb)
+    except ValueError:
+        raise TBGInputError(
+            f"{na} of shape {aa.shape} and {nb} of shape {bb.shape} do not broadcast"
+        ) from None
+    return aa, bb
 
 
 @dataclass(frozen=True)
@@ -81,18 +118,52 @@ class DifferentialDrive:
         object.__setattr__(self, "track", positive_float(self.track, "track"))
 
     def wheel_speeds(self, v: ArrayLike, omega: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Wheel angular speeds ``(right, left)`` in rad/s for ``v`` (m/s) and ``omega`` (rad/s)."""
-        vv = np.asarray(v, dtype=np.float64)
-        ww = np.asarray(omega, dtype=np.float64)
+        """Wheel angular speeds for a body velocity.
+
+        Parameters
+        ----------
+        v : array_like
+            Forward speed of the axle centre, m/s.
+        omega : array_like
+            Turn rate, rad/s (broadcast with ``v``).
+
+        Returns
+        -------
+        (float or ndarray, float or ndarray)
+            ``(right, left)`` wheel speeds, rad/s (floats for scalar input).
+
+        Raises
+        ------
+        TBGInputError
+            For NaN, inf, text or shapes that do not broadcast.
+        """
+        vv, ww = _speeds(v, omega, "v", "omega")
         half = 0.5 * self.track * ww
         right = (vv + half) / self.wheel_radius
         left = (vv - half) / self.wheel_radius
         return _scalar_or_array(right), _scalar_or_array(left)
 
     def body_velocity(self, right: ArrayLike, left: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """``(v [m/s], omega [rad/s])`` from wheel angular speeds ``right``, ``left`` (rad/s)."""
-        wr = np.asarray(right, dtype=np.float64) * self.wheel_radius
-        wl = np.asarray(left, dtype=np.float64) * self.wheel_radius
+        """Body velocity from the wheels' angular speeds.
+
+        Parameters
+        ----------
+        right, left : array_like
+            Wheel angular speeds, rad/s (broadcast together).
+
+        Returns
+        -------
+        (float or ndarray, float or ndarray)
+            ``(v [m/s], omega [rad/s])`` of the axle centre (floats for scalar input).
+
+        Raises
+        ------
+        TBGInputError
+            For NaN, inf, text or shapes that do not broadcast.
+        """
+        rr, ll = _speeds(right, left, "right", "left")
+        wr = rr * self.wheel_radius
+        wl = ll * self.wheel_radius
         return _scalar_or_array(0.5 * (wr + wl)), _scalar_or_array((wr - wl) / self.track)
 
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, open_unit, positive_float, real_array
+from ._validate import FloatArray, open_unit, positive_float, real_array, show
 from .errors import SteepTimeBaseWarning, TBGInputError
 
 #: The range of ``tf`` (s) the package accepts: a nanosecond to 30 years. Outside it the
@@ -108,8 +108,9 @@ def inverse_ibeta_symmetric(a: float, u: ArrayLike) -> FloatArray:
     """``x`` with ``I_x(a, a) = u``: :func:`scipy.special.betaincinv` polished by Newton steps.
 
     scipy's inverse is off by up to ~1e-8 at sporadic points (seen with scipy 1.17 near
-    ``u = 1/2``, e.g. ``a = 0.3559, u = 0.5 - 1e-16``); two Newton steps on the forward
-    :func:`scipy.special.betainc` bring it back to rounding level.
+    ``u = 1/2``, e.g. ``a = 0.3559, u = 0.5 - 1e-16``); one Newton step on the forward
+    :func:`scipy.special.betainc` (quadratic: 1e-8 to 1e-16) brings it back to rounding
+    level.
     """
     from scipy.special import betainc, betaincinv  # lazily: `import tbgcontrol` stays light
 
@@ -256,19 +257,57 @@ class TimeBaseGenerator:
         return gain_from_pair(tt, xi, om, self.tf, self.beta)
 
     def time_at(self, xi: ArrayLike) -> FloatArray:
-        """Inverse of :meth:`xi`: the time in s at which the TBG reaches ``xi`` in [0, 1]."""
+        """Inverse of :meth:`xi`: the time at which the TBG reaches ``xi``.
+
+        Parameters
+        ----------
+        xi : array_like
+            Values of the TBG in [0, 1] (dimensionless).
+
+        Returns
+        -------
+        ndarray
+            Times, s, in [0, tf].
+
+        Raises
+        ------
+        TBGInputError
+            For a value outside [0, 1] (the TBG never takes it), NaN or text.
+        """
         from scipy.special import betainc
 
-        x = np.clip(real_array(xi, "xi", finite=False), 0.0, 1.0)
+        x = real_array(xi, "xi", finite=False)
+        bad = ~((x >= 0.0) & (x <= 1.0))
+        if bad.any():
+            raise TBGInputError(f"xi must lie in [0, 1], got {show(float(x[bad].flat[0]))}")
         a = self.a
         t = np.where(x >= 0.5, betainc(a, a, 1.0 - x), 1.0 - betainc(a, a, x))
         return np.asarray(self.tf * t, dtype=np.float64)
 
     def time_at_log(self, s: ArrayLike) -> FloatArray:
-        """Time in s at which ``ln xi = s`` (``s <= 0``), accurate near ``t = 0`` too."""
+        """Time at which ``ln xi = s``, accurate near ``t = 0`` too.
+
+        Parameters
+        ----------
+        s : array_like
+            Logarithms of the TBG's value, ``<= 0`` (``-inf``: ``xi = 0``).
+
+        Returns
+        -------
+        ndarray
+            Times, s, in [0, tf].
+
+        Raises
+        ------
+        TBGInputError
+            For a value above 0 (``xi > 1``), NaN or text.
+        """
         from scipy.special import betainc
 
-        ss = np.minimum(real_array(s, "s", finite=False), 0.0)
+        ss = real_array(s, "s", finite=False)
+        bad = ~(ss <= 0.0)
+        if bad.any():
+            raise TBGInputError(f"s = ln xi must be <= 0, got {show(float(ss[bad].flat[0]))}")
         a = self.a
         x = np.exp(ss)
         om = -np.expm1(ss)

@@ -119,7 +119,31 @@ class Schedule:
         that rate, samples from the segment's start (its last sample shortened to end at the
         waypoint time); else the continuous law, rows every ``dt`` (default ``tf/100``).
         Each waypoint time has a row, with the pose the segment arrives at.
+
+        Parameters
+        ----------
+        rate : float, optional
+            Control rate, Hz (the sampled-data law).
+        dt : float, optional
+            Row spacing of the continuous law, s.
+
+        Returns
+        -------
+        ndarray, shape (n, 6)
+            Rows ``t [s], x [m], y [m], theta [rad], v [m/s], omega [rad/s]``.
+
+        Raises
+        ------
+        TBGInputError
+            For a schedule whose times violate its limits (not :attr:`feasible`, not
+            :attr:`stretched`): plan it with ``stretch=True``, or at :attr:`earliest`.
         """
+        if not self.feasible and not self.stretched:
+            late = ", ".join(f"{t:.6g}" for t in self.earliest)
+            raise TBGInputError(
+                f"the schedule's times violate its limits ({', '.join(self.binding)}): the "
+                f"earliest feasible waypoint times are {late} s; plan it with stretch=True"
+            )
         out = [np.concatenate([[self.t0], self.start, [0.0, 0.0]])[None, :]]
         heading = float(self.start[2])
         for k in range(self.times.size):

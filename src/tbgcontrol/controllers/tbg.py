@@ -64,7 +64,7 @@ class TBGController(Controller):
       ``r / xi`` stays constant once ``|b1|`` exceeds the floor (the singular set is
       repelling, so that happens almost at once): the run still ends at ``tf``.
     * ``alpha = +-pi`` (the discontinuity of the piecewise-smooth law): ``alpha = -pi``
-      (see :func:`tbgcontrol.coordinates.wrap_angle`).
+      (see :func:`tbgcontrol.geometry.wrap_angle`).
     * near ``tf`` the gain ``xi'/xi`` comes from :meth:`TimeBaseGenerator.gain`, which is
       finite for every ``t < tf``; no ``0/0`` is formed.
 

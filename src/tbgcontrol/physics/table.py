@@ -313,6 +313,26 @@ s and staying, every command finite and within the wheel limit, roll and pitch b
 
 TBG runs meeting every target (tbg-skid: the skid steer's): {met}.
 
+## Your own robot on the bench
+
+```python
+from tbgcontrol.physics import Bench, diffbot
+from tbgcontrol.physics.laws import bench_controller
+
+# a robot of your own: body mass (kg, without the wheels and caster), wheels and motors
+spec = diffbot(max_torque=3.0, wheel_speed_max=25.0, mass=12.0, wheel_radius=0.07, track=0.35)
+start, goal = (-2.0, 1.0, 0.0), (0.5, 0.2, 0.3)
+# the TBG loop as the bench runs it: the robot's limits, 1 tick of latency declared
+ctl = bench_controller("tbg", spec, start, goal, 6.0, 0.75, rate=50.0, latency=1)
+with Bench(spec) as bench:
+    run = bench.run(ctl, start, 50.0, goal=goal, latency=1)  # 50 Hz, 1 tick late
+print(run.summary())  # errors at tf + 2 periods and tf + 1 s (mm, deg), arrival, peaks
+run.write_csv("run.csv")
+```
+
+Any controller of the library runs there (`bench.run` calls its `sample_command` every tick);
+`husky()` is pybullet_data's Husky; `tbg physics` is the same from the command line.
+
 ## Noise-free runs
 
 {head}{body}

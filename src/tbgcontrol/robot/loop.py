@@ -211,9 +211,10 @@ class TBGRobotController(Controller):
         estimate more than ``FINISH_REPLAN`` = 5 mm from a reference that has nearly
         arrived (within a quarter of that of the goal), if the limits let the new run
         arrive within ``FINISH_STRETCH`` = 1.5 times the time left: the tracking cannot
-        close such an offset any more. Neither from closer than ``REPLAN_MIN_DISTANCE`` =
-        1 cm to the goal position (a new run there is a maneuver of that size with the
-        turns of a large one: the robot is left to the feedback). Default
+        close such an offset any more. From closer than ``REPLAN_MIN_DISTANCE`` = 5 cm to
+        the goal position, only a new run that turns by at most ``REPLAN_NEAR_TURN`` (a
+        quarter turn, its ``|alpha0|``): a new run there is a maneuver of that size with the
+        turns of a large one (the robot is left to the feedback). Default
         ``REPLAN`` = (0.1, 1.0); None: off (the feedback alone brings the robot back to the
         design).
     retrigger : (float, float), optional
@@ -571,6 +572,20 @@ class TBGRobotController(Controller):
 
         With ``limits``, a ``tf`` shorter than the shortest feasible one is stretched to it
         (warning; :attr:`delay` is the arrival delay in s). ``tf`` overrides the run's length.
+
+        Parameters
+        ----------
+        t0 : float
+            Start time, s (the clock of the loop's ``t``).
+        pose0 : array_like, shape (3,)
+            Measured world pose of the axle centre (m, m, rad).
+        tf : float, optional
+            Duration of this run, s (default: the constructor's).
+
+        Raises
+        ------
+        TBGInputError
+            For a non-finite time or pose, or a ``latency`` not shorter than the run's ``tf``.
         """
         t0 = finite_float(t0, "t0")
         x, y, th = self._local(pose0)
@@ -588,6 +603,11 @@ class TBGRobotController(Controller):
                 )
                 self.delay = feasible - want
                 want = feasible
+        if self.latency >= want:
+            raise TBGInputError(
+                f"latency = {self.latency:g} s is not shorter than the run's tf = {want:g} s: "
+                "no command would act before the arrival (latency is in seconds)"
+            )
         st = self._st
         for _, slot in S.COUNTERS:
             st[slot] = 0.0

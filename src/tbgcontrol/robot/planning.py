@@ -25,7 +25,7 @@ from ..errors import TBGInputError
 from ..geometry import B1_TIE_TOL, reduced_start, to_goal_frame
 from ..law import integrate_path, psi_of, reduced_rates
 from ..plant import DifferentialDrive
-from ..timebase import TF_MAX, beta_constant, profile
+from ..timebase import TF_MAX, TF_MIN, beta_constant, profile
 
 if TYPE_CHECKING:
     from ..analysis.atlas import Atlas
@@ -307,6 +307,8 @@ def plan(
     Returns
     -------
     Plan
+        Its ``tf`` is at least the 1e-9 s a time base accepts
+        (:data:`~tbgcontrol.timebase.TF_MIN`; a start a hair off the goal).
 
     Raises
     ------
@@ -385,6 +387,8 @@ def plan(
             f"{r0:.3g} m apart), beyond the {TF_MAX:g} s a time base accepts; measure in a "
             f"larger unit or raise {binding}"
         )
+    if tf < TF_MIN:  # a start a hair off the goal: the shortest tf a time base accepts (a
+        tf = TF_MIN  # longer run respects every limit too)
     return Plan(tf=tf, binding=binding, bounds=bounds, peaks=unit.at(tf), beta=beta, method=method)
 
 

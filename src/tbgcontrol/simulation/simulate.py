@@ -67,6 +67,14 @@ class _FunctionController(Controller):
         return out[:, 0].reshape(tt.shape), out[:, 1].reshape(tt.shape)
 
 
+#: loosest relative tolerance of a continuous run (rtol = 1 ended 8.8e7 m off, reported a
+#: success)
+RTOL_MAX = 1e-3
+#: with t_end defaulted, a robot loop's run is simulated again to its later arrival (the
+#: governor, a re-plan) up to this many times
+GOVERNED_RERUNS = 3
+
+
 def simulate(
     controller: Controller | Callable[[float, FloatArray], tuple[float, float]],
     start: ArrayLike,
@@ -101,14 +109,17 @@ def simulate(
         Only with a plain function (a controller carries its goal).
     t_end : float, optional
         Last output time, s. Default: the controller's ``tf``; required for laws without a
-        time base.
+        time base. A :class:`~tbgcontrol.TBGRobotController` whose arrival moves later
+        during the run (its governor, a re-plan) is run again to it (up to
+        ``GOVERNED_RERUNS`` = 3 times; with noise and no ``seed``, on fresh noise).
     dt : float, optional
         Output spacing, s. Default ``tf / 1000`` (or ``t_end / 1000``). With ``rate``: rows
         every ``dt`` in addition to the samples.
     t_eval : array_like, optional
         Explicit output times (s, ascending, >= 0), instead of ``dt``.
     rtol : float, optional
-        Relative tolerance of the integrator; not for sampled runs. Default 1e-12 (DOP853),
+        Relative tolerance of the integrator, in (0, 1e-3]; not for sampled runs. Default
+        1e-12 (DOP853),
         and for the reduced form of law (19) 1e-10 per step, which keeps the path within
         about 2e-9 rad of the exact one (``r = r0 xi`` and ``alpha = alpha0 xi`` hold
         exactly by construction there).
@@ -157,6 +168,45 @@ def simulate(
     >>> bool(run.pose_error()[0] < 1e-8 * 5.0)
     True
     """
+    res = _simulate_once(
+        controller, start, goal=goal, t_end=t_end, dt=dt, t_eval=t_eval, rtol=rtol,
+        method=method, rate=rate, sampled_law=sampled_law, noise=noise, seed=seed,
+        disturbance=disturbance, push=push,
+    )  # fmt: skip
+    if t_end is None and t_eval is None and isinstance(res.controller, TBGRobotController):
+        # the loop's arrival moved on during the run (the governor, a re-plan): run to it
+        for _ in range(GOVERNED_RERUNS):
+            tf_run = float(res.controller.tf)
+            if not tf_run > float(res.t[-1]) * (1.0 + 1e-12):
+                break
+            with warnings.catch_warnings():  # (the first run gave them)
+                warnings.simplefilter("ignore")
+                res = _simulate_once(
+                    controller, start, goal=goal, t_end=tf_run, dt=dt, t_eval=t_eval,
+                    rtol=rtol, method=method, rate=rate, sampled_law=sampled_law, noise=noise,
+                    seed=seed, disturbance=disturbance, push=push,
+                )  # fmt: skip
+    return res
+
+
+def _simulate_once(
+    controller: Controller | Callable[[float, FloatArray], tuple[float, float]],
+    start: ArrayLike,
+    *,
+    goal: ArrayLike | None = None,
+    t_end: float | None = None,
+    dt: float | None = None,
+    t_eval: ArrayLike | None = None,
+    rtol: float | None = None,
+    method: str | None = None,
+    rate: float | None = None,
+    sampled_law: str | None = None,
+    noise: tuple[float, float] | None = None,
+    seed: int | None = None,
+    disturbance: Disturbance | None = None,
+    push: ArrayLike | None = None,
+) -> SimulationResult:
+    """:func:`simulate` to the given (or the controller's initial) ``t_end``."""
     if not isinstance(controller, Controller):
         if not callable(controller):
             raise TBGInputError(
@@ -231,6 +281,11 @@ def simulate(
         if value is not None:
             raise TBGInputError(f"{name} needs rate (a sampled-data run)")
     tol = 1e-12 if rtol is None else positive_float(rtol, "rtol")
+    if tol > RTOL_MAX:
+        raise TBGInputError(
+            f"rtol must lie in (0, {RTOL_MAX:g}] (looser, the integrator's error control "
+            f"lets the path go anywhere), got {rtol!r}"
+        )
     tol_reduced = 1e-10 if rtol is None else tol
     if t_eval is None:
         spacing = step if step is not None else (tb.tf if tb else t_end) / 1000.0
