@@ -29,7 +29,25 @@ TF_MIN, TF_MAX = 1e-9, 1e9
 
 
 def check_tf(value: object, name: str = "tf") -> float:
-    """``value`` as a float in ``[TF_MIN, TF_MAX]`` s, or a :class:`TBGInputError` naming it."""
+    """``value`` as a float in ``[TF_MIN, TF_MAX]`` s, or a :class:`TBGInputError` naming it.
+
+    Parameters
+    ----------
+    value : object
+        A convergence time, s: a number (not text or a bool).
+    name : str
+        The argument's name, for the message.
+
+    Returns
+    -------
+    float
+        ``value`` in s, in ``[1e-9, 1e9]``.
+
+    Raises
+    ------
+    TBGInputError
+        For a value that is not a finite number > 0, or outside ``[1e-9, 1e9]`` s.
+    """
     tf = positive_float(value, name)
     if not TF_MIN <= tf <= TF_MAX:
         raise TBGInputError(f"{name} must lie in [{TF_MIN:g}, {TF_MAX:g}] s, got {tf!r}")
@@ -52,6 +70,16 @@ def beta_constant(beta: float) -> float:
     """``B = Gamma(1-beta)^2 / Gamma(2-2beta) = B(a, a)`` with ``a = 1 - beta`` (dimensionless).
 
     ``gamma = B / tf`` (eq. 6). Computed in logs, so that ``beta`` close to 1 does not overflow.
+
+    Parameters
+    ----------
+    beta : float
+        TBG power parameter (dimensionless), in (0, 1) (not checked).
+
+    Returns
+    -------
+    float
+        ``B`` (dimensionless); ``gamma = B / tf`` in 1/s.
     """
     a = 1.0 - beta
     return math.exp(2.0 * math.lgamma(a) - math.lgamma(2.0 * a))
@@ -63,9 +91,14 @@ def asymptotic_gain(beta: float, time_to_go: ArrayLike) -> FloatArray:
     Parameters
     ----------
     beta : float
-        TBG power parameter.
+        TBG power parameter (dimensionless), in (0, 1).
     time_to_go : array_like
         ``tf - t`` in s (> 0).
+
+    Returns
+    -------
+    ndarray
+        The gain in 1/s, the shape of ``time_to_go`` (``-inf`` where it is 0).
     """
     with np.errstate(divide="ignore"):
         return np.asarray(-1.0 / ((1.0 - beta) * np.asarray(time_to_go, dtype=np.float64)))
@@ -79,6 +112,22 @@ def gain_from_pair(
     Without 0/0: ``-1/((1 - beta)(tf - t))`` once ``xi < 1e-200``; 0 for ``t <= 0`` and
     ``-inf`` for ``t >= tf``. The one definition behind :meth:`TimeBaseGenerator.gain` and
     :meth:`tbgcontrol.clock.FastClock.gain_array`.
+
+    Parameters
+    ----------
+    t : ndarray
+        Times in s (checked by the caller: no NaN).
+    xi, om : ndarray
+        ``xi(t)`` and ``1 - xi(t)`` (dimensionless), the shape of ``t``.
+    tf : float
+        Convergence time, s.
+    beta : float
+        TBG power parameter (dimensionless), in (0, 1).
+
+    Returns
+    -------
+    ndarray
+        ``xi'/xi`` in 1/s, ``<= 0``, the shape of ``t``.
     """
     gamma = beta_constant(beta) / tf
     small = xi < XI_ASYMPTOTIC
@@ -94,6 +143,19 @@ def profile(s: ArrayLike, beta: float) -> tuple[FloatArray, FloatArray, FloatArr
 
     ``|xi'| = B e^{beta s} (1 - e^s)^beta`` with ``B`` = :func:`beta_constant`; for another
     ``tf`` divide the first two by ``tf`` (1/s); the third is dimensionless.
+
+    Parameters
+    ----------
+    s : array_like
+        ``ln xi`` (dimensionless), ``<= 0``.
+    beta : float
+        TBG power parameter (dimensionless), in (0, 1).
+
+    Returns
+    -------
+    bell, gain, shape : ndarray
+        ``|xi'|`` and ``xi'/xi`` in 1/s at ``tf = 1 s``, and ``d ln|xi'|/ds``
+        (dimensionless), each the shape of ``s``.
     """
     big_b = beta_constant(beta)
     e = np.exp(np.asarray(s, dtype=np.float64))
@@ -111,6 +173,18 @@ def inverse_ibeta_symmetric(a: float, u: ArrayLike) -> FloatArray:
     ``u = 1/2``, e.g. ``a = 0.3559, u = 0.5 - 1e-16``); one Newton step on the forward
     :func:`scipy.special.betainc` (quadratic: 1e-8 to 1e-16) brings it back to rounding
     level.
+
+    Parameters
+    ----------
+    a : float
+        Shape parameter (dimensionless, > 0): ``1 - beta`` for the TBG.
+    u : array_like
+        Values of ``I_x(a, a)`` in [0, 1] (dimensionless).
+
+    Returns
+    -------
+    ndarray
+        ``x`` in [0, 1] (dimensionless), the shape of ``u``.
     """
     from scipy.special import betainc, betaincinv  # lazily: `import tbgcontrol` stays light
 
@@ -178,7 +252,7 @@ class TimeBaseGenerator:
 
     @property
     def a(self) -> float:
-        """Shape parameter ``1 - beta`` of the incomplete beta function."""
+        """Shape parameter ``1 - beta`` (dimensionless) of the incomplete beta function."""
         return 1.0 - self.beta
 
     def xi_pair(self, t: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -187,12 +261,18 @@ class TimeBaseGenerator:
         Parameters
         ----------
         t : array_like
-            Time in s.
+            Time in s; ``+-inf`` allowed (``-inf``: before the run, ``+inf``: after it).
 
         Returns
         -------
         xi, one_minus_xi : ndarray
-            Arrays of the shape of ``t``.
+            ``xi`` and ``1 - xi`` (dimensionless), arrays of the shape of ``t``: ``(1, 0)``
+            for ``t <= 0`` and ``(0, 1)`` for ``t >= tf``.
+
+        Raises
+        ------
+        TBGInputError
+            For NaN, text, bools or None in ``t``.
         """
         tt = _times(t)
         a = self.a
@@ -218,17 +298,39 @@ class TimeBaseGenerator:
         Parameters
         ----------
         t : array_like
-            Time in s.
+            Time in s; ``+-inf`` allowed.
 
         Returns
         -------
         ndarray
-            ``xi`` with the shape of ``t``.
+            ``xi`` (dimensionless, in [0, 1]) with the shape of ``t``.
+
+        Raises
+        ------
+        TBGInputError
+            For NaN, text, bools or None in ``t``.
         """
         return self.xi_pair(t)[0]
 
     def xi_dot(self, t: ArrayLike) -> FloatArray:
-        """Rate ``d xi/dt = -gamma (xi (1 - xi))**beta`` in 1/s (eq. 4); 0 outside (0, tf)."""
+        """Rate ``d xi/dt = -gamma (xi (1 - xi))**beta`` in 1/s (eq. 4); 0 outside (0, tf).
+
+        Parameters
+        ----------
+        t : array_like
+            Time in s; ``+-inf`` allowed.
+
+        Returns
+        -------
+        ndarray
+            ``xi'`` in 1/s, ``<= 0``, with the shape of ``t``; its smallest value,
+            ``-peak_rate``, is at ``t = tf/2`` (:attr:`peak_rate`).
+
+        Raises
+        ------
+        TBGInputError
+            For NaN, text, bools or None in ``t``.
+        """
         xi, om = self.xi_pair(t)
         return np.asarray(-self.gamma * (xi * om) ** self.beta, dtype=np.float64)
 
@@ -237,6 +339,23 @@ class TimeBaseGenerator:
 
         It is 0 outside ``[0, tf]``; at ``t = 0`` and ``t = tf`` it is infinite for
         ``beta < 1/2`` (the TBG's acceleration is unbounded there).
+
+        Parameters
+        ----------
+        t : array_like
+            Time in s; ``+-inf`` allowed.
+
+        Returns
+        -------
+        ndarray
+            ``xi''`` in 1/s^2 with the shape of ``t``: negative before ``tf/2``, positive
+            after it. At ``t = 0`` and ``t = tf``: ``-inf`` and ``+inf`` for ``beta < 1/2``,
+            ``-gamma**2 / 2`` and ``gamma**2 / 2`` for ``beta = 1/2``, 0 for ``beta > 1/2``.
+
+        Raises
+        ------
+        TBGInputError
+            For NaN, text, bools or None in ``t``.
         """
         tt = _times(t)
         xi, om = self.xi_pair(tt)
@@ -251,6 +370,22 @@ class TimeBaseGenerator:
 
         Returns 0 for ``t <= 0`` and ``-inf`` for ``t >= tf``. Near ``tf`` it uses
         ``-1 / ((1 - beta) (tf - t))``, exact to double precision once ``xi < 1e-200``.
+
+        Parameters
+        ----------
+        t : array_like
+            Time in s; ``+-inf`` allowed.
+
+        Returns
+        -------
+        ndarray
+            ``xi'/xi`` in 1/s, ``<= 0`` (finite for every ``t < tf``), with the shape of
+            ``t``.
+
+        Raises
+        ------
+        TBGInputError
+            For NaN, text, bools or None in ``t``.
         """
         tt = _times(t)
         xi, om = self.xi_pair(tt)
@@ -315,7 +450,24 @@ class TimeBaseGenerator:
         return np.asarray(self.tf * t, dtype=np.float64)
 
     def log_xi(self, t: ArrayLike) -> FloatArray:
-        """``ln xi(t)``, accurate near ``t = 0`` (via ``log1p(-(1 - xi))``); ``-inf`` at ``tf``."""
+        """``ln xi(t)``, accurate near ``t = 0`` (via ``log1p(-(1 - xi))``); ``-inf`` at ``tf``.
+
+        Parameters
+        ----------
+        t : array_like
+            Time in s; ``+-inf`` allowed.
+
+        Returns
+        -------
+        ndarray
+            ``ln xi`` (dimensionless, ``<= 0``) with the shape of ``t``: 0 for ``t <= 0``,
+            ``-inf`` for ``t >= tf``.
+
+        Raises
+        ------
+        TBGInputError
+            For NaN, text, bools or None in ``t``.
+        """
         xi, om = self.xi_pair(t)
         with np.errstate(divide="ignore"):
             return np.asarray(np.where(xi > 0.5, np.log1p(-om), np.log(xi)), dtype=np.float64)
@@ -336,14 +488,20 @@ class TimeBaseGenerator:
         Parameters
         ----------
         t : array_like
-            Times in s, >= 0.
+            Times in s, >= 0 (finite; a time ``<= 0`` gives ``1 - eps``).
         eps : float
-            Initial offset from 1, in (0, 1).
+            Initial offset from 1 (dimensionless), in (0, 1).
 
         Returns
         -------
         ndarray
-            ``xi`` at ``t``.
+            ``xi`` at ``t`` (dimensionless, in [0, 1]), with the shape of ``t``; 0 once the
+            integration has reached 0.
+
+        Raises
+        ------
+        TBGInputError
+            For an ``eps`` outside (0, 1), or NaN, inf, text or bools in ``t``.
         """
         from scipy.integrate import solve_ivp
 

@@ -32,23 +32,25 @@ class TBGController(Controller):
     tbg : TimeBaseGenerator, optional
         Time base; its ``tf`` (s) is the arrival time. Or give ``tf`` and ``beta``.
     goal : array_like, shape (3,)
-        Goal pose (m, m, rad), world frame.
+        Goal pose (m, m, rad), world frame; default the origin, heading 0.
     b1_floor : float
-        Smallest ``|b1|`` used in ``v = r xi'/(b1 xi)``, in (0, 1) (``|b1| <= 1``: a
-        floor of 1 or more would replace every ``b1``); default 1e-4. A start that has to
-        climb out of ``|b1| < b1_floor`` ends with ``r / (r0 xi)`` off 1 by about
-        ``b1_floor**2 / 2`` (5e-9 at the default), and the command at a singular pose is
-        bounded by ``r |xi'/xi| / b1_floor``.
+        Smallest ``|b1|`` (dimensionless) used in ``v = r xi'/(b1 xi)``, in (0, 1)
+        (``|b1| <= 1``: a floor of 1 or more would replace every ``b1``); default 1e-4. A
+        start that has to climb out of ``|b1| < b1_floor`` ends with ``r / (r0 xi)`` off 1
+        by about ``b1_floor**2 / 2`` (5e-9 at the default), and the command at a singular
+        pose is bounded by ``r |xi'/xi| / b1_floor`` (m/s).
     tf, beta : float, optional
-        Instead of ``tbg``: ``TimeBaseGenerator(tf, beta)`` (so ``make_controller("tbg",
-        tf=2.0, beta=0.75, goal=...)`` works).
+        Instead of ``tbg``: ``TimeBaseGenerator(tf, beta)``, ``tf`` in s, ``beta``
+        dimensionless in (0, 1) (so ``make_controller("tbg", tf=2.0, beta=0.75,
+        goal=...)`` works).
 
-    Examples
-    --------
-    >>> ctrl = TBGController(tf=2.0, beta=0.75, goal=(1.0, 2.0, 0.5))
-    >>> v, omega = ctrl(0.3, (4.0, -1.0, 2.0))
-    >>> isinstance(v, float)
-    True
+    Raises
+    ------
+    TBGInputError
+        Without ``tbg`` and without both ``tf`` and ``beta``, or with ``tbg`` and either
+        of them; for a ``tf``, ``beta``, ``goal`` or ``b1_floor`` outside its domain.
+    TypeError
+        For a ``tbg`` that is not a :class:`TimeBaseGenerator`.
 
     Notes
     -----
@@ -65,13 +67,22 @@ class TBGController(Controller):
       repelling, so that happens almost at once): the run still ends at ``tf``.
     * ``alpha = +-pi`` (the discontinuity of the piecewise-smooth law): ``alpha = -pi``
       (see :func:`tbgcontrol.geometry.wrap_angle`).
-    * near ``tf`` the gain ``xi'/xi`` comes from :meth:`TimeBaseGenerator.gain`, which is
-      finite for every ``t < tf``; no ``0/0`` is formed.
+    * near ``tf`` the gain ``xi'/xi`` comes from the tabulated clock :attr:`clock`
+      (:class:`~tbgcontrol.clock.FastClock`: the formula of
+      :func:`~tbgcontrol.timebase.gain_from_pair`, as :meth:`TimeBaseGenerator.gain`),
+      which is finite for every ``t < tf``; no ``0/0`` is formed.
 
     References
     ----------
     T. Tsuji, P. G. Morasso, M. Kaneko, "Feedback control of nonholonomic mobile robots
     using time base generator", Proc. IEEE ICRA 1995, pp. 1385-1390.
+
+    Examples
+    --------
+    >>> ctrl = TBGController(tf=2.0, beta=0.75, goal=(1.0, 2.0, 0.5))
+    >>> v, omega = ctrl(0.3, (4.0, -1.0, 2.0))
+    >>> isinstance(v, float)
+    True
     """
 
     name = "tbg"
@@ -105,19 +116,53 @@ class TBGController(Controller):
     def from_params(
         cls, tf: float, beta: float, goal: ArrayLike = (0.0, 0.0, 0.0), **kw: Any
     ) -> TBGController:
-        """Shortcut: ``TBGController(TimeBaseGenerator(tf, beta), goal)``."""
+        """Shortcut: ``TBGController(TimeBaseGenerator(tf, beta), goal)``.
+
+        Parameters
+        ----------
+        tf : float
+            Convergence time, s, in ``[1e-9, 1e9]``.
+        beta : float
+            TBG power parameter (dimensionless), in (0, 1).
+        goal : array_like, shape (3,)
+            Goal pose (m, m, rad), world frame.
+        **kw
+            Further keywords of the constructor (``b1_floor``).
+
+        Returns
+        -------
+        TBGController
+        """
         return cls(TimeBaseGenerator(tf, beta), goal, **kw)
 
     @property
     def timebase(self) -> TimeBaseGenerator:
+        """The time base :attr:`tbg`: ``tf`` (s) is the arrival time."""
         return self.tbg
 
     @property
     def params(self) -> dict[str, Any]:
+        """``tf`` (s), ``beta`` (dimensionless) and ``gamma`` (1/s) of the time base."""
         return {"tf": self.tbg.tf, "beta": self.tbg.beta, "gamma": self.tbg.gamma}
 
     def scaled(self, c: float) -> TBGController:
-        """The same law run ``c`` times faster: ``tf / c``, same ``beta`` and path."""
+        """The same law run ``c`` times faster: ``tf / c``, same ``beta`` and path.
+
+        Parameters
+        ----------
+        c : float
+            Speed-up factor (dimensionless, > 0): speeds (m/s, rad/s) times ``c``.
+
+        Returns
+        -------
+        TBGController
+            Same goal and ``b1_floor``, ``tf / c`` s.
+
+        Raises
+        ------
+        TBGInputError
+            If ``tf / c`` is not a valid ``tf`` (negative, or outside ``[1e-9, 1e9]`` s).
+        """
         return TBGController(
             TimeBaseGenerator(self.tbg.tf / c, self.tbg.beta), self.goal, self.b1_floor
         )
@@ -128,6 +173,21 @@ class TBGController(Controller):
         return self._clock
 
     def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Law (19) in the goal frame, vectorised (:func:`~tbgcontrol.law.law19`).
+
+        Parameters
+        ----------
+        t : ndarray
+            Time in s, broadcastable against ``pose[..., 0]``.
+        pose : ndarray, shape (..., 3)
+            Finite goal-frame poses (m, m, rad).
+
+        Returns
+        -------
+        v, omega : ndarray
+            Linear (m/s) and angular (rad/s) speeds of the batch shape; 0 for ``t <= 0``
+            and ``t >= tf``.
+        """
         return law19(self._clock.gain_array(t), pose, self.b1_floor)
 
     def __call__(self, t: ArrayLike, pose: ArrayLike) -> tuple[Any, Any]:
@@ -135,7 +195,38 @@ class TBGController(Controller):
 
         One pose (a sequence of three numbers) takes a plain-float path (the fast clock and
         :func:`~tbgcontrol.law.law19_scalar`, a few microseconds); arrays go through
-        :func:`~tbgcontrol.law.law19`.
+        :func:`~tbgcontrol.law.law19`. The plain-float path (:meth:`command`) is taken for a
+        tuple or list of three ``float``, ``int`` or ``numpy.float64`` at a ``t`` of those
+        types; a pose given as an array of shape (3,) goes through the vectorised law and
+        also returns two floats.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time in s, finite; with poses of shape ``(..., 3)`` it broadcasts against their
+            batch shape, with one pose it is one number.
+        pose : array_like, shape (3,) or (..., 3)
+            World pose(s) ``(x [m], y [m], theta [rad])``, finite.
+
+        Returns
+        -------
+        v, omega : float or ndarray
+            Linear speed, m/s, and angular speed, rad/s: two floats for one pose, two arrays
+            of the batch shape for poses ``(..., 3)``. ``(0, 0)`` for ``t <= 0``, for
+            ``t >= tf`` and at the goal pose.
+
+        Raises
+        ------
+        TBGInputError
+            For a pose not of shape (3,) or (..., 3), NaN or inf in ``t`` or ``pose``, text,
+            bools or None; on the plain-float path also for a pose so far from the goal that
+            the command overflows the float range.
+
+        Warns
+        -----
+        SingularPoseWarning
+            On the plain-float path, at a pose with ``|b1| < b1_floor`` (see
+            :meth:`command`).
         """
         p: Any = pose
         tt: Any = t
@@ -152,7 +243,33 @@ class TBGController(Controller):
         return super().__call__(t, pose)
 
     def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
-        """Law (19) for one world pose in plain floats (the fast path of ``__call__``)."""
+        """Law (19) for one world pose in plain floats (the fast path of ``__call__``).
+
+        Parameters
+        ----------
+        t : float
+            Time in s, finite.
+        pose : array_like, shape (3,)
+            World pose ``(x [m], y [m], theta [rad])``: three finite numbers.
+
+        Returns
+        -------
+        v, omega : float
+            Linear speed, m/s, and angular speed, rad/s. ``(0, 0)`` for ``t <= 0`` and
+            ``t >= tf``; at the goal position ``(0, alpha xi'/xi)``, the turn on the spot.
+
+        Raises
+        ------
+        TBGInputError
+            For a pose that is not three numbers, NaN or inf in ``t`` or ``pose``, or a
+            pose so far from the goal that the command overflows the float range.
+
+        Warns
+        -----
+        SingularPoseWarning
+            At a pose with ``|b1| < b1_floor`` (heading perpendicular to the line to the
+            goal): the command is then bounded by ``r |xi'/xi| / b1_floor`` (m/s).
+        """
         try:
             px, py, pth = pose  # type: ignore[misc,str-unpack]
             x, y, th = float(px), float(py), float(pth)  # type: ignore[arg-type]

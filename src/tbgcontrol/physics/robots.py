@@ -135,7 +135,14 @@ class RobotSpec:
 
     def limits(self) -> Limits:
         """What a user would declare for this robot: its wheel speed limit, and
-        :attr:`wheel_accel_max`, :attr:`a_max` and :attr:`lateral_accel_max`."""
+        :attr:`wheel_accel_max`, :attr:`a_max` and :attr:`lateral_accel_max`.
+
+        Returns
+        -------
+        Limits
+            ``wheel_speed_max`` (rad/s), ``wheel_accel_max`` (rad/s^2), ``a_max`` and
+            ``lateral_accel_max`` (m/s^2; None where the robot cannot tip or roll over).
+        """
         return Limits(
             wheel_speed_max=self.wheel_speed_max,
             wheel_accel_max=self.wheel_accel_max,
@@ -180,20 +187,29 @@ def diffbot_urdf(
 ) -> str:
     """URDF text of a two-wheel differential drive with a rear ball caster.
 
+    The base link's origin is the axle centre, at wheel height.
+
     Parameters
     ----------
     mass : float
-        Body mass, kg (a solid box ``length x (track - wheel_width - 0.01) x height``).
+        Body mass, kg (a solid box ``length x (track - wheel_width - 0.01) x height``),
+        without the wheels and the caster.
     wheel_radius, track, wheel_width : float
         Wheels (solid cylinders of ``wheel_mass`` kg), m.
+    wheel_mass : float
+        Mass of each wheel, kg.
     length, height : float
         Body size, m.
     caster_offset : float
-        Distance of the ball caster (radius ``wheel_radius / 2``) behind the axle, m.
+        Distance of the ball caster (radius ``wheel_radius / 2``, :data:`CASTER_MASS` kg)
+        behind the axle, m.
     com_offset : float
         Body centre ahead of the axle, m (negative: towards the caster).
 
-    The base link's origin is the axle centre, at wheel height.
+    Returns
+    -------
+    str
+        The URDF (XML) text; the robot weighs ``mass + 2 wheel_mass + CASTER_MASS`` kg.
     """
     width, ixx, iyy, izz, wi_a, wi_c, caster_r, ci = _diffbot_parts(
         mass, wheel_radius, track, wheel_mass, wheel_width, length, height
@@ -244,7 +260,18 @@ def diffbot_urdf(
 
 
 def shipped_urdf(name: str) -> str:
-    """Path of a URDF shipped in ``tbgcontrol/physics/robots``."""
+    """Path of a URDF shipped in ``tbgcontrol/physics/robots``.
+
+    Parameters
+    ----------
+    name : str
+        File name without ``.urdf`` (``"diffbot"``).
+
+    Returns
+    -------
+    str
+        The file's path (not checked to exist).
+    """
     return str(resources.files("tbgcontrol.physics") / "robots" / f"{name}.urdf")
 
 
@@ -265,7 +292,44 @@ def diffbot(
     name : str
         Name of the variant (in tables).
     **geometry
-        Any of :data:`DIFFBOT` (``mass``, ``wheel_radius``, ``track``, ...).
+        Any of :data:`DIFFBOT` (``mass``, ``wheel_radius``, ``track``, ...), as for
+        :func:`diffbot_urdf`; those left out keep the shipped robot's values (in
+        brackets). All but ``com_offset`` must be > 0.
+
+        ``mass``
+            Body mass, kg [8.0]: the box alone, without the wheels and the caster. The
+            robot weighs ``mass + 2 wheel_mass + CASTER_MASS`` kg, ``mass + 1.0`` kg with
+            the default wheels (``mass=4``: 5 kg; the shipped robot 9 kg).
+        ``wheel_radius``
+            Wheel radius, m [0.05].
+        ``track``
+            Distance between the wheels, m [0.30].
+        ``wheel_mass``
+            Mass of each wheel, kg [0.4].
+        ``wheel_width``
+            Wheel width, m [0.03].
+        ``length``, ``height``
+            Body length and height, m [0.40, 0.10].
+        ``caster_offset``
+            Distance of the ball caster behind the axle, m [0.16].
+        ``com_offset``
+            Body centre ahead of the axle, m [-0.04] (negative: towards the caster).
+
+    Returns
+    -------
+    RobotSpec
+        The shipped URDF if every value given is the default, else a new URDF written to a
+        temporary file (``tbg-diffbot-*.urdf``, left in place); its ``mass`` is the total
+        (kg), with the yaw and wheel inertias (kg m^2) and the tipping and rolling
+        accelerations (m/s^2) computed from the geometry.
+
+    Raises
+    ------
+    TBGInputError
+        For an unknown keyword, a ``max_torque``, ``wheel_speed_max`` or geometry value
+        (``com_offset`` aside) that is not a finite number > 0, or a ``com_offset`` that
+        puts the robot's centre of mass (wheels and caster included) outside the support
+        between the axle and the caster.
     """
     unknown = set(geometry) - set(DIFFBOT)
     if unknown:
@@ -349,6 +413,31 @@ def husky(
 
     ``yaw_servo``: give its motor driver a gyro yaw-rate loop (True: :data:`HUSKY_YAW_SERVO`,
     or ``(kp, ki, rate)``; see :class:`RobotSpec`).
+
+    Parameters
+    ----------
+    max_torque : float
+        Motor torque limit per wheel, N m (> 0).
+    wheel_speed_max : float
+        Wheel speed limit, rad/s (> 0).
+    yaw_servo : bool or (float, float, float)
+        False: wheel speeds as commanded; True: :data:`HUSKY_YAW_SERVO`; or ``(kp, ki
+        [1/s], rate [Hz])`` with ``kp > 0``, ``ki >= 0``, ``rate > 0``.
+
+    Returns
+    -------
+    RobotSpec
+        Named ``"husky"`` (``"husky-servo"`` with a yaw servo): wheel radius 0.17775 m,
+        geometric track 0.5708 m, two driven wheels a side, mass 50 kg (as the engine
+        sees it).
+
+    Raises
+    ------
+    TBGInputError
+        For a ``max_torque`` or ``wheel_speed_max`` not > 0, or a ``yaw_servo`` that is
+        neither a bool nor three numbers in range.
+    ModuleNotFoundError
+        Without pybullet (its ``pybullet_data``).
     """
     import pybullet_data  # type: ignore[import-untyped,unused-ignore]
 
@@ -397,12 +486,44 @@ SKID_STEER_ROBOTS = ("husky", "husky-servo")
 
 
 def check_robot_name(name: str) -> str:
-    """``name`` if it is one of :data:`ROBOTS`, else raise naming ``--robot``."""
+    """``name`` if it is one of :data:`ROBOTS`, else raise naming ``--robot``.
+
+    Parameters
+    ----------
+    name : str
+        A robot's name: ``"diffbot"``, ``"husky"`` or ``"husky-servo"``.
+
+    Returns
+    -------
+    str
+        ``name``.
+
+    Raises
+    ------
+    TBGInputError
+        For a name not in :data:`ROBOTS`.
+    """
     if name not in ROBOTS:
         raise TBGInputError(f"--robot {name!r} is unknown; choose one of: {', '.join(ROBOTS)}")
     return name
 
 
 def robot_spec(name: str) -> RobotSpec:
-    """The robot called ``name`` (one of :data:`ROBOTS`)."""
+    """The robot called ``name`` (one of :data:`ROBOTS`).
+
+    Parameters
+    ----------
+    name : str
+        ``"diffbot"``, ``"husky"`` or ``"husky-servo"``.
+
+    Returns
+    -------
+    RobotSpec
+        The robot with its default motor limits.
+
+    Raises
+    ------
+    TBGInputError
+        For a name not in :data:`ROBOTS`.
+    """
     return ROBOTS[check_robot_name(name)]()

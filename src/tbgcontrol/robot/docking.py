@@ -188,7 +188,15 @@ class DockingController(Controller):
         Speed, acceleration and wheel limits: phase times are planned for them and every
         command is scaled into the speed and wheel limits (curvature kept).
     robot : DifferentialDrive, optional
-        Wheel geometry (needed for ``wheel_speed_max``).
+        Wheel geometry, m (needed for ``wheel_speed_max``).
+
+    Raises
+    ------
+    TBGInputError
+        For an unknown ``direction``, a ``tf`` not > 0, a ``beta`` outside (0, 1), a
+        negative ``approach`` or ``v_min``, a ``limits`` that is not a :class:`Limits`, a
+        ``v_min`` above ``limits.v_max``, a ``wheel_speed_max`` without ``robot``, or
+        neither ``tf`` nor a limit on ``v``, ``omega``, their rates or the wheel speed.
     """
 
     name = "dock"
@@ -242,6 +250,8 @@ class DockingController(Controller):
     # -- Controller protocol ---------------------------------------------------------------
     @property
     def params(self) -> dict[str, Any]:
+        """``tf`` (s: the planned total once started, else the one given, None for the
+        shortest), ``beta``, ``direction``, ``approach`` (m) and ``v_min`` (m/s)."""
         return {
             "tf": self.tf if math.isfinite(self.tf) else self.tf_nominal,
             "beta": self.beta,
@@ -255,6 +265,25 @@ class DockingController(Controller):
 
         The deadband is a sampled-loop feature (:meth:`sample_command`); this is the law the
         design follows.
+
+        Parameters
+        ----------
+        t : ndarray
+            Time in s (the clock of :meth:`start`'s ``t0``), broadcastable against
+            ``pose[..., 0]``.
+        pose : ndarray, shape (..., 3)
+            Finite goal-frame poses (m, m, rad).
+
+        Returns
+        -------
+        v, omega : ndarray
+            Linear (m/s) and angular (rad/s) speeds of the batch shape: the law of the
+            phase each ``t`` falls in, 0 before ``t0`` and from ``t0 + tf`` on.
+
+        Raises
+        ------
+        TBGInputError
+            Before :meth:`start`.
         """
         if self.t0 is None:
             raise TBGInputError("call start(t0, pose0) before using the controller")
@@ -276,7 +305,31 @@ class DockingController(Controller):
         return v, w
 
     def start(self, t0: float, pose0: ArrayLike) -> None:
-        """Plan the phases from ``pose0`` at ``t0`` (s): turn, run, approach (module doc)."""
+        """Plan the phases from ``pose0`` at ``t0`` (s): turn, run, approach (module doc).
+
+        Sets :attr:`t0`, :attr:`tf` (the total, s), :attr:`delay` and :attr:`phases`, and
+        resets :attr:`fallbacks` and :attr:`limited`.
+
+        Parameters
+        ----------
+        t0 : float
+            Start time, s (the clock of the loop's ``t``).
+        pose0 : array_like, shape (3,)
+            Measured world pose of the axle centre (m, m, rad).
+
+        Raises
+        ------
+        TBGInputError
+            For a non-finite time or a bad pose, a start at the dock pose without ``tf``,
+            or a phase :func:`~tbgcontrol.plan` cannot plan under ``limits`` (e.g. an
+            acceleration limit with ``beta < 1/2``).
+
+        Warns
+        -----
+        LimitWarning
+            When ``tf`` is shorter than the phases' shortest times under ``limits``: it is
+            stretched to their sum (:attr:`delay`, s).
+        """
         t0 = finite_float(t0, "t0")
         p0 = single_pose(pose0, "pose0")
         g = (float(self.goal[0]), float(self.goal[1]), float(self.goal[2]))
@@ -346,7 +399,26 @@ class DockingController(Controller):
             self._begin_phase(k, np.asarray(self.phases[k - 1].goal), continuous=True)
 
     def finished(self, t: float) -> bool:
-        """Whether the docking is over at ``t`` (s): after ``t0 + tf`` and not creeping."""
+        """Whether the docking is over at ``t`` (s): after ``t0 + tf`` and not creeping.
+
+        In a sampled loop (after a :meth:`sample_command`) the final alignment must be done
+        too: a creep still on its way or an alignment still turning keeps it going past
+        ``t0 + tf``.
+
+        Parameters
+        ----------
+        t : float
+            Time, s (the clock of :meth:`start`'s ``t0``).
+
+        Returns
+        -------
+        bool
+
+        Raises
+        ------
+        TBGInputError
+            Before :meth:`start`.
+        """
         if self.t0 is None:
             raise TBGInputError("call start(t0, pose0) before using the controller")
         last = self.phases[-1]
@@ -357,14 +429,64 @@ class DockingController(Controller):
         )
 
     def command(self, t: float, pose: ArrayLike) -> tuple[float, float]:
-        """The composed continuous law for one pose (see :meth:`law`), plain floats."""
+        """The composed continuous law for one pose (see :meth:`law`), plain floats.
+
+        Scaled into the speed and wheel limits (``v_max``, ``omega_max``,
+        ``wheel_speed_max``; curvature kept); no deadband.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        pose : array_like, shape (3,)
+            World pose (m, m, rad).
+
+        Returns
+        -------
+        v, omega : float
+            Linear (m/s) and angular (rad/s) speed.
+
+        Raises
+        ------
+        TBGInputError
+            Before :meth:`start`, or for a bad ``t`` or pose.
+        """
         v, w = self(t, pose)
         return self._saturate(float(v), float(w))
 
     # -- the sampled loop -------------------------------------------------------------------
     def sample_command(self, t: float, pose: ArrayLike, period: float) -> tuple[float, float]:
         """The command to hold for ``period`` s from sample time ``t``: direction, approach
-        and deadband enforced (module doc)."""
+        and deadband enforced (module doc).
+
+        The first call rounds the phase boundaries to whole samples of ``period``; each
+        phase starts from the measured pose of its first sample.
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s (the clock of :meth:`start`'s ``t0``).
+        pose : array_like, shape (3,)
+            Measured world pose of the axle centre (m, m, rad).
+        period : float
+            Hold time, s (> 0); the loop's sample period.
+
+        Returns
+        -------
+        v, omega : float
+            Linear (m/s) and angular (rad/s) speed, inside the speed and wheel limits; no
+            ``0 < |v| < v_min`` before the goal is reached; ``(0, 0)`` once done.
+
+        Raises
+        ------
+        TBGInputError
+            Before :meth:`start`, for a ``period`` not > 0 or a bad pose.
+
+        Warns
+        -----
+        LimitWarning
+            At the first call, if ``period`` leaves fewer than two samples in a phase.
+        """
         h = positive_float(period, "period")
         if self.t0 is None:
             raise TBGInputError("call start(t0, pose0) before using the controller")
@@ -739,12 +861,38 @@ def plan_dock(
     :class:`DockingController` (a wrong-way start gets its turn on the spot, an approach its
     pre-dock pose), each phase at its own shortest feasible ``tf`` under ``limits``.
 
+    Parameters
+    ----------
+    start : array_like, shape (3,)
+        Start pose (m, m, rad), world frame.
+    goal : array_like, shape (3,)
+        Dock pose (m, m, rad), world frame.
+    beta : float
+        TBG power parameter (dimensionless), in (0, 1).
+    limits : Limits
+        The robot's limits; at least one of ``v_max`` (m/s), ``omega_max`` (rad/s),
+        ``a_max`` (m/s^2), ``alpha_max`` (rad/s^2) or ``wheel_speed_max`` (rad/s).
+    direction : {"forward", "reverse", "any"}
+        Required sign of ``v`` for the whole motion (``"any"``: what law (19) gives).
+    approach : float
+        Length of the straight final approach along the goal heading, m (0: none).
+    robot : DifferentialDrive, optional
+        Wheel geometry, m (needed for ``wheel_speed_max``).
+
     Returns
     -------
     tf : float
         Shortest total time, s.
     phases : list of (kind, target pose, duration [s])
-        ``kind`` in ``"turn"``, ``"run"``, ``"approach"``.
+        ``kind`` in ``"turn"``, ``"run"``, ``"approach"``; the target pose in (m, m, rad),
+        world frame (for a turn: the start position and the heading turned to).
+
+    Raises
+    ------
+    TBGInputError
+        For what :class:`DockingController` refuses (no limit among those above, an
+        unknown ``direction``, ...), a bad start, a start at the dock pose (nothing to
+        plan), or a phase :func:`~tbgcontrol.plan` cannot plan under ``limits``.
     """
     ctl = DockingController(
         None, beta, goal, direction=direction, approach=approach, limits=limits, robot=robot

@@ -71,7 +71,23 @@ class Limits:
                 object.__setattr__(self, name, positive_float(value, name))
 
     def scaled(self, factor: float) -> Limits:
-        """The same limits times ``factor`` (> 0): e.g. 0.9 to plan with 10% headroom."""
+        """The same limits times ``factor`` (> 0): e.g. 0.9 to plan with 10% headroom.
+
+        Parameters
+        ----------
+        factor : float
+            Scale of every limit (dimensionless, > 0); ``None`` (no limit) stays ``None``.
+
+        Returns
+        -------
+        Limits
+            Each limit times ``factor``, in its own unit (m/s, rad/s, m/s^2, rad/s^2).
+
+        Raises
+        ------
+        TBGInputError
+            For a ``factor`` that is not a finite number > 0.
+        """
         f = positive_float(factor, "factor")
         return Limits(**{k: None if v is None else v * f for k, v in asdict(self).items()})
 
@@ -83,7 +99,31 @@ class Limits:
     def shortest_tf(
         self, start: ArrayLike, goal: ArrayLike, beta: float, robot: DifferentialDrive | None = None
     ) -> float:
-        """Shortest feasible ``tf`` (s) from ``start`` to ``goal`` (see :func:`plan`)."""
+        """Shortest feasible ``tf`` (s) from ``start`` to ``goal`` (see :func:`plan`).
+
+        Parameters
+        ----------
+        start, goal : array_like, shape (3,)
+            One start and one goal pose (m, m, rad), world frame.
+        beta : float
+            TBG power parameter (dimensionless), in (0, 1).
+        robot : DifferentialDrive, optional
+            Wheel radius and track (m); required by ``wheel_speed_max`` (rad/s) and
+            ``wheel_accel_max`` (rad/s^2).
+
+        Returns
+        -------
+        float
+            The ``tf`` of :func:`plan` under these limits, s; 0.0 without any limit (every
+            ``tf`` is feasible).
+
+        Raises
+        ------
+        TBGInputError
+            For a wheel limit without ``robot``, and whatever :func:`plan` refuses (a bad
+            pose or ``beta``, a start at the goal, an acceleration limit with
+            ``beta < 1/2``, a ``tf`` beyond 1e9 s, ...).
+        """
         kw: dict[str, Any] = {k: v for k, v in asdict(self).items() if v is not None}
         if robot is not None:
             kw.update(wheel_radius=robot.wheel_radius, track=robot.track)
@@ -135,7 +175,25 @@ class Clamp:
     def __call__(
         self, v: float, w: float, h: float, vp: float, wp: float, kv: float, kw: float
     ) -> tuple[float, float, int]:
-        """See :func:`clamp`."""
+        """See :func:`clamp`: ``(v, omega)`` held inside the limits, and a flag.
+
+        Parameters
+        ----------
+        v, w : float
+            Requested command, m/s and rad/s.
+        h : float
+            Period, s (for the rate limits).
+        vp, wp : float
+            The previous command, m/s and rad/s.
+        kv, kw : float
+            Effective speed and turn gains (dimensionless).
+
+        Returns
+        -------
+        (float, float, int)
+            The command (m/s, rad/s) and 0 (untouched), 1 (clamped) or 2 (clamped, and a
+            rate limit had to yield to a magnitude limit).
+        """
         return clamp_apply(self.params, 0, v, w, h, vp, wp, kv, kw)
 
     def _scale(self, v: float, w: float, kv: float, kw: float) -> tuple[float, float]:
@@ -153,7 +211,30 @@ def clamp_apply(
     kv: float,
     kw: float,
 ) -> tuple[float, float, int]:
-    """:func:`clamp` in plain floats: the clamp's parameters are ``c[o + C_V ..]``."""
+    """:func:`clamp` in plain floats: the clamp's parameters are ``c[o + C_V ..]``.
+
+    Parameters
+    ----------
+    c : sequence of float
+        Holds a :attr:`Clamp.params` at offset ``o``: limits in m/s, rad/s, m/s^2, rad/s^2,
+        rad/s, m/s^2, rad/s^2 (``inf``: none), wheel radius, half track and track (m), and
+        1.0 if a rate limit is set (else 0.0).
+    o : int
+        Offset of the clamp's first parameter in ``c``.
+    v, w : float
+        Requested command, m/s and rad/s.
+    h : float
+        Period, s (for the rate limits).
+    vp, wp : float
+        The previous command, m/s and rad/s.
+    kv, kw : float
+        Effective speed and turn gains (dimensionless).
+
+    Returns
+    -------
+    (float, float, int)
+        As :func:`clamp`.
+    """
     v1, w1 = clamp_scale(c, o, v, w, kv, kw)
     v2, w2 = v1, w1
     if c[o + C_RATES] != 0.0:
@@ -182,7 +263,26 @@ def clamp_apply(
 def clamp_scale(
     c: Sequence[float], o: int, v: float, w: float, kv: float, kw: float
 ) -> tuple[float, float]:
-    """``(v, omega)`` scaled into the magnitude limits ``c[o + C_V ..]`` (curvature kept)."""
+    """``(v, omega)`` scaled into the magnitude limits ``c[o + C_V ..]`` (curvature kept).
+
+    Parameters
+    ----------
+    c : sequence of float
+        Holds a :attr:`Clamp.params` at offset ``o`` (see :func:`clamp_apply`).
+    o : int
+        Offset of the clamp's first parameter in ``c``.
+    v, w : float
+        Requested command, m/s and rad/s.
+    kv, kw : float
+        Effective speed and turn gains (dimensionless): the lateral acceleration limit holds
+        on ``|kv v kw omega|`` (m/s^2).
+
+    Returns
+    -------
+    (float, float)
+        ``(v, omega)`` (m/s, rad/s) times one factor in (0, 1]: unchanged if within every
+        magnitude limit.
+    """
     av = v if v >= 0.0 else -v
     aw = w if w >= 0.0 else -w
     scale = 1.0
@@ -218,6 +318,7 @@ def clamp(
     Parameters
     ----------
     lim : Limits
+        The limits to hold.
     radius, track : float
         Wheel radius and track, m (any positive value without wheel limits).
     v, w : float
@@ -225,15 +326,15 @@ def clamp(
     h : float
         Period, s (for the rate limits).
     vp, wp : float
-        The previous command.
+        The previous command, m/s and rad/s.
     kv, kw : float
-        Effective gains: the robot moves at ``(kv v, kw omega)`` (the lateral acceleration
-        is that of the real motion).
+        Effective gains (dimensionless): the robot moves at ``(kv v, kw omega)`` (the
+        lateral acceleration is that of the real motion).
 
     Returns
     -------
     (float, float, int)
-        The command, and 0 (untouched), 1 (clamped) or 2 (clamped, and a rate limit had to
-        yield to a magnitude limit).
+        The command (m/s, rad/s), and 0 (untouched), 1 (clamped) or 2 (clamped, and a
+        rate limit had to yield to a magnitude limit).
     """
     return Clamp(lim, radius, track)(v, w, h, vp, wp, kv, kw)

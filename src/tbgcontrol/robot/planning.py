@@ -50,7 +50,20 @@ class Peaks:
     wheel_accel: float = math.nan
 
     def at(self, tf: float) -> Peaks:
-        """The peaks of the same path run in ``tf`` s instead of 1 s."""
+        """The peaks of the same path run in ``tf`` s instead of 1 s.
+
+        Parameters
+        ----------
+        tf : float
+            Duration of the run, s (> 0).
+
+        Returns
+        -------
+        Peaks
+            Speeds (``v`` m/s, ``omega`` and ``wheel`` rad/s) divided by ``tf``,
+            accelerations (``accel`` and ``lateral`` m/s^2, ``alpha`` and ``wheel_accel``
+            rad/s^2) by ``tf**2``; NaN and inf stay so.
+        """
         # (x / tf) / tf, not x / tf**2: tf**2 under- or overflows for tf = 1e-300 or 1e200
         return Peaks(
             self.v / tf,
@@ -72,8 +85,8 @@ class Plan:
     tf : float
         Shortest arrival time (s) that respects every limit given.
     binding : str
-        Which limit sets it: ``v_max``, ``omega_max``, ``a_max``, ``alpha_max`` or
-        ``wheel_speed_max``.
+        Which limit sets it: ``v_max``, ``omega_max``, ``a_max``, ``alpha_max``,
+        ``wheel_speed_max``, ``lateral_accel_max`` or ``wheel_accel_max``.
     bounds : dict
         The lower bound on ``tf`` (s) from each limit given.
     peaks : Peaks
@@ -93,7 +106,17 @@ class Plan:
     method: str = "integrated"
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain dict for JSON: ``tf``, ``binding``, ``peak_v``, ``peak_omega``, ... ."""
+        """Plain dict for JSON: ``tf``, ``binding``, ``peak_v``, ``peak_omega``, ... .
+
+        Returns
+        -------
+        dict
+            ``tf`` (s), ``binding``, ``beta``, ``method``, the peaks ``peak_v`` (m/s),
+            ``peak_omega`` (rad/s), ``peak_accel`` (m/s^2), ``peak_alpha`` (rad/s^2),
+            ``peak_wheel`` (rad/s), ``peak_lateral`` (m/s^2), ``peak_wheel_accel``
+            (rad/s^2), each None where NaN (not computed) or inf (unbounded), and
+            ``bounds`` (s).
+        """
         # JSON has no NaN or inf: null is "not computed" (NaN) or "unbounded" (inf)
         p = {k: v if math.isfinite(v) else None for k, v in asdict(self.peaks).items()}
         return {
@@ -132,6 +155,11 @@ def s_samples() -> FloatArray:
     scale ``b1(0)^2``), dense in ``w`` with ``s = -10 w^2`` where the peaks of speed lie,
     then linear to ``s = -40`` (``xi = 4e-18``), where accelerations may peak for ``beta``
     near 1/2.
+
+    Returns
+    -------
+    ndarray
+        The samples of ``s`` (dimensionless), read-only, strictly descending.
     """
     return _S_SAMPLES
 
@@ -163,6 +191,29 @@ def unit_peaks(
     Accelerations are infinite for ``beta < 1/2`` (the TBG's ``xi''`` is unbounded at 0 and
     tf). From an exactly singular start (``b1 = 0``) the speeds are infinite for
     ``beta < 1/2`` and the accelerations for ``beta < 3/4``.
+
+    Parameters
+    ----------
+    start, goal : array_like, shape (3,)
+        One start and one goal pose (m, m, rad), world frame.
+    beta : float
+        TBG power parameter (dimensionless), in (0, 1).
+    robot : DifferentialDrive, optional
+        Wheel radius and track (m), for the wheel peaks.
+
+    Returns
+    -------
+    Peaks
+        The peaks at ``tf = 1 s`` (:meth:`Peaks.at` scales them to another ``tf``): ``v``
+        (m/s), ``omega`` (rad/s), ``accel`` and ``lateral`` (m/s^2), ``alpha`` (rad/s^2),
+        ``wheel`` (rad/s) and ``wheel_accel`` (rad/s^2), the last two NaN without
+        ``robot``.
+
+    Raises
+    ------
+    TBGInputError
+        For a bad pose or ``beta``, or a start so far from the goal that its speeds overflow
+        the float range.
     """
     p0, g0 = single_pose(start, "start"), single_pose(goal, "goal")
     r0, _, psi0, a0 = _reduced(p0, g0)
@@ -279,7 +330,7 @@ def plan(
         One start and one goal pose (m, m, rad), world frame; for many starts call it once
         per start (the runs differ in their paths, not just their scale).
     beta : float
-        TBG power parameter in (0, 1).
+        TBG power parameter (dimensionless) in (0, 1).
     v_max : float, optional
         Largest ``|v|``, m/s.
     omega_max : float, optional
@@ -298,9 +349,9 @@ def plan(
     wheel_radius, track : float, optional
         Differential-drive geometry, m.
     atlas : Atlas, optional
-        A chart from :func:`~tbgcontrol.atlas.compute_atlas` at this ``beta``: the peaks
-        become a table look-up (about 0.1 ms instead of 20 ms) wherever it is good to
-        1%: limits on ``v``, ``omega`` and ``dv/dt`` only, from a start with
+        A chart from :func:`~tbgcontrol.analysis.atlas.compute_atlas` at this ``beta``:
+        the peaks become a table look-up (about 0.1 ms instead of 20 ms) wherever it is
+        good to 1%: limits on ``v``, ``omega`` and ``dv/dt`` only, from a start with
         ``|b1| >= LOOKUP_MIN_B1``. Elsewhere the run is integrated as without it;
         :attr:`Plan.method` tells which.
 
@@ -314,9 +365,13 @@ def plan(
     ------
     TBGInputError
         For no limit, a non-positive limit, a wheel limit without geometry, an
-        acceleration limit with ``beta < 1/2``, a ``tf`` beyond the 1e9 s a time base
-        accepts (:data:`~tbgcontrol.timebase.TF_MAX`), or a start so far from the goal that
-        its speeds overflow the float range.
+        acceleration limit with ``beta < 1/2``, a limit unbounded from a start with
+        ``b1 = 0`` (speeds for ``beta < 1/2``, accelerations for ``beta < 3/4``), a start
+        at the goal, or at its position (a turn on the spot) with no limit on the turn
+        (``omega_max``, ``alpha_max`` or a wheel limit), a ``tf`` beyond the 1e9 s a time
+        base accepts
+        (:data:`~tbgcontrol.timebase.TF_MAX`), a start so far from the goal that its speeds
+        overflow the float range, or an ``atlas`` for another ``beta``.
     """
     p0 = single_pose(start, "start", hint="plan takes one start: call it once per start")
     g = single_pose(goal, "goal")

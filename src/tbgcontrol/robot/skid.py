@@ -123,8 +123,34 @@ class SkidSteerController:
     learn : bool, optional
         Learn the model on-line: None (default) what is left out, True both (from the
         values given: a model learned before), False neither (0 and 1 for left-out ones).
+    replan : float or None
+        Re-planning distance, m (> 0; default 0.05): when the no-slip point's distance to
+        its goal differs from the current run's design ``r0 xi(t)`` by more than this and
+        by more than ``REPLAN_FRACTION`` (0.25) of ``r0 xi(t)``, in the first
+        ``REPLAN_BEFORE`` (half) of that run, a new run starts from where the point is,
+        arriving when the current one would have (later only if the limits stretch it).
+        None: no re-planning. The inner loop's own mid-run ``replan`` is off either way.
+    replan_min_time : float
+        Least time left before the arrival, s (> 0; default 3.0), for a re-plan, and for a
+        turn gain learned on-line to start a new run at once (with less left it waits for
+        the next :meth:`start`).
+    max_replans : int
+        Most re-plans per :meth:`start` (a whole number >= 0; default 3; 0: none), counted
+        in ``stats["replans"]``.
     **kwargs
-        Further keywords of :class:`~tbgcontrol.robot.TBGRobotController`.
+        Further keywords of :class:`~tbgcontrol.robot.TBGRobotController`. Defaults that
+        differ from its own: ``feedback_time`` :data:`FEEDBACK_TIME` (0.4 s), ``slip_lag``
+        :data:`SLIP_LAG` (0 s), ``sanity`` ``SANITY`` (10), ``governor`` None and
+        ``corrective_share`` 1.0.
+
+    Raises
+    ------
+    TBGInputError
+        For a ``robot`` that is not a :class:`DifferentialDrive`, a ``learn`` not None,
+        True or False, a non-finite ``offset``, a ``turn_gain`` outside (0, 1], a ``goal``
+        that is not three finite numbers, a ``replan`` or ``replan_min_time`` not > 0, a
+        ``max_replans`` that is not a whole number >= 0, and whatever
+        :class:`~tbgcontrol.robot.TBGRobotController` refuses.
     """
 
     name = "tbg-skid"
@@ -284,10 +310,13 @@ class SkidSteerController:
 
     @property
     def beta(self) -> float:
+        """TBG power parameter (dimensionless), in (0, 1)."""
         return self.inner.beta
 
     @property
     def limits(self) -> Limits | None:
+        """The robot's limits as given (None: none); the plan and the wheel clamp hold
+        them on the effective track."""
         return self.inner.limits
 
     @property
@@ -311,6 +340,7 @@ class SkidSteerController:
 
     @property
     def kv(self) -> float:
+        """The inner loop's learned effective speed gain (1: the model is right)."""
         return self.inner.kv
 
     @property
@@ -320,10 +350,38 @@ class SkidSteerController:
 
     @property
     def delay(self) -> float:
+        """The inner loop's :attr:`~tbgcontrol.TBGRobotController.delay`: by how much the
+        limits stretched its current run's ``tf``, s."""
         return self.inner.delay
 
     def start(self, t0: float, pose0: ArrayLike, tf: float | None = None) -> None:
-        """Start a run at ``t0`` (s) from the axle-centre pose ``pose0``."""
+        """Start a run at ``t0`` (s) from the axle-centre pose ``pose0``.
+
+        A model learned too late in the last run is taken up first; the counters
+        (``replans``, ``model_updates``) and the learning record start afresh, a model
+        learned before is kept.
+
+        Parameters
+        ----------
+        t0 : float
+            Start time, s (the clock of the loop's ``t``).
+        pose0 : array_like, shape (3,)
+            Measured world pose of the axle centre (m, m, rad).
+        tf : float, optional
+            Duration of this run, s (default: the constructor's), stretched by the limits
+            if too short.
+
+        Raises
+        ------
+        TBGInputError
+            For a non-finite time, a pose that is not three finite numbers, a ``tf`` not
+            > 0, or a ``latency`` not shorter than the run's ``tf``.
+
+        Warns
+        -----
+        LimitWarning
+            When the limits stretch ``tf`` (:attr:`delay`).
+        """
         t0 = finite_float(t0, "t0")
         if self._pending is not None:
             # a model learned too late in the last run: this one plans on it
@@ -367,6 +425,21 @@ class SkidSteerController:
         return abs(math.hypot(x, y) - r0 * xi) > max(self.replan, REPLAN_FRACTION * r0 * xi)
 
     def finished(self, t: float) -> bool:
+        """Whether the run is over at ``t`` (s): ``t >= t0 + tf`` (:attr:`t0`, :attr:`tf`).
+
+        The arrival is that of the inner loop's current run: after any stretch by the
+        limits, re-plan or model change, and of a corrective run (``retrigger=``) once one
+        starts. False before :meth:`start`.
+
+        Parameters
+        ----------
+        t : float
+            Time, s (the clock of :meth:`start`'s ``t0``).
+
+        Returns
+        -------
+        bool
+        """
         return float(t) >= self._end()
 
     def sample_command(
@@ -385,6 +458,36 @@ class SkidSteerController:
         (the driver servoes to it), that turn over ``turn_gain`` without. ``pose`` is the
         axle centre's; ``wheels`` (odometry) are read through the effective track (a
         skid steer's wheel odometry misreads its turn: prefer ``yaw_rate``, a gyro).
+
+        Parameters
+        ----------
+        t : float
+            Time of the measurement, s (the command is sent at ``t``).
+        pose : array_like, shape (3,)
+            Measured world pose of the axle centre at ``t`` (m, m, rad).
+        period : float
+            Hold time, s (> 0).
+        wheels : (float, float), optional
+            Measured ``(right, left)`` wheel speeds at ``t``, rad/s (also the record the
+            on-line learning fits; without, the wheel speeds sent).
+        yaw_rate : float, optional
+            Measured yaw rate at ``t``, rad/s (a gyro).
+
+        Returns
+        -------
+        (float, float)
+            ``v`` in m/s and the geometric turn rate ``omega`` in rad/s.
+
+        Raises
+        ------
+        TBGInputError
+            Before :meth:`start`, or for a non-finite ``t``, a pose that is not three finite
+            numbers or a ``period`` not > 0.
+
+        Warns
+        -----
+        LimitWarning
+            When the limits stretch a re-planned run (it then arrives later).
         """
         t = finite_float(t, "t")
         if (self.learn_offset or self.learn_gain) and self._t_first is not None:
@@ -516,11 +619,37 @@ class SkidSteerController:
         """Take over a robot executing the command ``(v [m/s], omega [rad/s])`` of
         :meth:`sample_command` (geometric terms): the inner loop's rate limits step from it,
         in its own terms (the real turn: ``omega`` times ``turn_gain``, unless the driver
-        servoes the yaw rate)."""
+        servoes the yaw rate).
+
+        Parameters
+        ----------
+        v : float
+            Linear speed, m/s.
+        omega : float
+            Geometric turn rate ``r (w_R - w_L) / track``, rad/s.
+
+        Raises
+        ------
+        TBGInputError
+            For a non-finite ``v`` or ``omega``.
+        """
         self.inner.hand_over(v, omega if self.yaw_servo else omega * self.turn_gain)
 
     def wheel_speeds(self, v: float, omega: float) -> tuple[float, float]:
-        """``(right, left)`` wheel speeds (rad/s) of a command of :meth:`sample_command`."""
+        """``(right, left)`` wheel speeds (rad/s) of a command of :meth:`sample_command`.
+
+        Parameters
+        ----------
+        v : float
+            Linear speed, m/s.
+        omega : float
+            Geometric turn rate, rad/s (as :meth:`sample_command` returns it).
+
+        Returns
+        -------
+        (float, float)
+            ``(v +- omega track / 2) / wheel_radius`` of the geometric :attr:`robot`, rad/s.
+        """
         r, half = self.robot.wheel_radius, 0.5 * self.robot.track
         return (v + half * omega) / r, (v - half * omega) / r
 
@@ -547,18 +676,27 @@ def fit_skid_steer(
     wheel_radius, track : float
         Geometric wheel radius and track, m.
     min_turn : float
-        Intervals turning slower than this (rad/s) are left out.
+        Intervals turning slower than this (rad/s) are left out (also those whose wheels'
+        geometric turn is slower, from the turn gain).
     quantile : float
-        The turn gain is this quantile of the per-interval ratios of the real turn to the
-        geometric turn of the wheels (a low one: the plan needs what the robot turns at
-        least, not on average).
+        The turn gain is this quantile (dimensionless, in [0, 1]) of the per-interval
+        ratios of the real turn to the geometric turn of the wheels (a low one: the plan
+        needs what the robot turns at least, not on average).
 
     Returns
     -------
     (float, float)
         ``offset``: the no-slip point's distance behind the axle centre, m (least squares
         of the sideways velocity against the yaw rate, ``v_y = offset * omega``);
-        ``turn_gain``: real over geometric turn, in (0, 1].
+        ``turn_gain``: real over geometric turn, in (0, 1] (at least 1e-3).
+
+    Raises
+    ------
+    TBGInputError
+        For arrays not of shapes (n,), (n, 3), (n, 2) with n >= 3, non-finite values, times
+        not increasing, a ``wheel_radius``, ``track`` or ``min_turn`` not > 0, fewer than
+        two intervals turning faster than ``min_turn``, or no turn that follows its wheels
+        (no positive ratio).
     """
     import numpy as np
 
