@@ -144,3 +144,32 @@ def test_huge_angles_wrap_through_libm() -> None:
     assert got.shape == a.shape
     np.testing.assert_array_equal(got, np.where(want >= math.pi - 1e-12, want - 2 * math.pi, want))
     assert float(wrap_angle(1e9)) == math.atan2(math.sin(1e9), math.cos(1e9))
+
+
+@pytest.mark.parametrize("period", [2.0, 0.3, 0.07, 0.05])
+@pytest.mark.parametrize("start", [(1.0, 2.0, 0.3), (-0.3, 0.0, math.pi), (0.0, 2.0, 0.0)])
+def test_an_own_loop_arrives_exactly_at_the_first_tick_after_tf(period, start) -> None:
+    """A fixed-period loop whose period does not divide tf (5 s: 2.5 ticks at 2 s) holds the
+    last arc past tf: it is designed for the time it is held, so the exact plant is on the
+    goal at the first tick after tf (it overshot by the rest of the period: 3 cm, 50 deg)."""
+    from tbgcontrol.plant import arc
+
+    tf = 5.0
+    ctl = TBGRobotController(tf, 0.75)
+    pose = start
+    ctl.start(0.0, pose)
+    n_after = math.ceil(tf / period * (1 - 1e-12))  # the first tick at or after tf
+    for k in range(n_after):
+        v, w = ctl.sample_command(k * period, pose, period)
+        pose = arc(*pose, v, w, period)
+    assert math.hypot(pose[0], pose[1]) < 1e-12
+    assert abs(float(wrap_angle(pose[2]))) < 1e-9
+
+
+def test_a_loop_below_two_samples_per_tf_warns() -> None:
+    from tbgcontrol.errors import TBGWarning
+
+    ctl = TBGRobotController(5.0, 0.75)
+    ctl.start(0.0, (1.0, 2.0, 0.3))
+    with pytest.warns(TBGWarning, match="samples over tf"):
+        ctl.sample_command(0.0, (1.0, 2.0, 0.3), 3.0)

@@ -213,7 +213,11 @@ def law_sample(
         tau = 0.0
     t_next = tau + h
     if t_next >= tf * (1.0 - 1e-12):
-        return final_arc(x, y, th, tf - tau)
+        # the last arc: through the goal in the time it is held (a loop whose period does
+        # not divide tf holds it past tf: it arrives at the first tick after tf, exactly,
+        # instead of overshooting by the rest of the period, 3 cm and 50 deg at 2.5 ticks)
+        left = tf - tau
+        return final_arc(x, y, th, left if left > h else h)
     xi_now, om_now = xi_pair(s, coef, tau)
     xi_next, om_next = xi_pair(s, coef, t_next)
     v, w, status = law_step(

@@ -49,7 +49,7 @@ from numpy.typing import ArrayLike
 from .._validate import FloatArray, finite_float, nonnegative_float, open_unit, positive_float
 from ..clock import FastClock
 from ..controllers.base import Controller, register
-from ..errors import TBGInputError
+from ..errors import TBGInputError, TBGWarning
 from ..geometry import B1_TIE_TOL, wrap
 from ..law import B1_FLOOR, law19, law19_scalar, load_tables
 from ..plant import DifferentialDrive, arc
@@ -837,6 +837,14 @@ class TBGRobotController(Controller):
     def _setup_estimator(self, h: float) -> None:
         """The estimator for period ``h`` (s): its parameters, history and ring."""
         self._period = h
+        if self.tf < 2.0 * h:
+            warnings.warn(
+                f"period {h:g} s gives {self.tf / h:.3g} samples over tf = {self.tf:g} s: "
+                "below 2 the run arrives only at the first sample after tf (the sampled law "
+                "needs two arcs: one onto the circle through the goal, one along it)",
+                TBGWarning,
+                stacklevel=3,
+            )
         st = self._st
         win = estimator.setup(st, self.noise, self.filter_gain, self.learn_slip, h, self.slip_lag)
         cap = 2 * (S.H_KEEP + 2) + win

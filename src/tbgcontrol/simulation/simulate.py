@@ -425,9 +425,14 @@ def _simulate_sampled(
         def command(t: float, pose: FloatArray) -> tuple[float, float]:
             return runner.command(t, pose)
     else:
+        # each command is held until the next sample instant: a period, or less before the
+        # sample simulate adds at tf (the loop designs its last arc over what it is held)
+        holds = np.append(np.diff(bounds), h)
 
         def command(t: float, pose: FloatArray) -> tuple[float, float]:
-            return runner.sample_command(t, pose, h)
+            k = int(np.searchsorted(bounds, t))
+            hold = float(holds[k]) if k < holds.size and holds[k] > 0.0 else h
+            return runner.sample_command(t, pose, hold if hold < h else h)
 
     out_pose, out_u = zero_order_hold(
         controller.goal,
