@@ -171,7 +171,9 @@ def test_a_robot_turned_round_near_the_goal_is_left_to_the_feedback() -> None:
     # 2 cm from the goal, 1 s before the arrival, turned by 3 rad: a new run would be a
     # maneuver of that size with a near half turn (``REPLAN_MIN_DISTANCE``,
     # ``REPLAN_NEAR_TURN``), which a physical robot with latency does not follow; the
-    # feedback turns it back, the final alignment brings the heading home
+    # feedback turns it back, the final alignment brings the heading home, and the 6.4 mm
+    # it is left aside the goal's axis is closed by a side-step (two shallow runs after tf:
+    # to a point of the axis, then along it), exactly, 3.5 s later
     from tbgcontrol.plant import arc
     from tbgcontrol.robot.loop import REPLAN_MIN_DISTANCE
 
@@ -188,6 +190,6 @@ def test_a_robot_turned_round_near_the_goal_is_left_to_the_feedback() -> None:
         peak = max(peak, abs(v + 0.15 * w) / 0.05, abs(v - 0.15 * w) / 0.05)
         pose = tuple(float(c) for c in arc(*pose, v, w, h))  # type: ignore[assignment]
         t = round(t + h, 9)
-    assert ctl.stats["replans"] == 0 and ctl.tf == pytest.approx(6.0)
-    assert math.hypot(pose[0], pose[1]) < 0.01 and abs(float(wrap_angle(pose[2]))) < 1e-3
+    assert ctl.stats["replans"] == 0 and ctl.stats["sidesteps"] == 1 and ctl.tf > 6.0
+    assert math.hypot(pose[0], pose[1]) < 1e-9 and abs(float(wrap_angle(pose[2]))) < 1e-9
     assert peak <= 30.0 + 1e-9

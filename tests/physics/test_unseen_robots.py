@@ -5,7 +5,8 @@ robot (``RobotSpec.limits``), the feedback of a heavy robot waited for its wheel
 (``feedback_time_used``), the speed feedback was projected on the robot's heading and a
 robot far off its reference re-planned: as the names say. The issue's targets hold on
 each (at tf + 2 periods and tf + 1 s within 5 mm and 0.5 deg, within 1 cm and 1 deg by tf
-+ 0.1 s, safe commands, roll and pitch below 10 deg)."""
++ 0.1 s, safe commands, roll and pitch below 10 deg), at the arrival the controller reports
+(:attr:`tf`: later for a governed run, or one that side-stepped after tf)."""
 
 from __future__ import annotations
 
@@ -52,6 +53,28 @@ CASES = {
         (2.5389244816677907, -0.015708034800533843, -2.9469292907119065),
         (-0.40934581919647384, -0.3236547805922547, 3.031101598300321),
         6.212408791291072, 0.85, 20.0, 2,
+    ),
+    # held aside the goal for good until the side-step after tf (``sidestep``)
+    "14 kg on 0.9 N m motors reversing 0.93 m, 2 ticks late (held 20 mm aside)": (
+        (13.989630808016283, 0.05787446268815498, 0.5983342377059564, 0.8836161704385048,
+         20.216582197534926),
+        (0.8770019794350816, -1.2394093149052519, -1.5000925995077188),
+        (0.8111595269516245, -0.30971716746418654, -1.5000925995077188),
+        5.2977274572979205, 0.85, 20.0, 2,
+    ),
+    "22 kg 0.3 m behind the goal facing away, 2 ticks late (held 7.4 mm aside)": (
+        (21.90557577984286, 0.07940671822513833, 0.38234967181400914, 3.4758169719017307,
+         26.924922098074695),
+        (-0.13677980531662426, -0.724724467907384, 2.5643216317983044),
+        (0.1146067183049837, -0.8884462310955525, -0.5772710217914887),
+        5.307476413775349, 0.85, 20.0, 2,
+    ),
+    "11 kg on a 0.23 m track 0.3 m behind facing away, 50 Hz (held 16 mm aside)": (
+        (11.211077572867135, 0.07891297731646722, 0.22512468452845122, 3.0923175067724973,
+         33.57558193423742),
+        (0.0843538568525048, -0.8857610692088475, 3.380315721612829),
+        (0.37584607073576914, -0.8148224390738268, 0.2387230680230359),
+        4.5455499731014, 0.85, 50.0, 1,
     ),
 }  # fmt: skip
 

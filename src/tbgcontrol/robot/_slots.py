@@ -26,7 +26,7 @@ from .limits import C_SIZE
     GOVX, DEVP, DEVQ, DEVA, SATT,
     C1T, C1X, C1O, C2T, C2X, C2O,
     # counters (stats)
-    N_CALLS, N_FALLBACK, N_SCANNED, N_BOUNDED, N_SAT, N_YIELD, N_TERM, N_ALIGN, N_GOV,
+    N_CALLS, N_FALLBACK, N_SCANNED, N_BOUNDED, N_SAT, N_YIELD, N_TERM, N_ALIGN, N_GOV, N_SIDE,
     # the estimator: parameters
     E_FG, E_LEARN, E_WIN, E_LAM, E_THRW, E_THRV, E_LAGMAX,
     # the estimator: estimate, odometry, gains, least-squares sums
@@ -37,7 +37,7 @@ from .limits import C_SIZE
     H0, NH, HCAP, RS, RN, RCAP,
     # the clamp (HASCL, then C_SIZE parameters from CL, laid out as limits.C_V ..)
     HASCL, CL,
-) = range(93)
+) = range(94)
 # fmt: on
 
 #: length of the state vector
@@ -62,4 +62,5 @@ COUNTERS = (
     ("terminal", N_TERM),
     ("align", N_ALIGN),
     ("governed", N_GOV),
+    ("sidesteps", N_SIDE),
 )

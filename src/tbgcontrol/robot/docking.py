@@ -733,7 +733,13 @@ class DockingController(Controller):
         # boosted and saturated, not the phase's (from those it learned a speed gain of
         # 0.998 on an exact plant, and the last sample drove the wrong way by 2e-5 m/s)
         ctl = TBGRobotController(
-            max(tf, 1e-9), self.beta, ph.goal, robot=self.robot, track=False, learn_slip=False
+            max(tf, 1e-9),
+            self.beta,
+            ph.goal,
+            robot=self.robot,
+            track=False,
+            learn_slip=False,
+            sidestep=None,  # (its phases keep their direction of travel)
         )
         start = np.array([ph.goal[0], ph.goal[1], float(pose[2])]) if ph.kind == "turn" else pose
         ctl.start(ph.t_start, start)

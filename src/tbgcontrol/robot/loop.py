@@ -31,7 +31,8 @@ Each tick goes through four stages:
    ``governor`` behind or aside the reference) has the rest of the run slowed down, its
    path kept: it arrives later (:attr:`tf`), and accurately. After
    ``tf``, a bounded **final alignment** on the goal (heading, and the error along the
-   heading) with a dead band; a push beyond ``retrigger`` starts a new run.
+   heading) with a dead band, then a side-step for a robot left aside the goal's axis
+   (``sidestep``); a push beyond ``retrigger`` starts a new run.
 4. **Safety.** Divided by the learned gains, then held inside ``limits`` (magnitudes scale
    ``v`` and ``omega`` together, rates are clipped). A non-finite command (a failed inner
    solve) becomes a stop, counted in :attr:`stats`.
@@ -39,6 +40,7 @@ Each tick goes through four stages:
 
 from __future__ import annotations
 
+import contextlib
 import math
 import warnings
 from typing import Any
@@ -145,6 +147,30 @@ SPOT_SIGMAS = 3.0
 #: law's turn by over a rad, re-planned, and ended 56 mm and 13 deg off; starts 2-4 mm off
 #: the goal turned by 2-3.1 rad ended up to 0.1 m off. As turns on the spot, within 4.5 mm
 SPOT_RADIUS = FINISH_REPLAN
+#: after ``tf``, once the final alignment holds, a lateral offset from the goal position
+#: (goal frame, across its heading) beyond this (m; ``sidestep``) is closed by a side-step:
+#: two law-(19) runs, the first to a point on the goal's axis (``SIDE_TURN``: turning by at
+#: most that, its ``|alpha0|``), the second straight along the axis onto the goal. The
+#: alignment moves the robot along its heading only, and law (19) from a lateral offset is a
+#: loop with a half turn, which near the goal is refused (``REPLAN_NEAR_TURN``). On the
+#: physics bench 3 of 200 random robots held 7-20 mm aside for good (a 22 kg robot 0.3 m
+#: behind the goal facing away, 20 Hz, two ticks of latency: 7.4 mm from 1.4 s before tf)
+SIDESTEP = FINISH_REPLAN
+#: ... the first run's largest turn (rad), its point at least ``SIDE_AXIS_MIN`` and at most
+#: ``SIDE_AXIS_MAX`` from the goal (m: so up to about 5 cm aside; farther is a push, for
+#: ``retrigger``), each run at least ``SIDE_RUN_TIME`` long (s; without
+#: limits, this long), at most ``MAX_SIDESTEPS`` side-steps a start. A side-step by turns on
+#: the spot instead (a quarter turn, a drive, a quarter turn back) failed on the bench: a
+#: 14 kg robot on 0.9 N m motors slid 2 cm in each quarter turn and turned on and on
+SIDE_TURN = 0.35
+#: under declared noise the side-step's threshold is at least this many ``sigma_xy`` (on
+#: the physics bench at 1 sigma, 19 of 360 noisy runs side-stepped on noise, the worst
+#: heading 2.3 deg against 0.85 deg)
+SIDE_SIGMAS = 2.0
+SIDE_AXIS_MIN = 0.02
+SIDE_AXIS_MAX = 0.3
+SIDE_RUN_TIME = 1.0
+MAX_SIDESTEPS = 2
 #: the governor's default deviation (m): a robot farther than this behind or aside the
 #: reference makes it wait (see ``governor``)
 GOVERNOR = 0.01
@@ -291,6 +317,16 @@ class TBGRobotController(Controller):
         of that size with the turns of a large one, which a robot with latency cannot
         follow (on the physics bench, up to 0.1 m off from 2-4 mm). Default
         ``SPOT_RADIUS`` = 5 mm; 0: law (19) from every start (exact on an exact plant).
+    sidestep : float or None
+        After ``tf``, once the final alignment holds (it moves the robot along its heading
+        only), a robot more than this aside the goal's axis (m; under declared noise at
+        least ``SIDE_SIGMAS`` = 2 ``sigma_xy``; up to about 5 cm, and within
+        ``retrigger``'s tolerance if one is given) is brought onto the goal by a
+        **side-step**: a law-(19) run to the nearest point of the axis from which it turns
+        by at most ``SIDE_TURN`` = 0.35 rad, then one along the axis onto the goal, each
+        planned within ``corrective_share`` of the limits (at least 1 s): the arrival
+        (:attr:`tf`) moves later; at most twice a start
+        (``stats["sidesteps"]``). Default ``SIDESTEP`` = 5 mm; None: off.
 
     Attributes
     ----------
@@ -302,7 +338,7 @@ class TBGRobotController(Controller):
         ``rate_yield``, ``terminal`` (call at which the terminal phase began, 0 if not),
         ``align`` (calls after ``tf``), ``governed`` (ticks on which the reference waited
         for the robot, see ``governor``), ``corrections_stopped`` (times correcting was
-        given up, see ``max_corrections``).
+        given up, see ``max_corrections``), ``sidesteps`` (see ``sidestep``).
     kv, kw : float
         Learned effective speed and turn gains (1 on the nominal model).
 
@@ -344,6 +380,7 @@ class TBGRobotController(Controller):
         governor: float | None = GOVERNOR,
         sanity: float = SANITY,
         spot_radius: float = SPOT_RADIUS,
+        sidestep: float | None = SIDESTEP,
     ) -> None:
         self.clock = FastClock(tf, beta)
         load_tables()  # integrate_path's table: not inside the first tick's start()
@@ -369,6 +406,14 @@ class TBGRobotController(Controller):
             )
         self.noise = noise
         self.spot_radius = nonnegative_float(spot_radius, "spot_radius")
+        if sidestep is not None:
+            sidestep = positive_float(sidestep, "sidestep")
+            if noise is not None:
+                sidestep = max(sidestep, SIDE_SIGMAS * noise[0])
+        self.sidestep = sidestep
+        self._leg = 0  # a side-step's run under way (1: to the axis, 2: onto the goal)
+        self._leg_shift = 0.0  # the first run's point on the goal's axis, m ahead of it
+        self._sidesteps = 0
         self.filter_gain = finite_float(filter_gain, "filter_gain")
         if not 0.0 < self.filter_gain <= 1.0:
             raise TBGInputError(f"filter_gain must lie in (0, 1], got {filter_gain!r}")
@@ -588,6 +633,9 @@ class TBGRobotController(Controller):
             For a non-finite time or pose, or a ``latency`` not shorter than the run's ``tf``.
         """
         t0 = finite_float(t0, "t0")
+        if self._leg == 1:  # a start during a side-step's first run: the goal is the goal
+            self._shift(-self._leg_shift)
+        self._leg = 0
         x, y, th = self._local(pose0)
         want = self.tf_nominal if tf is None else positive_float(tf, "tf")
         self.delay = 0.0
@@ -614,6 +662,7 @@ class TBGRobotController(Controller):
         self._n_stopped = 0
         self._replans = 0
         self._finish_next = -math.inf  # no near-the-end re-plan tried before this time, s
+        self._sidesteps = 0
         self._corrections_afresh()
         self._est_ready = False
         self._begin(t0, x, y, th, want)
@@ -818,6 +867,8 @@ class TBGRobotController(Controller):
                         restarted = self._replan(t, m, left, stretch)
                     if not restarted and not jump:
                         self._finish_next = t + FINISH_RETRY
+        if self.sidestep is not None and not restarted and self._est_ready:
+            restarted = self._side_step(t, h)
         if self.retrigger is not None and not restarted:
             tf = self.tf
             if t - self.t0 + self.latency >= tf - 1e-9 * tf:
@@ -948,6 +999,92 @@ class TBGRobotController(Controller):
         kv, kw = self.kv, self.kw
         self._begin(t, *m, n * h)
         self._st[S.KV], self._st[S.KW] = kv, kw  # the robot is the same one
+
+    def _side_step(self, t: float, h: float) -> bool:
+        """The side-step after ``tf`` (``sidestep``): whether a run of it starts at ``t``.
+
+        Its first run starts once the final alignment holds with the estimate (the last
+        tick's, goal frame, predicted through the commands in flight) more than
+        ``sidestep`` aside the goal's axis and its heading
+        within ``SIDE_TURN`` of the goal's: to the nearest point of the axis from which
+        that run turns by at most ``SIDE_TURN`` (the goal frame moves there for it); the
+        second starts when the first has arrived: from where the robot is, onto the goal.
+        """
+        st = self._st
+        if self._leg == 0:
+            if st[S.HOLD] == 0.0 or self._sidesteps >= MAX_SIDESTEPS:
+                return False
+            # where the commands in flight take it (the estimate is of the measurement's time)
+            x, y, th = self._ahead((float(st[S.EX]), float(st[S.EY]), float(st[S.ETH])), t)
+            assert self.sidestep is not None
+            if abs(y) <= self.sidestep or abs(wrap(th)) > SIDE_TURN:
+                return False
+            rt = self.retrigger
+            if rt is not None and (math.hypot(x, y) > rt[0] or abs(wrap(th)) > rt[1]):
+                return False  # beyond the tolerance: a corrective run's (``retrigger``)
+            d = self._axis_point(x, y, th)
+            if d is None:
+                return False
+            self._shift(d)
+            self._leg, self._leg_shift = 1, d
+            self._sidesteps += 1
+            st[S.N_SIDE] += 1.0
+        elif self._leg == 1:
+            if t + self.latency < float(st[S.T0]) + float(st[S.TF]) * (1.0 - 1e-9):
+                return False  # on its way to the axis
+            self._shift(-self._leg_shift)
+            self._leg = 2
+        else:
+            if t + self.latency < float(st[S.T0]) + float(st[S.TF]) * (1.0 - 1e-9):
+                return False
+            self._leg = 0  # arrived: the alignment again (and a second side-step if need be)
+            return False
+        m = self._ahead((float(st[S.EX]), float(st[S.EY]), float(st[S.ETH])), t)
+        tf = SIDE_RUN_TIME
+        if self.limits is not None:
+            lim = self._plan_limits(self.corrective_share)
+            with contextlib.suppress(TBGInputError):  # (b1 = 0, beta < 3/4, a rate limit)
+                tf = max(tf, lim.shortest_tf(self._world(m), self._goal, self.beta, self.robot))
+        tf = max(2, math.ceil(tf / h * (1.0 - 1e-12))) * h
+        if tf <= self.latency:
+            tf = (math.floor(self.latency / h) + 2) * h
+        t_start, kv, kw = self.t0, self.kv, self.kw
+        self._begin(t, *m, tf, keep=True)
+        self.t0 = t_start  # (the arrival, ``tf``, moves on from the run's start)
+        self._st[S.KV], self._st[S.KW] = kv, kw
+        return True
+
+    @staticmethod
+    def _axis_point(x: float, y: float, th: float) -> float | None:
+        """``d`` (m): the point ``(d, 0)`` of the goal's axis nearest the goal from which a
+        run from the goal-frame pose ``(x, y, th)`` turns by at most ``SIDE_TURN`` (ahead of
+        the goal or behind it, whichever is nearer); None: none within ``SIDE_AXIS_MAX``."""
+        best: float | None = None
+        for sign in (1.0, -1.0):
+            d = max(SIDE_AXIS_MIN, 2.0 * math.hypot(x, y))
+            while d <= SIDE_AXIS_MAX:
+                if abs(wrap(th - 2.0 * math.atan2(y, x - sign * d))) <= SIDE_TURN:
+                    if best is None or d < abs(best):
+                        best = sign * d
+                    break
+                d *= 1.25
+        return best
+
+    def _shift(self, d: float) -> None:
+        """Move the goal frame ``d`` m along the goal's heading (to the point ``(d, 0)``):
+        every goal-frame position the loop holds (its estimate, reference, measurement ring)
+        moves ``-d`` along x; the world goal moves ``d`` along its heading."""
+        st = self._st
+        st[S.EX] -= d
+        st[S.RX] -= d
+        ring = self._ring
+        if ring is not None:
+            n, cap, first = int(st[S.RN]), int(st[S.RCAP]), int(st[S.RS])
+            for i in range(n):
+                ring[((first + i) % cap) * S.R_ROW + 1] -= d
+        gx, gy, gth = self._goal
+        self._goal = (gx + d * self._c, gy + d * self._s, gth)
+        st[S.GX], st[S.GY] = self._goal[0], self._goal[1]
 
     def _ahead(self, m: tuple[float, float, float], t: float) -> tuple[float, float, float]:
         """The goal-frame pose ``m`` measured at ``t`` (s), dead-reckoned through the

@@ -140,8 +140,8 @@ class SkidSteerController:
     **kwargs
         Further keywords of :class:`~tbgcontrol.robot.TBGRobotController`. Defaults that
         differ from its own: ``feedback_time`` :data:`FEEDBACK_TIME` (0.4 s), ``slip_lag``
-        :data:`SLIP_LAG` (0 s), ``sanity`` ``SANITY`` (10), ``governor`` None and
-        ``corrective_share`` 1.0.
+        :data:`SLIP_LAG` (0 s), ``sanity`` ``SANITY`` (10), ``governor`` None,
+        ``corrective_share`` 1.0 and ``sidestep`` None.
 
     Raises
     ------
@@ -209,6 +209,9 @@ class SkidSteerController:
         # and ended 17.5 mm off, against 70 s and 9 mm (on its 32-run grid: ends within
         # 11.8 mm against 16.8 mm, the corrections 1.3-2.4 times as long)
         kwargs.setdefault("corrective_share", 1.0)
+        # and its side-step off: within the skid target (2 cm) a skid steer is on target, and
+        # beyond it the corrective runs (retrigger) bring it back
+        kwargs.setdefault("sidestep", None)
         self._make = (float(tf), beta, limits, kwargs)
         self.inner = self._inner(tf)
         #: model changes learned on-line (each a new run from where the robot is)
