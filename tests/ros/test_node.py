@@ -303,6 +303,8 @@ def test_odd_odometry_from_a_third_party(ros_domain, tmp_path) -> None:
         time.sleep(0.5)
         assert not probe.commands()
         assert "waiting for odom" in node.text() and "odometry ignored" in node.text()
+        # each cause logged (rclpy's throttle, per call site, kept only the first one)
+        assert "position must be finite" in node.text() and "zero quaternion" in node.text()
         # then usable odometry, unnormalised and without stamps, at 50 Hz: the node runs
         # the goal (the pose is frozen here, so nothing arrives; the commands must be sane)
         for _ in range(50):

@@ -58,6 +58,8 @@ from ._params import (
 
 NODE_NAME = "tbg_controller"
 EXIT_BAD_ARGS = 2
+#: a refused odometry message is logged at most once per cause this often, s
+ODOM_WARN_EVERY = 2.0
 
 STATUS_CODE = {
     IDLE: GoalStatus.STATUS_UNKNOWN,
@@ -118,6 +120,7 @@ class TBGControllerNode(Node):
         self.create_timer(1.0, self._publish_status)
         self._goal_uuid = bytes(16)
         self._base_frame = "base_link"
+        self._odom_warned: dict[str, float] = {}  # cause of a refused odometry -> last log
         self._publish_status()
         c = self.cfg
         skid = (
@@ -186,8 +189,13 @@ class TBGControllerNode(Node):
         try:
             pose, renorm = planar_pose(p.x, p.y, q.x, q.y, q.z, q.w)
         except TBGInputError as exc:
-            self.core.counts["odom_rejected"] = self.core.counts.get("odom_rejected", 0) + 1
-            self.get_logger().warning(f"odometry ignored: {exc}", throttle_duration_sec=2.0)
+            n = self.core.counts["odom_rejected"] = self.core.counts.get("odom_rejected", 0) + 1
+            # at most one line per cause every ODOM_WARN_EVERY s (rclpy's own throttle is
+            # per call site: a second cause within it went unlogged)
+            cause, now = str(exc).split(",")[0], self._now()
+            if now - self._odom_warned.get(cause, -math.inf) >= ODOM_WARN_EVERY:
+                self._odom_warned[cause] = now
+                self.get_logger().warning(f"odometry ignored ({n} so far): {exc}")
             return
         if renorm and self.core.counts.get("odom_renorm", 0) == 0:
             self.core.counts["odom_renorm"] = 1
