@@ -375,7 +375,8 @@ def check_output_folder(
     """Check, before any work, that ``path`` can be written as a folder output.
 
     It is not an existing file; it (or, if it does not exist yet, its parent) exists and
-    takes new files; none of ``inputs`` is one of the files ``names`` it will hold.
+    takes new files; none of ``inputs`` is one of the files ``names`` it will hold, and none
+    of those is a folder in it (a file cannot replace a folder).
 
     Returns
     -------
@@ -392,6 +393,13 @@ def check_output_folder(
         for name in names:
             if same_file(p / name, src):
                 raise TBGInputError(f"{where}: it would overwrite the input {str(src)!r}")
+    for name in names:
+        entry = p / name
+        if entry.is_dir():
+            raise TBGInputError(
+                f"{where}: {str(entry)!r} is a folder, where this command writes the file "
+                f"{name}; move it away or write elsewhere"
+            )
     probe_folder(folder, where)
     return p
 
@@ -458,7 +466,13 @@ class Outputs:
         return tmp
 
     def commit(self) -> None:
-        """Move every staged output over its target."""
+        """Move every staged output over its target.
+
+        Every target is checked first (a staged file cannot replace a folder, nor a staged
+        folder a file), so a clash moves nothing.
+        """
+        for tmp, target in self._staged:
+            _check_replace(tmp, target)
         with _sigint_held():
             for tmp, target in self._staged:
                 if tmp.is_dir():
@@ -489,6 +503,19 @@ class Outputs:
                 self.discard()
         else:
             self.discard()
+
+
+def _check_replace(src: Path, dst: Path) -> None:
+    """Raise :class:`TBGInputError` naming ``dst`` (or the entry in it) if ``src`` cannot be
+    moved over it: a file over a folder, or a folder over a file."""
+    if src.is_dir():
+        if dst.exists() and not dst.is_dir():
+            raise TBGInputError(f"output {str(dst)!r} is a file; a folder is wanted")
+        if dst.is_dir():
+            for entry in src.iterdir():
+                _check_replace(entry, dst / entry.name)
+    elif dst.is_dir():
+        raise TBGInputError(f"output {str(dst)!r} is a folder; a file is wanted")
 
 
 def _merge_folder(src: Path, dst: Path) -> None:

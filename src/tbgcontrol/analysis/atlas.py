@@ -23,12 +23,20 @@ from .._validate import FloatArray, open_unit
 from ..errors import TBGInputError
 from ..geometry import wrap_angle
 from ..io import atomic_write
-from ..robot.planning import LOOKUP_MIN_B1
+from ..robot.planning import LOOKUP_MIN_B1, LOOKUP_MIN_RES
 from .batch import Engine, integrate_reduced
 
 FIELDS = ("peak_v", "peak_omega", "peak_accel", "path_length", "min_abs_b1", "cusps")
 
-__all__ = ["FIELDS", "LOOKUP_MIN_B1", "Atlas", "compute_atlas", "load_npz", "save_npz"]
+__all__ = [
+    "FIELDS",
+    "LOOKUP_MIN_B1",
+    "LOOKUP_MIN_RES",
+    "Atlas",
+    "compute_atlas",
+    "load_npz",
+    "save_npz",
+]
 
 
 @dataclass
@@ -61,7 +69,8 @@ class Atlas:
         past the last column the table is extrapolated from its own side. Interpolating the
         logarithm follows the ``1/|b1|`` growth of the speeds near the singular set; the
         look-up agrees with :func:`~tbgcontrol.planning.unit_peaks` within 1% for
-        ``|b1| = |cos(psi0)| >= LOOKUP_MIN_B1`` (see ``docs/robot-loop.md``).
+        ``|b1| = |cos(psi0)| >= LOOKUP_MIN_B1`` on an atlas of at least ``LOOKUP_MIN_RES``
+        points per axis (see ``docs/robot-loop.md``); a coarser one is only a sketch.
         """
         if field not in FIELDS:
             raise TBGInputError(f"unknown atlas field {field!r}; one of {', '.join(FIELDS)}")

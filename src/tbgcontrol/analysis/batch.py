@@ -579,12 +579,15 @@ def simulate_batch(
     final = from_goal_frame(qf, g)
     bell_peak = beta_constant(beta) * 4.0**-beta
     peak_omega = np.where(at_goal, np.abs(a0) * bell_peak / tf, red.peak_omega / tf)
-    with np.errstate(invalid="ignore"):  # inf (beta < 1/2) times r0 = 0 at the goal: set to 0
+    # inf (beta < 1/2) times r0 = 0 at the goal: set to 0; a start too far out overflows
+    # to inf (the caller says what it makes of it)
+    with np.errstate(invalid="ignore", over="ignore"):
         peak_accel = np.where(at_goal, 0.0, red.peak_accel * r0 / tf**2)
+        peak_v = np.where(at_goal, 0.0, red.peak_v * r0 / tf)
     return BatchResult(
         start=p,
         final_pose=final,
-        peak_v=np.where(at_goal, 0.0, red.peak_v * r0 / tf),
+        peak_v=peak_v,
         peak_omega=peak_omega,
         peak_accel=peak_accel,
         path_length=red.path_length * r0,

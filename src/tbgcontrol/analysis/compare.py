@@ -21,6 +21,7 @@ import numpy as np
 from .._progress import worker_initializer
 from .._validate import FloatArray, pose_rows, positive_float
 from ..controllers import Controller, TBGController, make_controller
+from ..errors import TBGInputError
 from ..robot.planning import unit_peaks
 from ..simulation import simulate
 from ..timebase import TimeBaseGenerator
@@ -183,10 +184,22 @@ def compare(
         Processes to use (1 runs in this process).
     progress : callable, optional
         Called as ``progress(done, total)``.
+
+    Raises
+    ------
+    TBGInputError
+        For bad starts, a ``horizon`` or ``peak_speed`` not > 0, a bad ``tf`` or ``beta``,
+        a ``tf`` beyond ``horizon`` (with ``"tbg"`` among the controllers), or an unknown
+        controller.
     """
     starts = pose_rows(starts, "starts")
     horizon = positive_float(horizon, "horizon")
     TimeBaseGenerator(tf, beta)  # validate
+    if "tbg" in controllers and tf > horizon:
+        raise TBGInputError(
+            f"tf = {tf!r} s exceeds horizon = {horizon!r} s: the TBG runs would end before "
+            "they arrive"
+        )
     if peak_speed is not None:
         peak_speed = positive_float(peak_speed, "peak_speed")
     for c in controllers:

@@ -62,7 +62,10 @@ def _module(name: str) -> ModuleType:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``tbg`` argument parser with all its subcommands."""
+    from .. import __version__
+
     parser = Parser(prog="tbg", description=__doc__, formatter_class=_Formatter)
+    parser.add_argument("--version", action="version", version=f"tbg {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name in SUBCOMMANDS:
         mod = _module(name)

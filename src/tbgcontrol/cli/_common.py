@@ -83,6 +83,38 @@ class Parser(argparse.ArgumentParser):
         sub = self.prog.split(" ", 1)[1] if " " in self.prog else ""
         raise TBGInputError(f"{sub}: {message}" if sub else message)
 
+    def parse_known_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        """As argparse's; values left over right after an option of a fixed number of values
+        (``--start 1 2 3 4``) are refused naming that option and how many it takes, not as
+        "unrecognized arguments: 4"."""
+        argv = list(sys.argv[1:] if args is None else args)
+        ns, extras = super().parse_known_args(argv, namespace)
+        if extras:
+            self._too_many_values(argv, extras)
+        return ns, extras
+
+    def _too_many_values(self, argv: list[str], extras: list[str]) -> None:
+        """Raise naming the option whose values run into ``extras``, if there is one."""
+        actions = {s: a for a in self._actions for s in a.option_strings}
+        for k, token in enumerate(argv):
+            action = actions.get(token)
+            if action is None or not isinstance(action.nargs, int):
+                continue
+            n = action.nargs
+            values = []
+            for t in argv[k + 1 :]:
+                if t.startswith("-") and not NEGATIVE_NUMBER.match(t):
+                    break
+                values.append(t)
+            if len(values) > n and values[n] == extras[0]:
+                meta = action.metavar
+                names = f" ({' '.join(meta)})" if isinstance(meta, tuple) else ""
+                self.error(
+                    f"{token} takes {n} values{names}, got {len(values)}: {' '.join(values)}"
+                )
+
 
 def add_common_options(p: argparse.ArgumentParser) -> None:
     """``--quiet``, ``--force``, ``--debug``: added to every subcommand by ``build_parser``
@@ -296,6 +328,35 @@ def add_budget_options(p: argparse.ArgumentParser, rows: bool = True, frames: bo
         metavar="S",
         help=f"refuse a job estimated to take more than S seconds ({MAX_TIME_S:g})",
     )
+
+
+#: Wall-clock seconds per simulated second of a law without a ``tf`` (the baselines),
+#: integrated by DOP853 in ``t``: its steps follow the law's own time scale, so a run costs
+#: in proportion to its length (canudas 0.7 ms, samson 1 ms per simulated second on a
+#: 2-core machine; doubled for a loaded one). A law with a ``tf`` costs the same whatever
+#: its length (it is integrated in the TBG's own time, or in closed form).
+SECONDS_PER_SIMULATED_SECOND = 2e-3
+
+
+def integration_seconds(controller: str, t_end: float) -> float:
+    """Estimated wall-clock seconds (s) to integrate ``t_end`` s of the law ``controller``
+    (a registry name) in continuous time: 0 for a law with a ``tf`` (its cost is its rows'),
+    ``t_end`` x :data:`SECONDS_PER_SIMULATED_SECOND` for the others."""
+    if controller in timed_controllers():
+        return 0.0
+    return t_end * SECONDS_PER_SIMULATED_SECOND
+
+
+def gif_frames(fps: int, duration: float) -> int:
+    """Frames of a GIF of ``duration`` s at ``fps`` frames per second (``--fps``,
+    ``--duration``), refused below 2 (rounded up to 2 it would play longer than asked)."""
+    n = round(fps * duration)
+    if n < 2:
+        raise TBGInputError(
+            f"--duration {duration:g} s at --fps {fps} makes {fps * duration:.3g} frames; an "
+            f"animation needs at least 2: give --duration >= {2.0 / fps:g} s or a higher --fps"
+        )
+    return n
 
 
 def human_seconds(s: float) -> str:

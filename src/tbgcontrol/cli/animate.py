@@ -11,7 +11,9 @@ from ._common import (
     add_budget_options,
     check_budget,
     controller_from_args,
+    gif_frames,
     given,
+    integration_seconds,
     not_with,
     output_file,
     pose_arg,
@@ -70,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     assert duration is not None
     out = output_file(args, "--out", (".gif",))
     assert out is not None
-    frames = max(2, round(args.fps * duration))
+    frames = gif_frames(args.fps, duration)
     if args.figure is not None:
         not_with(args, "--figure", "--goal", "--tf", "--beta", "--dt", "--t-end")
         if args.controller != "tbg":
@@ -83,14 +85,16 @@ def run(args: argparse.Namespace) -> int:
         step = dt if dt is not None else (tb.tf if tb is not None else t_end) / 1000.0
         n_runs, rows = 1, t_end / step + 3.0
         start = start_of(args)
+    integrate = 0.0 if args.figure is not None else integration_seconds(args.controller, t_end)
     typed = [f"{f} {getattr(args, f[2:])}" for f in ("--fps", "--duration") if given(args, f)]
     check_budget(
         args,
-        " x ".join(typed) or f"--fps {args.fps} x --duration {duration:g}",
+        (" x ".join(typed) or f"--fps {args.fps} x --duration {duration:g}")
+        + (f" with --t-end {args.t_end:g}" if integrate > 0.0 else ""),
         frames=frames,
         rows=rows,
         memory=frames * BYTES_PER_FRAME + rows * BYTES_PER_ROW,
-        seconds=frames * (SECONDS_PER_FRAME + n_runs * SECONDS_PER_RUN_FRAME),
+        seconds=frames * (SECONDS_PER_FRAME + n_runs * SECONDS_PER_RUN_FRAME) + integrate,
     )
     from ..simulation import simulate
     from ..viz.animation import animate_runs

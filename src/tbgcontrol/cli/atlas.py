@@ -44,7 +44,12 @@ BYTES_PER_POINT = 400
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--beta", type=float, required=True, help="TBG power parameter in (0, 1)")
-    p.add_argument("--res", type=int, default=256, help="points per axis, >= 4 (256)")
+    p.add_argument(
+        "--res",
+        type=int,
+        default=256,
+        help="points per axis, >= 4 (256; `tbg plan --atlas` looks up one of 256 or more only)",
+    )
     p.add_argument("--workers", type=int, default=2, help="threads (processes without numba) (2)")
     p.add_argument("--svg", action="store_true", help="also write atlas.svg (PNG only by default)")
     p.add_argument("--no-figure", dest="figure", action="store_false", help="no figure at all")
@@ -80,7 +85,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.res < 4:
         raise TBGInputError(f"--res must be >= 4, got {args.res}")
     n_workers = workers(args)
-    out = output_folder(args, "--out", names=OUTPUTS)
+    if args.svg and not args.figure:
+        raise TBGInputError("--svg asks for a figure and --no-figure for none; give one of them")
+    formats = (("png", "svg") if args.svg else ("png",)) if args.figure else ()
+    names = ("atlas.npz", "atlas.md", *(f"atlas.{ext}" for ext in formats))
+    out = output_folder(args, "--out", names=names)
     points = args.res * args.res
     check_budget(
         args,
@@ -90,7 +99,6 @@ def _run(args: argparse.Namespace) -> int:
         seconds=points * SECONDS_PER_POINT,
         unit="grid points",
     )
-    formats = (("png", "svg") if args.svg else ("png",)) if args.figure else ()
     child = _start_child(beta, args.res, n_workers) if formats and not wants_bar(args) else None
     frame = images = None
     if child is not None:

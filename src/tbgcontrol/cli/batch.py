@@ -5,7 +5,9 @@ LF or CR line ends) is read in chunks of about :data:`CHUNK_LINES` lines; blank 
 rows. The rule of record for a row: it is valid if its ``x``, ``y`` and ``theta`` cells are
 finite numbers by ``float()`` of the stripped cell. Output floats are Python's ``repr`` (the
 shortest text that reads back to the same double). Invalid rows keep their place and their
-cells, with ``status = invalid``. A start at the goal position (a turn on the spot) has no
+cells, with ``status = invalid``; so does a start too far from the goal for its speeds to be
+floats (its ``peak_v`` overflows, as ``tbg simulate`` and ``tbg plan`` refuse it), with its
+start. A start at the goal position (a turn on the spot) has no
 ``b1``: its ``min_abs_b1`` cell is empty.
 
 Two paths write the same file (the tests compare them): the same rows, cells and text; the
@@ -453,7 +455,9 @@ def format_chunk(
     there), else by Python's ``repr``.
 
     Invalid rows get their cells and ``invalid``; valid rows whose ``min_abs_b1`` is NaN
-    (a start at the goal position, where ``b1`` is undefined) get that cell empty.
+    (a start at the goal position, where ``b1`` is undefined) get that cell empty; a row
+    too far from the goal for its speeds to be floats (``peak_v`` overflowed where ``b1``
+    keeps away from 0) gets its start and ``invalid``.
     """
     n = ok.size
     if res is None:
@@ -467,6 +471,12 @@ def format_chunk(
         text = _format_python(table, cusps)
         offsets = None
     undefined = np.flatnonzero(np.isnan(table[:, 8]))  # indices among the valid rows
+    # a peak speed that is not finite although b1 stays away from 0 (v = r g / b1 is
+    # bounded there): r0 / tf times it overflowed, the start is too far out (as simulate
+    # and plan refuse it): the row is invalid, not ok with peak_v = inf
+    with np.errstate(invalid="ignore"):
+        too_far = ~np.isfinite(table[:, 6]) & (table[:, 8] > 0.0)
+    undefined = np.union1d(undefined, np.flatnonzero(too_far))
     bad = np.flatnonzero(~ok)
     if not bad.size and not undefined.size:
         return text
@@ -480,7 +490,11 @@ def format_chunk(
     for i in special:
         upto = int(valid_before[i])
         parts.append(text[offsets[done] : offsets[upto]])
-        if ok[i]:
+        if ok[i] and too_far[upto]:
+            start = ",".join(repr(c) for c in table[upto, :3].tolist())
+            parts.append((start + ",,,,,,,,invalid\n").encode())
+            done = upto + 1
+        elif ok[i]:
             parts.append(_undefined_b1_row(table[upto].tolist(), int(cusps[upto])))
             done = upto + 1
         else:

@@ -20,6 +20,8 @@ import numpy as np
 
 from .._validate import positive_float, text_float
 from ..errors import TBGInputError
+from ._common import add_budget_options, check_budget
+from .physics import SECONDS_PER_SIM_SECOND
 
 NAME = "calibrate-skid"
 HELP = (
@@ -64,6 +66,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--wheel-radius", type=float, help="--drive: wheel radius [m]")
     p.add_argument("--track", type=float, help="--drive: distance between the wheels [m]")
+    add_budget_options(p, rows=False)
     p.set_defaults(command="calibrate_skid")  # the module's name, for the dispatch in cli.main
 
 
@@ -126,14 +129,38 @@ def _bench(args: argparse.Namespace) -> dict[str, float | bool]:
     if importlib.util.find_spec("pybullet") is None:  # the core never imports the extra
         raise TBGInputError("--robot needs PyBullet: pip install 'tbgcontrol[physics]'")
     from ..physics.bench import Bench
-    from ..physics.calibrate import calibrate_skid
+    from ..physics.calibrate import PATTERN, calibrate_skid
     from ..physics.laws import HEADROOM
     from ..physics.robots import ROBOTS
 
+    # the pattern steps the physics every 1/physics-hz s, or every command if they come faster
+    pattern_s = sum(seg[0] for seg in PATTERN)
+    ticks_hz = max(physics_hz, rate)
+    flag = "--rate" if rate > physics_hz else "--physics-hz"
+    check_budget(
+        args,
+        f"{flag} {ticks_hz:g} over the {pattern_s:g} s calibration pattern",
+        seconds=pattern_s * SECONDS_PER_SIM_SECOND * ticks_hz / 1000.0,
+    )
     with _quiet_stdout():
         spec = ROBOTS[args.robot](**overrides)
         with Bench(spec, physics_hz=physics_hz, lateral_friction=friction) as bench:
-            offset, gain = calibrate_skid(bench, rate=rate)
+            try:
+                offset, gain = calibrate_skid(bench, rate=rate)
+            except TBGInputError as exc:
+                if "turns too little" not in str(exc):
+                    raise
+                typed = [
+                    f"{f} {_get(args, f):g}" for f in ("--max-torque", "--wheel-speed-max",
+                    "--friction") if _get(args, f) is not None
+                ]  # fmt: skip
+                if not typed:
+                    raise
+                raise TBGInputError(
+                    f"{' with '.join(typed)}: the {args.robot} hardly moves through the "
+                    "calibration pattern (its drive turns too little to fit a skid steer); "
+                    "raise it"
+                ) from None
     out: dict[str, float | bool] = {
         "wheel_radius": spec.wheel_radius,
         "track": spec.track,

@@ -15,6 +15,7 @@ from ..io import Outputs, input_file, read_csv
 from ._common import (
     add_budget_options,
     check_budget,
+    integration_seconds,
     output_folder,
     positive,
     progress,
@@ -31,6 +32,9 @@ OUTPUTS = ("runs.csv", "summary.csv", "summary.md", "paths.png", "speeds.png", "
 #: and the memory a worker holds while it runs it.
 SECONDS_PER_RUN = 0.5
 BYTES_PER_RUN = 8001 * 700
+#: What a worker process holds of its own besides its run (an interpreter with numpy and
+#: scipy imported, the pages it does not share with the parent).
+BYTES_PER_WORKER = 50 * 2**20
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -81,17 +85,32 @@ def run(args: argparse.Namespace) -> int:
     peak = positive(args, "peak_speed") if args.peak_speed is not None else 5.0
     src = None if args.start_set in ("standard", "paper") else Path(args.start_set)
     out = output_folder(args, "--out", inputs=[src], names=OUTPUTS)
+    assert horizon is not None
+    if "tbg" in names and tf > horizon:
+        raise TBGInputError(
+            f"--tf {tf:g} must not exceed --horizon {horizon:g}: every run ends at the horizon, "
+            "before the TBG law would arrive; give a longer --horizon or a shorter --tf"
+        )
     starts = _starts(args.start_set)
-    runs = len(starts) * len(names) * (2 if args.fair else 1)
+    sims = 2 if args.fair else 1  # --fair runs every law twice: as given, then rescaled
+    runs = len(starts) * len(names) * sims
+    parallel = min(n_workers, runs)
+    # a law without a tf costs in proportion to the simulated horizon, one with a tf does not
+    per_start = sum(SECONDS_PER_RUN + integration_seconds(n, horizon) for n in names) * sims
+    sized = f"--set ({len(starts)} starts) x --controllers ({len(names)})"
     check_budget(
         args,
-        f"--set ({len(starts)} starts) x --controllers ({len(names)})",
+        f"{sized} x --horizon {horizon:g} s" if per_start > sims * len(names) else sized,
         rows=runs * (N_SAMPLES + 1),
-        memory=n_workers * BYTES_PER_RUN + runs * 40_000,
-        seconds=runs * SECONDS_PER_RUN / min(n_workers, runs),
+        memory=runs * 40_000,
+        seconds=len(starts) * per_start / parallel,
         unit="rows",
     )
-    assert horizon is not None
+    check_budget(
+        args,
+        f"--workers {n_workers} ({parallel} processes for {runs} runs, each holding a run)",
+        memory=parallel * (BYTES_PER_WORKER + BYTES_PER_RUN) + runs * 40_000,
+    )
     with progress(args, len(starts) * len(names), "runs", "compare") as bar:
         result = compare(
             starts,

@@ -11,13 +11,27 @@ import numpy as np
 from ..errors import TBGInputError
 from ..plant import DifferentialDrive
 from ..robot.limits import Limits
-from ._common import output_folder, table_number, table_rows
+from ._common import (
+    add_budget_options,
+    check_budget,
+    gif_frames,
+    given,
+    output_folder,
+    table_number,
+    table_rows,
+    tf_of,
+)
+from .animate import BYTES_PER_FRAME, FPS_MAX, SECONDS_PER_FRAME
 
 NAME = "fleet"
 HELP = "plan robots that arrive together and check their clearance in space-time"
 COLUMNS = ("id", "x", "y", "theta", "goal_x", "goal_y", "goal_theta")
 #: Files written into --out (an existing folder keeps its other files).
 OUTPUTS = ("schedule.csv", "runs.csv", "clearance.csv", "fleet.png", "fleet.gif")
+#: Estimated cost of one row of runs.csv (the poses, commands and CSV text of it): bytes
+#: and seconds (on a loaded 2-core machine); the GIF's frames cost what ``tbg animate``'s do.
+BYTES_PER_ROW = 700
+SECONDS_PER_ROW = 3e-5
 
 
 def add_limit_arguments(p: argparse.ArgumentParser) -> None:
@@ -96,9 +110,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="with --resolve: minimise the sum (default) or the largest of the shortest tf",
     )
     p.add_argument("--dt", type=float, help="runs.csv row step [s] (default T/200)")
-    p.add_argument("--fps", type=int, default=20, help="GIF frames per second (20)")
+    p.add_argument(
+        "--fps", type=int, default=20, help=f"GIF frames per second, 1 to {FPS_MAX} (20)"
+    )
     p.add_argument("--duration", type=float, default=5.0, help="GIF length [s] (5)")
     p.add_argument("--out", required=True, help="output folder (created; its parent must exist)")
+    add_budget_options(p, rows=True, frames=True)
 
 
 def read_robots(path: str) -> tuple[list[str], np.ndarray, np.ndarray]:
@@ -142,12 +159,14 @@ def run(args: argparse.Namespace) -> int:
         raise TBGInputError(f"--radius must be finite and >= 0, got {args.radius!r}")
     if args.dt is not None and not args.dt > 0.0:
         raise TBGInputError(f"--dt must be > 0, got {args.dt!r}")
-    if args.fps < 1:
-        raise TBGInputError(f"--fps must be >= 1, got {args.fps!r}")
+    if not 1 <= args.fps <= FPS_MAX:
+        raise TBGInputError(
+            f"--fps must be 1 to {FPS_MAX} (a GIF counts delays in 1/100 s), got {args.fps!r}"
+        )
     if not args.duration > 0.0:
         raise TBGInputError(f"--duration must be > 0, got {args.duration!r}")
-    if args.t_arrive is not None and not args.t_arrive > 0.0:
-        raise TBGInputError(f"--t-arrive must be > 0, got {args.t_arrive!r}")
+    if args.t_arrive is not None:
+        tf_of(args, "--t-arrive")
     if not 0.0 < args.beta < 1.0:
         raise TBGInputError(f"--beta must lie in the open interval (0, 1), got {args.beta!r}")
     limits, robot = limits_from_args(args)
@@ -155,6 +174,14 @@ def run(args: argparse.Namespace) -> int:
         raise TBGInputError("give --t-arrive or at least one limit (--v-max, --w-max, ...)")
     # before any work; the --robots file is never one of the files written in --out
     out = output_folder(args, "--out", inputs=[args.robots], names=OUTPUTS)
+    frames = gif_frames(args.fps, args.duration)
+    check_budget(
+        args,
+        f"--fps {args.fps} x --duration {args.duration:g}",
+        frames=frames,
+        memory=frames * BYTES_PER_FRAME,
+        seconds=frames * SECONDS_PER_FRAME,
+    )
     ids, starts, goals = read_robots(args.robots)
     fp = plan_fleet(
         starts,
@@ -178,6 +205,7 @@ def run(args: argparse.Namespace) -> int:
         ]
         for i in range(fp.n)
     ]
+    _check_rows(args, fp.n, fp.t_arrive)  # the arrival time is planned (milliseconds) first
     table = fp.table(args.dt)
     runs = [[ids[int(r[0])], *map(float, r[1:])] for r in table]
     c = fp.clearance
@@ -226,3 +254,20 @@ def run(args: argparse.Namespace) -> int:
             if fp.assignment[i] != i:
                 print(f"  {ids[i]}: goal of {ids[int(fp.assignment[i])]}")
     return 0
+
+
+def _check_rows(args: argparse.Namespace, robots: int, t_arrive: float) -> None:
+    """runs.csv's rows (``robots`` x ``T / dt``, ``T`` the planned arrival time in s) held
+    to the budget before any row is computed."""
+    step = t_arrive / 200.0 if args.dt is None else float(args.dt)
+    rows = robots * (t_arrive / step + 2.0)
+    if not math.isfinite(rows):
+        rows = math.inf
+    typed = f"--dt {args.dt:g}" if given(args, "--dt") else "the default --dt (T/200)"
+    check_budget(
+        args,
+        f"{typed} over T = {t_arrive:.6g} s for {robots} robots",
+        rows=rows,
+        memory=rows * BYTES_PER_ROW,
+        seconds=rows * SECONDS_PER_ROW,
+    )

@@ -12,7 +12,7 @@ from .._validate import finite_float, nonnegative_float, open_unit, positive_flo
 from ..errors import TBGInputError
 from ..io import Outputs, write_text
 from ..timebase import TF_MAX
-from ._common import add_budget_options, check_budget, output_folder, pose_arg
+from ._common import add_budget_options, check_budget, output_folder, pose_arg, progress
 
 if TYPE_CHECKING:
     from ..controllers import Controller
@@ -153,7 +153,8 @@ def run(args: argparse.Namespace) -> int:
         ctl = _controller(args, spec, start, goal, tf, beta, rate, noise)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", LimitWarning)
-        with Bench(spec) as bench:
+        samples = math.floor(sim_s * rate + 1e-9) + 1
+        with Bench(spec) as bench, progress(args, samples, "samples", "physics") as bar:
             if skid:  # the robot's no-slip point and turn on this floor, then the run
                 ctl = bench_controller(
                     args.controller, spec, start, goal, tf, beta, rate=rate,
@@ -169,6 +170,7 @@ def run(args: argparse.Namespace) -> int:
                 seed=args.seed,
                 t_end=run_tf,
                 odometry=reads_wheels(args.controller, spec, args.odometry),
+                progress=bar,
             )
     for w in caught:
         print(f"tbg: warning: {w.message}", file=sys.stderr)

@@ -8,7 +8,8 @@ from typing import TYPE_CHECKING
 from .._validate import open_unit
 from ..errors import TBGInputError
 from ..io import input_file
-from ._common import pose_arg, pose_of, positive, start_of
+from ..robot.planning import LOOKUP_MIN_RES, atlas_is_fine
+from ._common import pose_arg, pose_of, positive, start_of, warn
 
 if TYPE_CHECKING:
     from ..analysis.atlas import Atlas
@@ -43,7 +44,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--atlas",
         metavar="FILE.npz",
-        help="look the peaks up in an atlas from `tbg atlas` (same beta) where it is good to 1%%",
+        help="look the peaks up in an atlas from `tbg atlas` (same beta) where it is good to 1%% "
+        f"(an atlas of --res {LOOKUP_MIN_RES} or more; a coarser one is not used)",
     )
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
@@ -66,6 +68,20 @@ def run(args: argparse.Namespace) -> int:
     if limits["wheel_max"] is None and any(geometry):
         raise TBGInputError("--wheel-radius and --track are for --wheel-max; give it too")
     atlas = None if args.atlas is None else _atlas(args.atlas)
+    if atlas is not None:
+        if abs(atlas.beta - args.beta) > 1e-12:
+            raise TBGInputError(
+                f"--atlas {args.atlas!r} is for beta = {atlas.beta:g}, not --beta {args.beta:g}; "
+                f"write one with `tbg atlas --beta {args.beta:g} --out DIR`"
+            )
+        if not atlas_is_fine(atlas):
+            n = min(atlas.peak_v.shape)
+            warn(
+                f"--atlas {args.atlas!r} has {n} points per axis, fewer than the "
+                f"{LOOKUP_MIN_RES} at which its look-up is good to 1%; the run is integrated "
+                f"instead (write one with `tbg atlas --res {LOOKUP_MIN_RES}`)"
+            )
+            atlas = None
     res = plan(
         start,
         goal,

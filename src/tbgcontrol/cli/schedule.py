@@ -3,17 +3,34 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 import numpy as np
 
 from ..errors import TBGInputError
-from ._common import output_file, pose_arg, table_number, table_rows
+from ._common import (
+    add_budget_options,
+    check_budget,
+    output_file,
+    pose_arg,
+    table_number,
+    table_rows,
+)
 from .fleet import add_limit_arguments, limits_from_args
+from .simulate import BYTES_PER_ROW, SECONDS_PER_ROW, SECONDS_PER_SAMPLE
 
 NAME = "schedule"
 HELP = "visit waypoint poses at prescribed times (law (19) per segment, a stop at each)"
 COLUMNS = ("t", "x", "y", "theta")
+#: the limit flags (argparse dest, flag), for the messages
+LIMIT_FLAGS = (
+    ("v_max", "--v-max"),
+    ("w_max", "--w-max"),
+    ("a_max", "--a-max"),
+    ("alpha_max", "--alpha-max"),
+    ("wheel_max", "--wheel-max"),
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -31,6 +48,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="run an infeasible schedule at its earliest feasible times instead of failing",
     )
     p.add_argument("--out", required=True, help="output CSV: t,x,y,theta,v,omega")
+    add_budget_options(p)
 
 
 def read_waypoints(path: str) -> tuple[np.ndarray, np.ndarray]:
@@ -73,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
     # never the --waypoints file, even with --force; an existing file only with --force
     out = output_file(args, "--out", (".csv",), inputs=[args.waypoints])
     assert out is not None
+    _check_budget(args, float(times[-1]), times.size)
     sched = plan_schedule(
         args.start, wps, times, args.beta, limits=limits, robot=robot, stretch=args.stretch
     )
@@ -80,11 +99,17 @@ def run(args: argparse.Namespace) -> int:
         late = ", ".join(
             f"{k + 1}: {t:.6g} s" for k, t in enumerate(sched.earliest) if t > times[k]
         )
-        raise TBGInputError(
-            "the schedule violates the limits; earliest feasible times: "
-            + ", ".join(f"{t:.6g}" for t in sched.earliest)
-            + f" s (late waypoints {late}); use --stretch to run them"
+        limits_typed = " ".join(
+            f"{f} {getattr(args, d):g}" for d, f in LIMIT_FLAGS if getattr(args, d) is not None
         )
+        raise TBGInputError(
+            f"--waypoints {args.waypoints!r}: its times (column t) are too early for "
+            f"{limits_typed}; the earliest feasible times: "
+            + ", ".join(f"{t:.6g}" for t in sched.earliest)
+            + f" s (late waypoints {late}); give later times, or --stretch to run them"
+        )
+    if sched.stretched:
+        _check_budget(args, float(sched.times[-1]), times.size)
     table = sched.run(rate=args.rate, dt=args.dt)
     write_csv(out, ("t", "x", "y", "theta", "v", "omega"), table)
     if sched.stretched:
@@ -95,3 +120,23 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0
+
+
+def _check_budget(args: argparse.Namespace, t_last: float, segments: int) -> None:
+    """Rows (and samples) of the run from the arguments, before anything is computed: every
+    ``1/--rate`` or ``--dt`` s from 0 to the last waypoint time ``t_last`` (s), plus one per
+    waypoint; with the defaults, 101 a segment. (A stretched schedule is longer: its rows
+    are checked again once it is planned.)"""
+    if args.rate is not None:
+        rows = t_last * args.rate + 2.0 * segments + 1.0
+        seconds = rows * (SECONDS_PER_SAMPLE + SECONDS_PER_ROW)
+        cause = f"--rate {args.rate:g} Hz up to the last waypoint time {t_last:g} s"
+    elif args.dt is not None:
+        rows = t_last / args.dt + 2.0 * segments + 1.0
+        seconds = rows * SECONDS_PER_ROW
+        cause = f"--dt {args.dt:g} up to the last waypoint time {t_last:g} s"
+    else:
+        return  # 100 rows a segment: the --waypoints file's size, read already
+    if not math.isfinite(rows):
+        rows = math.inf
+    check_budget(args, cause, rows=rows, memory=rows * BYTES_PER_ROW, seconds=seconds)

@@ -16,6 +16,7 @@ from ._common import (
     check_distinct,
     controller_from_args,
     given,
+    integration_seconds,
     output_file,
     positive,
     start_of,
@@ -23,7 +24,7 @@ from ._common import (
 
 NAME = "simulate"
 HELP = "simulate one closed-loop run"
-PARAM_FLAGS = {"sigma_xy": "--noise", "sigma_theta": "--noise"}
+PARAM_FLAGS = {"sigma_xy": "--noise", "sigma_theta": "--noise", "start": "--start"}
 
 #: Estimated cost of one output row of a continuous run (memory: arrays, the CSV text and
 #: the law's temporaries; time on a loaded 2-core machine), and of one sample of a
@@ -134,7 +135,7 @@ def _check_budget(
         if not step > 0.0:
             raise TBGInputError(f"--t-end {t_end:g} is too short: its output step underflows")
         rows = t_end / step + 3.0
-        seconds = rows * SECONDS_PER_ROW
+        seconds = rows * SECONDS_PER_ROW + integration_seconds(args.controller, t_end)
     if not math.isfinite(rows):
         rows = math.inf
     check_budget(args, cause, rows=rows, memory=rows * BYTES_PER_ROW, seconds=seconds)

@@ -41,7 +41,10 @@ class AicardiController(Controller):
 
     Notes
     -----
-    ``sin(alpha)/alpha`` is taken as 1 at 0. At the goal position ``theta = 0`` and ``u = 0``.
+    ``sin(alpha)/alpha`` is taken as 1 at 0. At the goal position ``theta = 0`` (the goal
+    heading: the direction from which a robot on the goal's axis, behind it, sees the goal)
+    and ``u = 0``: the robot turns on the spot onto the goal heading, and a robot at the goal
+    pose gets ``u = omega = 0``.
 
     References
     ----------
@@ -71,7 +74,9 @@ class AicardiController(Controller):
     def law(self, t: FloatArray, pose: FloatArray) -> tuple[FloatArray, FloatArray]:
         x, y, th = pose[..., 0], pose[..., 1], pose[..., 2]
         e = np.hypot(x, y)
-        theta = np.arctan2(-y, -x)
+        # at the goal position the direction to the goal is the goal's heading, 0 (not
+        # atan2(-0, -0) = -pi, which turned a robot already at the goal half a turn away)
+        theta = np.where(e > 0.0, np.arctan2(-y, -x), 0.0)
         alpha = wrap_angle(theta - th)
         ca = np.cos(alpha)
         u = self.gamma * ca * e

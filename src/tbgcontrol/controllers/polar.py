@@ -15,6 +15,15 @@ from .base import Controller, register
 REVERSE_MODES = ("never", "auto")
 
 
+def _bearing(x: ArrayLike, y: ArrayLike, at_goal: float) -> FloatArray:
+    """Direction (rad) of the goal seen from goal-frame positions ``(x, y)`` (m); at the goal
+    position itself ``at_goal`` (the goal heading: there ``alpha = goal_heading - heading``
+    and ``beta = 0``, and the law turns the robot on the spot onto the goal heading, not
+    half a turn away as ``atan2(-0, -0) = -pi`` did)."""
+    xx, yy = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    return np.where(np.hypot(xx, yy) > 0.0, np.arctan2(-yy, -xx), at_goal)
+
+
 @register
 class PolarController(Controller):
     """Polar law ``v = k_rho rho``, ``omega = k_alpha alpha + k_beta beta``.
@@ -85,7 +94,7 @@ class PolarController(Controller):
         self.direction = 1.0
         if self.reverse == "auto":
             q = self._goal_frame_pose(pose0)
-            alpha = wrap_angle(np.arctan2(-q[1], -q[0]) - q[2])
+            alpha = wrap_angle(_bearing(q[0], q[1], 0.0) - q[2])
             if abs(float(alpha)) > np.pi / 2:
                 self.direction = -1.0
 
@@ -95,7 +104,7 @@ class PolarController(Controller):
         heading = th if d > 0 else th + np.pi  # the backwards robot is the forward one turned
         goal_heading = 0.0 if d > 0 else np.pi
         rho = np.hypot(x, y)
-        alpha = wrap_angle(np.arctan2(-y, -x) - heading)
+        alpha = wrap_angle(_bearing(x, y, goal_heading) - heading)
         beta = wrap_angle(goal_heading - heading - alpha)
         v = d * self.k_rho * rho
         omega = self.k_alpha * alpha + self.k_beta * beta

@@ -28,10 +28,14 @@ from typing import Any
 
 import numpy as np
 
+from .._progress import Progress, report
 from .._validate import FloatArray, nonnegative_float, positive_float, seed_value, single_pose
 from ..errors import TBGInputError
 from ..io import write_csv
 from .robots import RobotSpec
+
+#: Control samples between two progress reports of :meth:`Bench.run`.
+_REPORT_EVERY = 10
 
 #: the columns of :meth:`RunResult.write_csv`
 COLUMNS = (
@@ -369,6 +373,7 @@ class Bench:
         seed: int | None = None,
         odometry: bool = False,
         t_end: float | None = None,
+        progress: Progress | None = None,
     ) -> RunResult:
         """Run ``controller`` in closed loop from ``start`` and return the record.
 
@@ -401,6 +406,9 @@ class Bench:
             Length of the run before ``t_after`` for laws without ``tf`` (their time
             budget), s; a TBG controller's own ``tf`` takes precedence (read again every
             tick: a controller that re-plans to a later arrival is run until then).
+        progress : callable, optional
+            Called as ``progress(done, total)`` in control samples (:mod:`tbgcontrol._progress`;
+            ``total`` grows if the controller re-plans to a later arrival).
         """
         s0 = single_pose(start, "start")
         g = single_pose(goal, "goal")
@@ -442,6 +450,7 @@ class Bench:
         rec: dict[str, list[Any]] = {k: [] for k in ("t", "p", "m", "u", "wc", "wm", "r", "pi")}
         meas = m0
         k = -1
+        report(progress, 0, n)
         while k + 1 < n:
             k += 1
             t = k * h
@@ -475,6 +484,8 @@ class Bench:
                 if tf_now != tf:
                     tf = tf_now
                     n = max(math.floor((tf + t_after) * rate + 1e-9) + 1, k + 2)
+            if (k + 1) % _REPORT_EVERY == 0 or k + 1 == n:
+                report(progress, k + 1, n)
         res = RunResult(
             t=np.array(rec["t"]),
             pose=np.array(rec["p"]),

@@ -32,6 +32,11 @@ if TYPE_CHECKING:
 
 #: Smallest ``|b1|`` at the start for which an atlas look-up of the peaks is within 1%.
 LOOKUP_MIN_B1 = 0.1
+#: Fewest points per axis of an atlas whose look-up is within 1% (there): at beta = 0.75,
+#: over 300 random starts, the worst relative error of the peak turn rate was 3.2% at 64,
+#: 1.1% at 128 and 0.3% at 256 points (and 100% at 32: the field's logarithm is not
+#: bilinear across a cell that wide); a coarser atlas is not looked up, the run is integrated.
+LOOKUP_MIN_RES = 256
 
 
 @dataclass(frozen=True)
@@ -352,7 +357,8 @@ def plan(
         A chart from :func:`~tbgcontrol.analysis.atlas.compute_atlas` at this ``beta``:
         the peaks become a table look-up (about 0.1 ms instead of 20 ms) wherever it is
         good to 1%: limits on ``v``, ``omega`` and ``dv/dt`` only, from a start with
-        ``|b1| >= LOOKUP_MIN_B1``. Elsewhere the run is integrated as without it;
+        ``|b1| >= LOOKUP_MIN_B1``, on an atlas of at least ``LOOKUP_MIN_RES`` points per
+        axis (:func:`atlas_is_fine`). Elsewhere the run is integrated as without it;
         :attr:`Plan.method` tells which.
 
     Returns
@@ -453,13 +459,29 @@ def _reduced(start: FloatArray, goal: FloatArray) -> tuple[float, float, float, 
     return float(r0), float(phi0), float(psi0), float(a0)
 
 
+def atlas_is_fine(atlas: Atlas) -> bool:
+    """Whether ``atlas`` is fine enough for its look-up to be within 1% (where ``|b1| >=
+    LOOKUP_MIN_B1``): at least :data:`LOOKUP_MIN_RES` points along each axis.
+
+    Parameters
+    ----------
+    atlas : Atlas
+        A chart from :func:`~tbgcontrol.analysis.atlas.compute_atlas`.
+
+    Returns
+    -------
+    bool
+    """
+    return bool(min(np.shape(atlas.peak_v)) >= LOOKUP_MIN_RES)
+
+
 def _atlas_peaks(
     atlas: Atlas, start: FloatArray, goal: FloatArray, beta: float, limits: set[str]
 ) -> Peaks | None:
     """Peaks at ``tf = 1`` from the atlas, or None where the look-up is not good to 1%."""
     if abs(atlas.beta - beta) > 1e-12:
         raise TBGInputError(f"the atlas is for beta = {atlas.beta}, not beta = {beta}")
-    if not limits <= {"v_max", "omega_max", "a_max"}:
+    if not limits <= {"v_max", "omega_max", "a_max"} or not atlas_is_fine(atlas):
         return None
     r0, _, psi0, a0 = _reduced(start, goal)
     if r0 == 0.0 or abs(math.cos(psi0)) < LOOKUP_MIN_B1:

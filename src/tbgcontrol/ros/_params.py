@@ -18,6 +18,9 @@ from ..physics.robots import DIFFBOT
 #: the robots of plant:=physics (the bench's husky-servo needs the bench's own stepping, which
 #: the live plant does not do)
 SIM_ROBOTS = ("diffbot", "husky")
+#: The fastest rate (Hz) of a node's timer (``rate``): the physics plant steps at 1 kHz, and
+#: a Python timer callback faster than that only queues up behind itself.
+RATE_MAX = 1000.0
 
 
 @dataclass(frozen=True)
@@ -38,6 +41,8 @@ class Param:
         ``"positive"`` (> 0), ``"nonnegative"`` (>= 0; for limits 0 means "no limit"),
         ``"unit"`` (in (0, 1)), ``"fraction"`` (in (0, 1]), ``"real"`` (finite), ``"bool"``,
         ``"int"``, ``"str"``.
+    maximum : float, optional
+        Largest value accepted (a number's), in ``unit``; ``None`` for no bound.
     """
 
     name: str
@@ -45,12 +50,20 @@ class Param:
     unit: str
     help: str
     kind: str
+    maximum: float | None = None
 
 
 CONTROLLER_PARAMS: tuple[Param, ...] = (
     Param("beta", 0.75, "", "TBG power parameter, in (0, 1)", "unit"),
     Param("tf", 5.0, "s", "run duration for a goal with a zero stamp", "positive"),
-    Param("rate", 50.0, "Hz", "control rate: cmd_vel published every 1/rate s", "positive"),
+    Param(
+        "rate",
+        50.0,
+        "Hz",
+        f"control rate: cmd_vel published every 1/rate s, at most {RATE_MAX:g}",
+        "positive",
+        RATE_MAX,
+    ),
     Param("v_max", 0.0, "m/s", "largest |v| (0: no limit)", "nonnegative"),
     Param("w_max", 0.0, "rad/s", "largest |omega| (0: no limit)", "nonnegative"),
     Param("a_max", 0.0, "m/s^2", "largest |dv/dt| (0: no limit)", "nonnegative"),
@@ -143,7 +156,14 @@ SIM_PARAMS: tuple[Param, ...] = (
     Param("x", 0.0, "m", "start position x, odom frame", "real"),
     Param("y", 0.0, "m", "start position y, odom frame", "real"),
     Param("theta", 0.0, "rad", "start heading, odom frame", "real"),
-    Param("rate", 100.0, "Hz", "odometry publication rate", "positive"),
+    Param(
+        "rate",
+        100.0,
+        "Hz",
+        f"odometry publication rate, at most {RATE_MAX:g}",
+        "positive",
+        RATE_MAX,
+    ),
     Param("latency", 0.0, "s", "a received cmd_vel acts this much later", "nonnegative"),
     Param(
         "noise_xy", 0.0, "m", "std. dev. of Gaussian noise on the published position", "nonnegative"
@@ -230,6 +250,8 @@ def check_value(p: Param, value: Any) -> float | bool | int | str:
         raise TBGInputError(f"{where} must lie in the open interval (0, 1), got {value!r}")
     if p.kind == "fraction" and not 0.0 < out <= 1.0:
         raise TBGInputError(f"{where} must lie in (0, 1], got {value!r}")
+    if p.maximum is not None and out > p.maximum:
+        raise TBGInputError(f"{where} must be at most {p.maximum:g}, got {value!r}")
     return out
 
 

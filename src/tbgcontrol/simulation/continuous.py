@@ -26,6 +26,7 @@ import numpy as np
 from .._validate import FloatArray
 from ..clock import FastClock
 from ..controllers.base import Controller
+from ..errors import TBGInputError
 from ..geometry import reduced_start
 from ..law import integrate_path, law19_scalar, psi_of, reduced_pose, reduced_rates
 from ..plant import rates
@@ -36,6 +37,9 @@ _S_START = -1e-15
 #: The s-integration stops where tf - t = this * tf, or at s = _S_FLOOR.
 _TAU_STOP = 1e-13
 _S_FLOOR = -60.0
+
+#: ``scale`` at or below this (m): a start at the goal position, which has no distance.
+_NO_LENGTH = 1e-300
 
 PoseFunction = Callable[[FloatArray], FloatArray]
 
@@ -49,15 +53,16 @@ def integrate_time(
         v, w = controller.law(np.asarray(t), y)
         return np.array([v * math.cos(y[2]), v * math.sin(y[2]), w])
 
-    sol = solve_ivp(
-        rhs,
-        (0.0, t_end),
-        p0,
-        method="DOP853",
-        rtol=rtol,
-        atol=rtol * 1e-2 * scale,
-        dense_output=True,
-    )
+    # absolute tolerances: the position's on the start distance ``scale`` (m), the heading's
+    # on at least 1 rad. A start at the goal position has no distance (``scale`` is 1e-300
+    # there): its position is held to rtol 1e-2 m (the laws' own length, 1 m per rad of
+    # heading error), not to 1e-314 m, which overflowed the first step's estimate (samson,
+    # which drives away and back), and its heading to rtol 1e-2 rad, not to 1e-314 rad,
+    # with which a turn on the spot whose gain grows without bound at its tf (``dock``)
+    # stepped ever closer to tf and never got there
+    length = scale if scale > _NO_LENGTH else 1.0
+    atol = rtol * 1e-2 * np.array([length, length, max(length, 1.0)])
+    sol = solve_ivp(rhs, (0.0, t_end), p0, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
 
     def pose_at(times: FloatArray) -> FloatArray:
         return np.asarray(sol.sol(np.clip(times, 0.0, t_end)).T, dtype=np.float64)
@@ -168,10 +173,17 @@ def integrate_reduced_tbg(
         not from the pose (where it cancels to 0 when ``r0`` is huge and ``b1`` tiny)."""
         s = tb.log_xi(times)
         psi = psi_of(path.u_at(s), path.c_sign)
-        v, w, _, _ = reduced_rates(s, np.sin(psi), np.cos(psi), a0, tb.beta)
+        vh, wh, _, _ = reduced_rates(s, np.sin(psi), np.cos(psi), a0, tb.beta)
         with np.errstate(over="ignore", invalid="ignore"):
-            v, w = v * (r0 / tb.tf), w / tb.tf
-        inside = (s < 0.0) & np.isfinite(s) & np.isfinite(v) & np.isfinite(w)
+            v, w = vh * (r0 / tb.tf), wh / tb.tf
+        inside = (s < 0.0) & np.isfinite(s)
+        finite = np.isfinite(v) & np.isfinite(w)
+        if np.any(inside & ~finite & np.isfinite(vh) & np.isfinite(wh)):
+            raise TBGInputError(
+                f"start and goal are {r0:.3g} m apart: too far, the run's speeds overflow the "
+                "float range (measure in a larger unit)"
+            )
+        inside &= finite
         return np.where(inside, v, 0.0), np.where(inside, w, 0.0)
 
     info = {
