@@ -391,3 +391,13 @@ def test_a_gif_of_fewer_than_two_frames_is_refused(tmp_path: Path, cmd: str) -> 
     line = assert_usage_error(run_cli(args), "--duration", "--fps")
     assert "0.025 frames" in line or "0.02 frames" in line
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.skipif(importlib.util.find_spec("pybullet") is None, reason="needs the physics extra")
+@pytest.mark.parametrize("robot", ["diffbot"])
+def test_calibrate_skid_refuses_a_two_wheel_robot(robot: str) -> None:
+    """Its wheels roll in a turn: no no-slip point or turn gain (it printed a turn gain of
+    0.53 for the diffbot, whose recorded drive fits 0.96)."""
+    res = run_cli(["calibrate-skid", "--robot", robot], timeout=60)
+    line = assert_usage_error(res, f"--robot {robot}")
+    assert "not a skid steer" in line

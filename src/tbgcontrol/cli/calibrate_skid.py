@@ -144,6 +144,12 @@ def _bench(args: argparse.Namespace) -> dict[str, float | bool]:
     )
     with _quiet_stdout():
         spec = ROBOTS[args.robot](**overrides)
+        if not spec.skid_steer:
+            raise TBGInputError(
+                f"--robot {args.robot} is a two-wheel differential drive, not a skid steer: "
+                "its wheels roll in a turn, so it has no no-slip point or turn gain to "
+                "calibrate (drive it with the plain loop: tbg ros, tbg physics)"
+            )
         with Bench(spec, physics_hz=physics_hz, lateral_friction=friction) as bench:
             try:
                 offset, gain = calibrate_skid(bench, rate=rate)
