@@ -173,3 +173,41 @@ def test_a_loop_below_two_samples_per_tf_warns() -> None:
     ctl.start(0.0, (1.0, 2.0, 0.3))
     with pytest.warns(TBGWarning, match="samples over tf"):
         ctl.sample_command(0.0, (1.0, 2.0, 0.3), 3.0)
+
+
+@pytest.mark.parametrize(
+    "pose", [("1", "2", "3"), (True, 0.0, 0.0), (1.0, None, 0.0), (b"1", 2, 3)]
+)
+def test_the_plain_float_paths_take_no_text_for_a_number(pose) -> None:
+    """The package's rule (text, bytes, bools and None are not numbers) on the fast paths,
+    which convert with float() ("1" and True would pass)."""
+    with pytest.raises(TBGInputError, match="pose must be three numbers"):
+        TBGController(tf=2.0, beta=0.75).command(0.5, pose)
+    ctl = TBGRobotController(2.0, 0.75)
+    ctl.start(0.0, (1.0, 2.0, 0.3))
+    with pytest.raises(TBGInputError, match="pose must be three numbers"):
+        ctl.sample_command(0.0, pose, 0.02)
+    with pytest.raises(TBGInputError, match="t must be a number"):
+        TBGController(tf=2.0, beta=0.75).command("0.5", (1.0, 2.0, 0.3))
+
+
+def test_ints_and_numpy_scalars_are_numbers_on_the_fast_paths() -> None:
+    c = TBGController(tf=2.0, beta=0.75)
+    want = c.command(0.5, (1.0, 2.0, 3.0))
+    assert c.command(0.5, (1, 2, 3)) == want
+    assert c.command(0.5, (np.float64(1.0), np.int64(2), 3.0)) == want
+    assert c.command(0.5, np.array([1.0, 2.0, 3.0])) == want
+
+
+def test_bench_and_skid_arguments_are_checked() -> None:
+    pytest.importorskip("pybullet")
+    from tbgcontrol.physics import diffbot
+    from tbgcontrol.robot.skid import SkidSteerController
+
+    with pytest.raises(TBGInputError, match="com_offset"):
+        diffbot(com_offset="x")
+    with pytest.raises(TBGInputError, match="com_offset"):
+        diffbot(com_offset=math.nan)
+    skid = SkidSteerController(5.0, 0.75, robot=DifferentialDrive(0.1, 0.5))
+    with pytest.raises(TBGInputError, match="t must be"):
+        skid.finished("x")

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, open_unit
+from .._validate import FloatArray, _no_text, finite_float, open_unit
 from ..clock import FastClock
 from ..errors import SingularPoseWarning, TBGInputError
 from ..law import B1_FLOOR, law19, law19_scalar
@@ -272,10 +272,12 @@ class TBGController(Controller):
         """
         try:
             px, py, pth = pose  # type: ignore[misc,str-unpack]
+            if not (type(px) is float and type(py) is float and type(pth) is float):
+                _no_text(px, py, pth)  # text and bools are not numbers
             x, y, th = float(px), float(py), float(pth)  # type: ignore[arg-type]
-            tt = float(t)
         except (TypeError, ValueError):
             raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None
+        tt = t if type(t) is float else finite_float(t, "t")
         if (x - x) + (y - y) + (th - th) + (tt - tt) != 0.0:  # one test for NaN or inf in any
             if not math.isfinite(tt):
                 raise TBGInputError(f"t must be finite, got {t!r}")

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 
-from .._validate import nonnegative_float, positive_float
+from .._validate import finite_float, nonnegative_float, positive_float
 from ..errors import TBGInputError
 from ..robot.limits import Limits
 
@@ -336,7 +336,10 @@ def diffbot(
         raise TBGInputError(
             f"unknown diffbot parameter(s) {sorted(unknown)}; known: {sorted(DIFFBOT)}"
         )
-    geo = {k: positive_float(v, k) if k != "com_offset" else float(v) for k, v in geometry.items()}
+    geo = {
+        k: positive_float(v, k) if k != "com_offset" else finite_float(v, k)
+        for k, v in geometry.items()
+    }
     full = {**DIFFBOT, **geo}
     if geo and any(geo[k] != DIFFBOT[k] for k in geo):
         fd, path = tempfile.mkstemp(prefix="tbg-diffbot-", suffix=".urdf")

@@ -48,7 +48,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, finite_float, nonnegative_float, open_unit, positive_float
+from .._validate import (
+    FloatArray,
+    _no_text,
+    finite_float,
+    nonnegative_float,
+    open_unit,
+    positive_float,
+)
 from ..clock import FastClock
 from ..controllers.base import Controller, register
 from ..errors import TBGInputError, TBGWarning
@@ -832,6 +839,8 @@ class TBGRobotController(Controller):
         p: Any = pose
         try:
             px, py, pth = p
+            if not (type(px) is float and type(py) is float and type(pth) is float):
+                _no_text(px, py, pth)  # text and bools are not numbers
             x, y, th = float(px), float(py), float(pth)
         except (TypeError, ValueError):
             raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None

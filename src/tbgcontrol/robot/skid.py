@@ -442,8 +442,13 @@ class SkidSteerController:
         Returns
         -------
         bool
+
+        Raises
+        ------
+        TBGInputError
+            For a ``t`` that is not a finite number.
         """
-        return float(t) >= self._end()
+        return finite_float(t, "t") >= self._end()
 
     def sample_command(
         self,
