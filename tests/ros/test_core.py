@@ -401,6 +401,24 @@ def test_a_robot_that_cannot_reach_the_goal_is_corrected_then_held() -> None:
     assert b.core.state == ARRIVED and math.hypot(b.pose[0] - 0.1, b.pose[1]) < 1e-3
 
 
+def test_a_robot_left_aside_within_the_tolerance_side_steps_and_says_so() -> None:
+    """Pushed 8 mm across the goal heading after its arrival, within the 2 cm goal
+    tolerance (no corrective run): the loop's side-step brings it onto the goal, and the
+    log says what it is (not "pushed beyond the goal tolerance")."""
+    b = Bench()
+    b.goal((0.0, 0.0, 0.0), 3.0)
+    b.run_until(3.5)
+    assert b.core.state == ARRIVED
+    b.pose = (b.pose[0], b.pose[1] + 0.008, b.pose[2])
+    b.run_until(12.0)
+    texts = [t for _, t in b.logs]
+    first = [t for t in texts if t.startswith("side-step from")]
+    assert len(first) == 1 and "8.0 mm aside the goal's axis" in first[0]
+    assert any(t.startswith("side-step, second run") for t in texts)
+    assert not any("beyond the goal tolerance" in t for t in texts)
+    assert b.core.state == ARRIVED and math.hypot(*b.pose[:2]) < 1e-6
+
+
 def test_goals_in_another_frame_and_odometry_in_another_frame_are_refused() -> None:
     b = Bench()
     logs = b.core.on_goal(0.0, 3.0, (0.0, 0.0, 0.0), "map")

@@ -262,6 +262,8 @@ class ControllerCore:
         self.goal_seq = 0
         self._runs_seen = (0, 0, 0)  # _run_key of the controller after the last tick
         self._stops_seen = 0  # the controller's corrections_stopped already logged
+        self._sides_seen = 0  # the controller's side-steps already logged
+        self._side_leg = False  # the last new run was a side-step's first
         self._odom: tuple[float, Pose, float, float] | None = None  # (t, pose, v, omega)
         self._cmd_t: list[float] = []  # when each command took effect (sent + latency), s
         self._cmd_vw: list[tuple[float, float]] = []
@@ -652,13 +654,28 @@ class ControllerCore:
                     )
                 )
             else:
-                out.logs.append(
-                    (
-                        "info",
-                        f"pushed to {_fmt(pose)}, beyond the goal tolerance: new run, arrival "
-                        f"in {self.run.tf:.3f} s",
+                sides = getattr(self.ctl, "stats", {}).get("sidesteps", 0)
+                gx, gy, gth = prev.goal
+                aside = abs(-math.sin(gth) * (pose[0] - gx) + math.cos(gth) * (pose[1] - gy))
+                first, self._side_leg = self._side_leg, sides > self._sides_seen
+                if self._side_leg:
+                    self._sides_seen = sides
+                    text = (
+                        f"side-step from {_fmt(pose)}, {aside * 1e3:.1f} mm aside the goal's "
+                        "axis (within the goal tolerance, out of the final alignment's reach): "
+                        f"a run to a point of the axis, arrival in {self.run.tf:.3f} s"
                     )
-                )
+                elif first:
+                    text = (
+                        f"side-step, second run: along the goal's axis onto the goal, arrival "
+                        f"in {self.run.tf:.3f} s"
+                    )
+                else:
+                    text = (
+                        f"pushed to {_fmt(pose)}, beyond the goal tolerance: new run, arrival "
+                        f"in {self.run.tf:.3f} s"
+                    )
+                out.logs.append(("info", text))
         elif self.state == RUNNING and self.ctl.finished(now):
             self._set(ARRIVED, out)
             gx, gy, gth = self.run.goal
@@ -805,6 +822,8 @@ class ControllerCore:
         self.ctl = ctl
         self._runs_seen = _run_key(ctl)
         self._stops_seen = 0
+        self._sides_seen = 0
+        self._side_leg = False
 
 
 def hand_over(ctl: RobotLoop, v: float, w: float) -> None:
