@@ -417,6 +417,12 @@ def test_a_robot_left_aside_within_the_tolerance_side_steps_and_says_so() -> Non
     assert any(t.startswith("side-step, second run") for t in texts)
     assert not any("beyond the goal tolerance" in t for t in texts)
     assert b.core.state == ARRIVED and math.hypot(*b.pose[:2]) < 1e-6
+    # a goal given within the tolerance of the pose holds still, as it says: no side-step
+    b = Bench(start=(0.0, 0.012, 0.0))
+    b.run_until(0.3)
+    b.goal((0.0, 0.0, 0.0), 3.0)
+    b.run_until(10.0)
+    assert b.pose == (0.0, 0.012, 0.0) and "holding still" in b.logs[-1][1]
 
 
 def test_goals_in_another_frame_and_odometry_in_another_frame_are_refused() -> None:

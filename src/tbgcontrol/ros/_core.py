@@ -748,6 +748,8 @@ class ControllerCore:
             # the command being sent: a robot still moving is brought to rest within the
             # rate limits, and back if that takes it beyond the tolerance).
             ctl.start(now - ctl.tf_nominal, g.pose)
+            if isinstance(ctl, TBGRobotController):
+                ctl.sidestep = None  # holding still: no side-step either
             hand_over(ctl, *self.last_command)
             self._adopt(ctl)
             self.run = Run(self.goal_seq, pose, g.pose, now, now, g.stamp, False)
