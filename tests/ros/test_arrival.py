@@ -16,7 +16,11 @@ from .conftest import needs_rclpy
 
 pytestmark = needs_rclpy
 
-SLACK_NS = 30_000_000  # delivery and scheduling on a loaded 2-core machine
+# delivery and scheduling on a loaded 2-core machine: one CI dry run's probe received the
+# SUCCEEDED status 98 ms after the stamp, the node having logged its arrival at +8.7 ms
+# (30 ms failed it; the node's own timing is checked to the nanosecond by the EXECUTING
+# status's stamp, and the pose at the stamp below)
+SLACK_NS = 100_000_000
 
 
 def xi(t: np.ndarray, tf: float, beta: float) -> np.ndarray:
