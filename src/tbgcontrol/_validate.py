@@ -196,11 +196,3 @@ def pose_rows(value: ArrayLike, name: str = "poses") -> FloatArray:
             f"{arr.shape}"
         )
     return arr.reshape(-1, 3)
-
-
-def _no_text(*values: Any) -> None:
-    """Raise ``TypeError`` if any of ``values`` is text, bytes, a bool or None (the plain-float
-    fast paths, which would otherwise take ``"1"`` or ``True`` for a number)."""
-    for v in values:
-        if isinstance(v, (str, bytes, bool, np.bool_)) or v is None:
-            raise TypeError(f"not a number: {v!r}")

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, _no_text, finite_float, open_unit
+from .._validate import FloatArray, _refuse_non_numbers, finite_float, open_unit
 from ..clock import FastClock
 from ..errors import SingularPoseWarning, TBGInputError
 from ..law import B1_FLOOR, law19, law19_scalar
@@ -273,7 +273,7 @@ class TBGController(Controller):
         try:
             px, py, pth = pose  # type: ignore[misc,str-unpack]
             if not (type(px) is float and type(py) is float and type(pth) is float):
-                _no_text(px, py, pth)  # text and bools are not numbers
+                _refuse_non_numbers((px, py, pth), "pose", pose)  # text, bools
             x, y, th = float(px), float(py), float(pth)  # type: ignore[arg-type]
         except (TypeError, ValueError):
             raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None

@@ -40,7 +40,6 @@ Each tick goes through four stages:
 
 from __future__ import annotations
 
-import contextlib
 import math
 import warnings
 from typing import Any
@@ -50,7 +49,7 @@ from numpy.typing import ArrayLike
 
 from .._validate import (
     FloatArray,
-    _no_text,
+    _refuse_non_numbers,
     finite_float,
     nonnegative_float,
     open_unit,
@@ -840,7 +839,7 @@ class TBGRobotController(Controller):
         try:
             px, py, pth = p
             if not (type(px) is float and type(py) is float and type(pth) is float):
-                _no_text(px, py, pth)  # text and bools are not numbers
+                _refuse_non_numbers((px, py, pth), "pose", pose)  # text, bools
             x, y, th = float(px), float(py), float(pth)
         except (TypeError, ValueError):
             raise TBGInputError(f"pose must be three numbers (x, y, theta), got {pose!r}") from None
@@ -993,21 +992,29 @@ class TBGRobotController(Controller):
 
     def _restart(self, t: float, m: tuple[float, float, float], h: float) -> None:
         """A new run from a pushed pose, its ``tf`` a whole number of samples."""
-        want = self.tf_nominal
-        if self.limits is not None:
-            world = self._world(m)
-            lim = self._plan_limits(self.corrective_share)
-            try:
-                feasible = lim.shortest_tf(world, self._goal, self.beta, self.robot)
-            except TBGInputError:  # b1 = 0 with beta < 3/4 and a wheel acceleration limit
-                feasible = 0.0
-            if feasible > 0.0:
-                want = feasible
-        n = max(2, math.ceil(want / h * (1.0 - 1e-12)))
+        tf = self._corrective_tf(m, h, self.tf_nominal)
         self.delay = 0.0
         kv, kw = self.kv, self.kw
-        self._begin(t, *m, n * h)
+        self._begin(t, *m, tf)
         self._st[S.KV], self._st[S.KW] = kv, kw  # the robot is the same one
+
+    def _corrective_tf(
+        self, m: tuple[float, float, float], h: float, default: float, least: float = 0.0
+    ) -> float:
+        """Length (s, whole periods ``h``, at least two) of a run after ``tf`` from the
+        goal-frame pose ``m``: with limits the shortest within ``corrective_share`` of each
+        (at least ``least``), else (or from a start the plan refuses: ``b1 = 0`` with
+        ``beta < 3/4`` and a rate limit) ``default``."""
+        want = default
+        if self.limits is not None:
+            lim = self._plan_limits(self.corrective_share)
+            try:
+                feasible = lim.shortest_tf(self._world(m), self._goal, self.beta, self.robot)
+            except TBGInputError:
+                feasible = 0.0
+            if feasible > 0.0:
+                want = max(feasible, least)
+        return max(2, math.ceil(want / h * (1.0 - 1e-12))) * h
 
     def _side_step(self, t: float, h: float) -> bool:
         """The side-step after ``tf`` (``sidestep``): whether a run of it starts at ``t``.
@@ -1049,12 +1056,7 @@ class TBGRobotController(Controller):
             self._leg = 0  # arrived: the alignment again (and a second side-step if need be)
             return False
         m = self._ahead((float(st[S.EX]), float(st[S.EY]), float(st[S.ETH])), t)
-        tf = SIDE_RUN_TIME
-        if self.limits is not None:
-            lim = self._plan_limits(self.corrective_share)
-            with contextlib.suppress(TBGInputError):  # (b1 = 0, beta < 3/4, a rate limit)
-                tf = max(tf, lim.shortest_tf(self._world(m), self._goal, self.beta, self.robot))
-        tf = max(2, math.ceil(tf / h * (1.0 - 1e-12))) * h
+        tf = self._corrective_tf(m, h, SIDE_RUN_TIME, SIDE_RUN_TIME)
         if tf <= self.latency:
             tf = (math.floor(self.latency / h) + 2) * h
         t_start, kv, kw = self.t0, self.kv, self.kw

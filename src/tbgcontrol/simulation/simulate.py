@@ -168,11 +168,11 @@ def simulate(
     >>> bool(run.pose_error()[0] < 1e-8 * 5.0)
     True
     """
-    res = _simulate_once(
-        controller, start, goal=goal, t_end=t_end, dt=dt, t_eval=t_eval, rtol=rtol,
-        method=method, rate=rate, sampled_law=sampled_law, noise=noise, seed=seed,
-        disturbance=disturbance, push=push,
+    kw: dict[str, Any] = dict(
+        goal=goal, dt=dt, t_eval=t_eval, rtol=rtol, method=method, rate=rate,
+        sampled_law=sampled_law, noise=noise, seed=seed, disturbance=disturbance, push=push,
     )  # fmt: skip
+    res = _simulate_once(controller, start, t_end=t_end, **kw)
     if t_end is None and t_eval is None and isinstance(res.controller, TBGRobotController):
         # the loop's arrival moved on during the run (the governor, a re-plan): run to it
         for _ in range(GOVERNED_RERUNS):
@@ -181,11 +181,7 @@ def simulate(
                 break
             with warnings.catch_warnings():  # (the first run gave them)
                 warnings.simplefilter("ignore")
-                res = _simulate_once(
-                    controller, start, goal=goal, t_end=tf_run, dt=dt, t_eval=t_eval,
-                    rtol=rtol, method=method, rate=rate, sampled_law=sampled_law, noise=noise,
-                    seed=seed, disturbance=disturbance, push=push,
-                )  # fmt: skip
+                res = _simulate_once(controller, start, t_end=tf_run, **kw)
     return res
 
 
